@@ -13,6 +13,7 @@ from .casefile import BASE_SCHEMA, REQUIRED, Case, Key, case_from_dict, load_cas
 KINDS = {
     # kind name -> module (imported only when a case of that kind is loaded or run)
     "uniform": "tribopde.cases.uniform",
+    "homogeneous_cooling": "tribopde.cases.cooling",
 }
 DEM_KINDS = {
     # kind name -> module with the DEM version of that case
