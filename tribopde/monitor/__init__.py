@@ -1,0 +1,26 @@
+"""Monitoring FiPy runs with py-pde: field adapter, time loop, trackers and HDF5 storage.
+
+- :class:`FieldAdapter`: named FiPy ``CellVariable`` s on a uniform ``Grid1D``/``Grid2D`` (periodic or not)
+  -> :class:`pde.FieldCollection` on a :class:`pde.CartesianGrid` (2-D: ``values.reshape(ny, nx).T``).
+- :class:`TimeLoop`: ``TimeLoop(fields, step, nonnegative=()).run(t_end, dt, tracker=[...], storage=path,
+  interval=..., progress=True)`` advances any FiPy model with its own ``step(t, dt)`` and drives py-pde
+  trackers (``initialize``/``handle``/``finalize``), a progress bar and :class:`pde.FileStorage` (HDF5);
+  a NaN or a negative density raises :class:`tribopde.errors.DivergenceError` after saving the last good state.
+- :class:`SteadyStateTracker` (relative change per interrupt, ends the run), :class:`IntegralTracker`,
+  :class:`TotalChargeTracker` (integral of n Q, with its relative drift).
+- :func:`read_storage`: reopen a stored run (a py-pde FileStorage, read-only).
+"""
+import pde
+
+from .driver import RunResult, TimeLoop, open_storage
+from .fields import FieldAdapter, pde_grid, to_fipy_values, to_pde_data
+from .trackers import IntegralTracker, SteadyStateTracker, TotalChargeTracker
+
+
+def read_storage(path):
+    """Open a stored run read-only: ``for t, state in read_storage(p).items(): state["Q"]``."""
+    return pde.FileStorage(path, write_mode="readonly")
+
+
+__all__ = ["FieldAdapter", "pde_grid", "to_pde_data", "to_fipy_values", "TimeLoop", "RunResult", "open_storage",
+           "SteadyStateTracker", "IntegralTracker", "TotalChargeTracker", "read_storage"]

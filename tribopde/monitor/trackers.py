@@ -1,0 +1,92 @@
+"""py-pde trackers for FiPy runs: steady state by relative change, and integrals such as the total charge.
+
+They receive the :class:`pde.FieldCollection` that :class:`tribopde.monitor.FieldAdapter` builds, so fields
+are addressed by name (``state["Q"]``).  Any py-pde tracker (``"progress"``, ``pde.CallbackTracker``,
+``pde.DataTracker``, storage trackers, ...) works alongside them.
+"""
+import numpy as np
+from pde.trackers.base import FinishedSimulation, TrackerBase
+
+
+class SteadyStateTracker(TrackerBase):
+    """Ends the run (raises :class:`pde.trackers.base.FinishedSimulation`) once every watched field changes by
+    less than ``rtol`` times its own maximum magnitude between two consecutive interrupts:
+
+        max |X(t) - X(t_prev)| <= rtol max |X(t)|   for every field X in ``fields`` (default: all).
+
+    Unlike py-pde's own SteadyStateTracker (absolute rates of the stacked data) this is unit-free, so a
+    collection of fields of very different scales (charge in C, potential in V) is judged fairly.
+    After the run, ``steady`` says whether the criterion was met and ``t_steady`` when.
+    """
+
+    name = "relative_steady_state"
+
+    def __init__(self, interrupts=1, rtol=1e-6, fields=None):
+        super().__init__(interrupts=interrupts)
+        self.rtol = float(rtol)
+        self.fields = None if fields is None else list(fields)
+        self._last = None
+        self.steady = False
+        self.t_steady = None
+        self.last_change = np.inf
+
+    def _watched(self, state):
+        labels = [f.label for f in state] if hasattr(state, "fields") else [state.label]
+        names = labels if self.fields is None else self.fields
+        return {name: np.array(state[name].data if hasattr(state, "fields") else state.data) for name in names}
+
+    def handle(self, field, t):
+        current = self._watched(field)
+        if self._last is not None:
+            change = max(np.max(np.abs(current[k] - self._last[k])) / max(np.max(np.abs(current[k])), 1e-300)
+                         for k in current)
+            self.last_change = float(change)
+            if change <= self.rtol:
+                self.steady, self.t_steady = True, t
+                raise FinishedSimulation(f"steady state at t = {t:g} (relative change {change:.2g} <= {self.rtol:g})")
+        self._last = current
+
+
+class IntegralTracker(TrackerBase):
+    """Records ``quantity(state)`` (a callable returning a number) at every interrupt.
+
+    ``times`` and ``values`` hold the record; ``drift`` is ``max |value(t) - value(t_0)| / scale`` with
+    ``scale`` the first value's magnitude, or ``scale(state)`` if a callable is given.
+    """
+
+    name = "integral"
+
+    def __init__(self, quantity, interrupts=1, scale=None):
+        super().__init__(interrupts=interrupts)
+        self.quantity = quantity
+        self._scale = scale
+        self.times, self.values = [], []
+        self.scale = None
+
+    def handle(self, field, t):
+        value = float(self.quantity(field))
+        if self.scale is None:
+            self.scale = abs(float(self._scale(field))) if callable(self._scale) else abs(value)
+        self.times.append(float(t))
+        self.values.append(value)
+
+    @property
+    def drift(self):
+        """Largest deviation from the first recorded value, relative to ``scale``."""
+        if not self.values:
+            return float("nan")
+        v = np.asarray(self.values)
+        return float(np.max(np.abs(v - v[0])) / (self.scale if self.scale else 1.0))
+
+
+class TotalChargeTracker(IntegralTracker):
+    """Total charge C(t) = integral of n Q dV of a state with fields ``n`` [1/m3] and ``Q`` [C]
+    (per unit cross-section in 1-D, per unit depth in 2-D).  ``drift`` is max |C(t) - C(0)| divided by
+    the integral of n |Q| at the first record, so a neutral box (C = 0) has a meaningful relative drift.
+    """
+
+    name = "total_charge"
+
+    def __init__(self, interrupts=1, charge="Q", density="n"):
+        super().__init__(lambda s: (s[density] * s[charge]).integral, interrupts,
+                         scale=lambda s: (s[density] * s[charge].apply(np.abs)).integral)
