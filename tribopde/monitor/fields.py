@@ -10,7 +10,7 @@ indexed ``[i, j]``.  So a 2-D FiPy array maps onto py-pde as ``values.reshape(ny
 >>> Q = fp.CellVariable(mesh=mesh, value=mesh.cellCenters[0] + 10 * mesh.cellCenters[1])
 >>> adapter = FieldAdapter({"Q": Q})
 >>> state = adapter.state()
->>> state["Q"].data[2, 1]      # cell i=2, j=1: x = 2.5, y = 3
+>>> float(state["Q"].data[2, 1])      # cell i=2, j=1: x = 2.5, y = 3
 32.5
 >>> adapter.grid.shape, adapter.grid.periodic
 ((3, 2), [False, False])
