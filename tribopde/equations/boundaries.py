@@ -1,0 +1,68 @@
+"""Boundaries of the charge/potential system: periodic, conducting wall, symmetry plane.
+
+- ``periodic``: a property of the mesh (FiPy ``PeriodicGrid1D``, ``PeriodicGrid2D``, ``PeriodicGrid2DTopBottom``...).
+- ``symmetry``: zero charge flux and zero normal field, FiPy's natural condition (nothing to add).
+- ``wall``: a grounded or biased conducting wall (potential phi_w = ``wall.potential``) with the Robin charge
+  condition of closures.md 3.5, k the wall normal into the flow:
+
+      kappa_eff k.grad Q = h (Q - q_eq) + (sigma_q - sigma'_qw) E.k,
+      h = 2 sigma'_qw/(pi eps0 d^2),  sigma'_qw = sigma_qw/(1 - gamma_q).
+
+  It is the balance J.k = h (q_eq - Q_w) + sigma'_qw E_w.k of the bulk current J = sigma_q E - kappa_eff grad Q
+  against the wall exchange.  Both potential and charge conditions enter as cell sources of the wall cells
+  (:class:`WallClosure`), so FiPy constraints are not used at walls.
+
+Wall discretisation (second order at the wall face; delta = distance from the wall cell's centre P to the face):
+the wall values Q_w, E_w follow from Taylor expansions along k with phi'' = -n Q/eps (Gauss at the wall) and
+kappa_eff Q'' = sigma_q n Q/eps (the quasi-steady charge balance, exact at steady state):
+
+    eps phi'(0)     = eps (phi_P - phi_w)/delta + delta n Q_w/2,   E_w.k = -phi'(0)
+    J.k             = [sigma_q (phi_w - phi_P) + kappa_eff (Q_w - Q_P)]/delta
+    Q_w D           = kappa_eff Q_P/delta + h q_eq + (sigma'_qw - sigma_q)(phi_w - phi_P)/delta,
+    D               = kappa_eff/delta + h + sigma'_qw delta n/(2 eps).
+
+The plain half-cell gradient would put E_w at delta/2 instead of at the wall, an O(delta/lambda) error of
+the wall charge (1 % at delta = 0.05 d in the paper's channel, lambda = 1.43 d).
+"""
+import numpy as np
+from fipy import FaceVariable, ImplicitSourceTerm
+from fipy.tools import numerix
+
+from ..errors import InputError
+
+BOUNDARY_TYPES = ("periodic", "wall", "symmetry")
+SIDES = {"left": "facesLeft", "right": "facesRight", "bottom": "facesBottom", "top": "facesTop"}
+
+
+class AlwaysImplicitSourceTerm(ImplicitSourceTerm):
+    """An ImplicitSourceTerm that is implicit whatever its sign.
+
+    FiPy's ImplicitSourceTerm moves a term to the right-hand side (lagging it at the current value) when its
+    sign differs from the diagonal's; the coupling blocks of the charge/potential system (e.g. n Q in Gauss's
+    law, the wall terms in phi of the charge equation) must stay in the matrix for the solve to be coupled.
+    """
+
+    def _getWeight(self, var, transientGeomCoeff=None, diffusionGeomCoeff=None):
+        return {"diagonal": numerix.ones(var.shape, bool), "old value": numerix.zeros(var.shape, "d"),
+                "b vector": numerix.zeros(var.shape, "d"), "new value": numerix.zeros(var.shape, "d")}
+
+
+def side_faces(mesh, side):
+    """Boolean face mask of a named side (left, right, bottom, top) of a FiPy grid."""
+    if side not in SIDES or not hasattr(mesh, SIDES[side]):
+        raise InputError(f"boundary side {side!r} is unknown for this mesh: allowed are "
+                         f"{', '.join(s for s in SIDES if hasattr(mesh, SIDES[s]))}")
+    return np.asarray(getattr(mesh, SIDES[side]).value, dtype=bool)
+
+
+def wall_geometry(mesh, faces):
+    """(delta, inverse) for the wall faces: delta [m] the normal distance from the adjacent cell centre to
+    each face (1 elsewhere, unused) as a face array, and the FaceVariable ``faces * faceNormals`` whose
+    ``(coeff * it).divergence`` sums a face quantity times A_f/V_P into the wall cells."""
+    faces = np.asarray(faces, dtype=bool)
+    cells = np.asarray(mesh.faceCellIDs[0])
+    normals = np.asarray(mesh.faceNormals)
+    offset = np.asarray(mesh.faceCenters) - np.asarray(mesh.cellCenters)[:, cells]
+    delta = np.where(faces, np.abs(np.sum(offset * normals, axis=0)), 1.0)
+    mask = FaceVariable(mesh=mesh, value=faces.astype(float))
+    return FaceVariable(mesh=mesh, value=delta), mask * mesh.faceNormals

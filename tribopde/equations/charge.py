@@ -1,0 +1,250 @@
+r"""Transport of the mean particle charge Q coupled to Gauss's law, on FiPy (closures.md 2.6, 3.5).
+
+    d(n Q)/dt + div(n Q U) = -div J,    J = sigma_q E - kappa_eff grad Q,    kappa_eff = kappa_q + kappa*_n,
+    div(eps grad phi) = -n Q,            E = -grad phi.
+
+(The paper's Eq. 2.53 with its sign corrected, closures.md 2.6 and 5; number form, Q per particle [C].)
+In FiPy terms the right-hand side is ``DiffusionTerm(sigma_q, var=phi) + DiffusionTerm(kappa_eff, var=Q)``,
+since -div(sigma_q E) = div(sigma_q grad phi).
+
+Coupled solve.  Charge and potential are solved together as one linear system per step (``eqQ & eqP``),
+so dielectric relaxation (rate sigma_q/eps) is implicit and the step is not capped at eps/sigma_q.  Charge is
+conserved to round-off: every bulk term is a face flux, and the only sources are the wall fluxes.
+
+Time scheme (``scheme``): ``bdf2`` (default; second order, L-stable; variable steps with w = dt_n/dt_{n-1},
+the first step implicit Euler)
+
+    [b0 (nQ)^{n+1} - c1 (nQ)^n + c2 (nQ)^{n-1}]/dt = -div J^{n+1},
+    b0 = (1 + 2w)/(1 + w),  c1 = 1 + w,  c2 = w^2/(1 + w),
+
+built from old-value terms, or ``euler`` (b0 = c1 = 1, c2 = 0: first order, low by lambda dt/2 in a decay
+rate, but sign-preserving at any step).  At very large steps (lambda dt >~ 5) BDF2 is stable and its
+amplitudes shrink every step, but a decaying mode may change sign once; Euler never does.
+
+Boundaries (see :mod:`tribopde.equations.boundaries`): periodic directions come from the FiPy mesh;
+conducting walls (``walls=[("left", wall), ("right", wall)]``) carry the Robin charge condition of
+closures.md 3.5 at potential ``wall.potential``; all other boundary faces are symmetry planes (zero flux,
+zero normal field).  Without any wall phi is fixed up to a constant: a neutralising background (the mean of
+n Q) and a vanishing screening term (1e-10 eps/L^2, closures the gauge) are added to Gauss's law.
+
+API for reuse (e.g. by the two-fluid model)::
+
+    from tribopde.equations.charge import ChargeTransport
+    ct = ChargeTransport(mesh, particle, alpha, theta, ClosureChoice(), g0=None, U=None,
+                         walls=[("left", wall), ("right", wall)], permittivity="vacuum",
+                         scheme="bdf2", solver="lu")
+    ct.Q.setValue(...)        # initial mean charge per particle [C] (CellVariable); ct.phi: potential [V]
+    ct.step(dt)               # one coupled implicit step; or
+    result = ct.solve(t_end, dt, tracker=["progress"], storage="fields.h5", interval=1e-3)
+
+- ``alpha`` [-], ``theta`` [m2/s2] and ``g0`` are numbers or FiPy CellVariables; every coefficient (n, sigma_q,
+  kappa_eff, eps, the wall terms) is a lazy FiPy expression of them, so a model that updates alpha, theta
+  between steps (``alpha.setValue(...)``) gets new coefficients at the next step automatically.  ``g0=None``
+  uses the ClosureChoice's g0 model of alpha.
+- ``U`` [m/s]: optional particle velocity as a rank-1 FaceVariable; adds ``div(n Q U)`` (upwind).
+- Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
+  coupled FiPy equation), ``E`` (face field), ``t``; methods :meth:`step`, :meth:`solve`,
+  :meth:`total_charge`, :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step), :meth:`fields`.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+from fipy import CellVariable, DiffusionTerm, FaceVariable, UpwindConvectionTerm, Variable
+
+from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_density, robin_coefficient, sigma_q, sigma_qw
+from ..errors import InputError
+from .boundaries import AlwaysImplicitSourceTerm as Implicit
+from .boundaries import side_faces, wall_geometry
+from .electrostatics import electric_field, gauss_terms, permittivity
+
+SCHEMES = ("bdf2", "euler")
+SOLVERS = ("lu", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
+
+
+def make_solver(name="lu", tolerance=1e-12, iterations=2000):
+    """A FiPy SciPy-suite solver by name: ``lu`` (sparse LU, the default), ``gmres``, ``bicgstab``, and the
+    same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).
+
+    The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5, and a skip when
+    the residual is already small) is far too loose for a coupled charge-potential step.
+    """
+    from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
+    if name not in SOLVERS:
+        raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
+    if name == "lu":
+        return LinearLUSolver(tolerance=tolerance, criterion="initial", iterations=10)
+    precon = None
+    if name.endswith("-amg"):
+        from fipy.solvers.pyAMG.preconditioners import SmoothedAggregationPreconditioner
+        precon = SmoothedAggregationPreconditioner()
+    cls = LinearGMRESSolver if name.startswith("gmres") else LinearBicgstabSolver
+    return cls(tolerance=tolerance, criterion="initial", iterations=iterations, precon=precon)
+
+
+def _cell(mesh, value, name):
+    if isinstance(value, CellVariable):
+        return value
+    return CellVariable(mesh=mesh, value=float(value), name=name)
+
+
+@dataclass
+class ConductingWall:
+    """A conducting wall on the faces ``faces`` (bool mask) with the FiPy pieces of its closure."""
+    name: str
+    faces: np.ndarray
+    wall: object
+    charge: object  # face expression of the wall charge Q_w [C]
+    field: object   # face expression of E_w.k [V/m]
+
+
+class ChargeTransport:
+    """The coupled charge-potential system on a FiPy mesh (see the module docstring for the equations)."""
+
+    def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, walls=(),
+                 permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="lu",
+                 Q=None, phi=None):
+        if scheme not in SCHEMES:
+            raise InputError(f"time.scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES)}")
+        self.mesh, self.particle, self.choice, self.scheme = mesh, particle, choice, scheme
+        self.solver = make_solver(solver) if isinstance(solver, str) else solver
+        self.alpha = _cell(mesh, alpha, "alpha")
+        self.theta = _cell(mesh, theta, "theta")
+        self.g0 = _cell(mesh, choice.g0_of(self.alpha) if g0 is None else g0, "g0")
+        self.Q = Q if Q is not None else CellVariable(mesh=mesh, value=0.0, name="Q")
+        self.phi = phi if phi is not None else CellVariable(mesh=mesh, value=0.0, name="phi")
+        d = particle.d
+        a, th, g = self.alpha, self.theta, self.g0
+        self.n = number_density(a, d)
+        self.sigma = sigma_q(particle, a, th, g, choice.conductivity)
+        self.kappa_eff = kappa_q(particle, a, th, g) + kappa_star(particle, a, th, g, choice.self_diffusion)
+        self.eps = permittivity(permittivity_model, a, particle_permittivity)
+        self.E = electric_field(self.phi)
+        self.t = 0.0
+
+        self._dt, self._b0 = Variable(1.0), Variable(1.0)
+        self._c1, self._c2 = Variable(1.0), Variable(0.0)
+        self.nQ_old = CellVariable(mesh=mesh, value=0.0, name="nQ_old")
+        self.nQ_older = CellVariable(mesh=mesh, value=0.0, name="nQ_older")
+        self._dt_prev = None
+
+        sig_f, kap_f = self.sigma.arithmeticFaceValue, self.kappa_eff.arithmeticFaceValue
+        eps_f, n_f = self.eps.arithmeticFaceValue, self.n.arithmeticFaceValue
+        rhs_Q = DiffusionTerm(coeff=sig_f, var=self.phi) + DiffusionTerm(coeff=kap_f, var=self.Q)
+        gauss = gauss_terms(self.phi, self.Q, self.n, eps_f)
+
+        self.walls = []
+        for side, wall in walls:
+            faces = side_faces(mesh, side) if isinstance(side, str) else np.asarray(side, dtype=bool)
+            name = side if isinstance(side, str) else "wall"
+            w_rhs_Q, w_gauss, wall_obj = self._wall_terms(name, faces, wall, sig_f, kap_f, eps_f, n_f)
+            rhs_Q, gauss = rhs_Q + w_rhs_Q, gauss + w_gauss
+            self.walls.append(wall_obj)
+        if not self.walls:
+            volume = mesh.cellVolumes
+            mean_charge_density = (self.nQ_old * volume).sum() / volume.sum()
+            extent = float(np.max(np.ptp(np.asarray(mesh.faceCenters), axis=1)))
+            gauge = 1e-10 * self.eps.arithmeticFaceValue.min() / extent ** 2
+            gauss = gauss - mean_charge_density - Implicit(coeff=gauge, var=self.phi)
+
+        lhs_Q = (Implicit(coeff=self._b0 * self.n / self._dt, var=self.Q)
+                 - (self._c1 * self.nQ_old - self._c2 * self.nQ_older) / self._dt)
+        if U is not None:
+            lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=n_f * U, var=self.Q)
+        self.charge_equation = lhs_Q == rhs_Q
+        self.gauss_equation = gauss == 0
+        self.equation = self.charge_equation & self.gauss_equation
+
+    def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
+        """Cell sources of one conducting wall (boundaries.py): charge equation and Gauss's law."""
+        p, a, th, g = self.particle, self.alpha, self.theta, self.g0
+        sqw = sigma_qw(p, wall, a, th, g, self.choice.wall_conductivity)
+        gq = gamma_q(p, wall, th)
+        sp_f = (sqw / (1 - gq)).arithmeticFaceValue
+        h_f = robin_coefficient(sqw, gq, p.d).arithmeticFaceValue
+        q_eq, phi_w = wall.equilibrium_charge(p), wall.potential
+        delta, to_cells = wall_geometry(self.mesh, faces)
+
+        def cells(face_expr):
+            return (face_expr * to_cells).divergence
+
+        stiff = sp_f * delta * n_f / (2 * eps_f)
+        D = kap_f / delta + h_f + stiff
+        w = kap_f / delta / D
+        g_phi = (sig_f + w * (sp_f - sig_f)) / delta
+        rhs_Q = (Implicit(coeff=-cells(w * (h_f + stiff)), var=self.Q)
+                 + Implicit(coeff=-cells(g_phi), var=self.phi)
+                 + cells(g_phi * phi_w + w * h_f * q_eq))
+        gauss = (Implicit(coeff=-cells(n_f * w * delta / 2), var=self.Q)
+                 + Implicit(coeff=-cells(eps_f / delta - n_f * (sp_f - sig_f) / (2 * D)), var=self.phi)
+                 + cells(eps_f * phi_w / delta - delta * n_f / (2 * D) * (h_f * q_eq + (sp_f - sig_f) * phi_w / delta)))
+        Q_P, phi_P = self.Q.arithmeticFaceValue, self.phi.arithmeticFaceValue
+        charge = (kap_f / delta * Q_P + h_f * q_eq + (sp_f - sig_f) * (phi_w - phi_P) / delta) / D
+        field = -(phi_P - phi_w) / delta - delta * n_f * charge / (2 * eps_f)
+        return rhs_Q, gauss, ConductingWall(name, faces, wall, charge, field)
+
+    # -- time stepping -------------------------------------------------------------------------------
+    def _set_coefficients(self, dt):
+        if self._dt_prev is None:
+            self.nQ_old.setValue((self.n * self.Q).value)
+        if self.scheme == "euler" or self._dt_prev is None:
+            b0, c1, c2 = 1.0, 1.0, 0.0
+        else:
+            w = dt / self._dt_prev
+            b0, c1, c2 = (1 + 2 * w) / (1 + w), 1 + w, w ** 2 / (1 + w)
+        self._dt.setValue(dt)
+        self._b0.setValue(b0)
+        self._c1.setValue(c1)
+        self._c2.setValue(c2)
+
+    def step(self, dt):
+        """Advance Q and phi by one coupled implicit step of ``dt`` [s]."""
+        self._set_coefficients(dt)
+        self.equation.solve(dt=dt, solver=self.solver)
+        self.nQ_older.setValue(self.nQ_old.value)
+        self.nQ_old.setValue((self.n * self.Q).value)
+        self._dt_prev = dt
+        self.t += dt
+
+    def restart(self):
+        """Forget the step history (call after changing Q by hand between steps); the next step is Euler."""
+        self._dt_prev = None
+
+    def solve(self, t_end, dt, tracker=(), storage=None, interval=None, progress=False):
+        """Step to ``t_end`` [s] with steps ``dt`` [s] through :class:`tribopde.monitor.TimeLoop`, feeding py-pde
+        trackers with the fields ``Q``, ``phi``, ``n`` and storing them to HDF5 (``storage``: a path or a py-pde
+        storage) every ``interval``.  Returns the :class:`tribopde.monitor.RunResult`; raises DivergenceError
+        (after saving the last good state) on a non-finite field or a negative density."""
+        from ..monitor import TimeLoop
+        loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("n",))
+        return loop.run(t_end, dt, t_start=self.t, tracker=tracker, storage=storage, interval=interval,
+                        progress=progress)
+
+    # -- diagnostics ---------------------------------------------------------------------------------
+    def fields(self):
+        """The named cell fields watched and stored by :meth:`solve`: ``{"Q", "phi", "n"}``."""
+        return {"Q": self.Q, "phi": self.phi, "n": self.n}
+
+    def total_charge(self):
+        """Integral of n Q over the mesh [C] (per unit cross-section in 1-D, per unit depth in 2-D)."""
+        return float(np.sum((self.n * self.Q).value * np.asarray(self.mesh.cellVolumes)))
+
+    def wall_charge(self, name=None):
+        """Mean charge per particle at the wall face(s) Q_w [C] (boundaries.py), averaged over the wall's faces
+        (of wall ``name``, or of all walls)."""
+        walls = [w for w in self.walls if name is None or w.name == name]
+        if not walls:
+            raise ValueError(f"no conducting wall named {name!r}")
+        values = np.concatenate([np.asarray(w.charge.value)[w.faces] for w in walls])
+        return float(values.mean())
+
+    def assemble(self, dt):
+        """The scipy CSR matrix and right-hand side of one coupled step of ``dt`` from the current state
+        (unknowns ordered as in ``equation._vars``: Q then phi), without solving."""
+        self._set_coefficients(dt)
+        self.equation.cacheMatrix()
+        self.equation.cacheRHSvector()
+        self.equation._prepareLinearSystem(var=None, solver=self.solver, boundaryConditions=(), dt=dt)
+        return self.solver.matrix.matrix.tocsr(), np.array(self.solver.RHSvector)
+
+
+__all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "SOLVERS"]
