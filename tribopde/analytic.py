@@ -63,8 +63,6 @@ def channel_profile(x, L, q_eq, alpha, d, sigma, kappa_eff, n, eps=EPS0, cell_wi
     return A * lam / h * (np.sinh((x + h / 2 - L / 2) / lam) - np.sinh((x - h / 2 - L / 2) / lam))
 
 
-
-
 def haff_theta(t, theta0, tau):
     """Haff's law for the homogeneous cooling of Eq. 2.26 without gas (two-fluid.md section 8):
     Theta(t) = Theta0 / (1 + t/tau)^2, with tau from :func:`tribopde.closures.kinetic.haff_time`."""
