@@ -13,7 +13,10 @@ from .casefile import BASE_SCHEMA, REQUIRED, Case, Key, case_from_dict, load_cas
 KINDS = {
     # kind name -> module (imported only when a case of that kind is loaded or run)
     "uniform": "tribopde.cases.uniform",
+    "periodic_box": "tribopde.cases.periodic_box",
+    "channel": "tribopde.cases.channel",
     "homogeneous_cooling": "tribopde.cases.cooling",
+    "riser": "tribopde.cases.riser",
 }
 DEM_KINDS = {
     # kind name -> module with the DEM version of that case

@@ -1,0 +1,336 @@
+"""Kinds ``periodic_box`` and ``channel``: the paper's two charge-transport validation problems (sections 3.1, 3.2).
+
+periodic_box: a periodic box of length L (``[domain] length``) at uniform alpha, Theta; the charge starts as
++Q0 for x < L/2 and -Q0 beyond (``[initial] shape = "square"``) or as one Fourier mode
+Q0 sin(2 pi (m x/L + m_y y/W)) (``shape = "mode"``), and relaxes by conduction and diffusion.  Results:
+``decay_rate_mode1`` [1/s] fitted to the computed first Fourier mode (``decay_rate_mode`` for a mode start),
+the exact rate, ``total_charge_drift`` and the profile error against the exact Fourier series.
+
+channel: a channel of width L between conducting walls at ``[wall] potential`` (or a wall and a symmetry plane,
+``[boundary] left/right = "wall" | "symmetry"``), periodic across ``[domain] width``; the walls charge the
+particles toward q_eq.  The run ends at steady state (relative change of Q per output interval below
+``[time] steady_rtol``) or at t_end.  Results: ``wall_charge`` [C], ``mean_charge`` [C], ``steady``, the exact
+steady wall charge and the profile error against the cosh solution (closures.md 3.6).
+
+``[domain] cells_y`` makes the grid 2-D (cells across the periodic width).  Python API::
+
+    from tribopde.cases.charge import build
+    case = build("models/periodic_box.toml", ["time.t_end=0.05"])   # a file, a Case, or a dict
+    result = case.solve(tracker=["progress"])                         # py-pde trackers, storage=..., ...
+    case.results()["decay_rate_mode1"], case.Q, result.state["Q"]
+"""
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import analytic
+from ..errors import DivergenceError, InputError
+from ..io import closure_summary, prepare_output_dir, write_summary
+from ..monitor import SteadyStateTracker, TotalChargeTracker, read_storage
+from ..monitor.trackers import IntegralTracker
+from ..equations.charge import SCHEMES, SOLVERS
+from ..equations.electrostatics import PERMITTIVITY_MODELS
+from .casefile import REQUIRED, Case, Key, case_from_dict, load_case
+
+POS = dict(lo=0, lo_open=True)
+BOUNDARY_TYPES = ("wall", "symmetry")
+
+_COMMON = {
+    "domain": {"length": Key(REQUIRED, **POS, unit="m", doc="periodic or wall-normal extent"),
+               "cells": Key(REQUIRED, int, lo=2, doc="cells along the length"),
+               "width": Key(None, **POS, unit="m", doc="periodic cross-section (the y extent of a 2-D grid)"),
+               "cells_y": Key(None, int, lo=1, doc="cells across the width: a 2-D grid (default: 1-D)")},
+    "time": {"t_end": Key(REQUIRED, **POS, unit="s"), "dt": Key(REQUIRED, **POS, unit="s")},
+    "electrostatics": {"permittivity": Key("vacuum", str, choices=PERMITTIVITY_MODELS,
+                                           doc="permittivity in Gauss's law"),
+                       "particle_permittivity": Key(None, lo=1, doc="particles' relative permittivity "
+                                                    "(maxwell-garnett)")},
+    "numerics": {"scheme": Key("bdf2", str, choices=SCHEMES, doc="time scheme"),
+                 "solver": Key("lu", str, choices=SOLVERS, doc="linear solver of the coupled step")},
+}
+
+BOX_SCHEMA = {**_COMMON, "initial": {
+    "Q0": Key(REQUIRED, unit="C", doc="initial charge amplitude"),
+    "shape": Key("square", str, choices=("square", "mode"), doc="+Q0 | -Q0 halves, or one Fourier mode"),
+    "mode": Key(1, int, lo=1, doc="x wavenumber index m of a mode start"),
+    "mode_y": Key(0, int, lo=0, doc="y wavenumber index of a mode start (2-D)")}}
+
+CHANNEL_SCHEMA = {
+    **_COMMON,
+    "time": {**_COMMON["time"], "steady_rtol": Key(1e-7, **POS, doc="steady when max|dQ| per output interval "
+                                                                  "<= steady_rtol max|Q|")},
+    "initial": {"Q0": Key(0.0, unit="C", doc="initial uniform charge")},
+    "boundary": {"left": Key("wall", str, choices=BOUNDARY_TYPES, doc="boundary at x = 0"),
+                 "right": Key("wall", str, choices=BOUNDARY_TYPES, doc="boundary at x = L")},
+}
+
+
+class ChargeCase:
+    """A periodic_box or channel case built into a :class:`tribopde.equations.charge.ChargeTransport`.
+
+    Attributes: ``case`` (the validated :class:`~tribopde.cases.casefile.Case`), ``mesh``, ``transport``,
+    ``Q``, ``phi`` (FiPy CellVariables), ``x`` (cell centres along the length [m]); after :meth:`solve`:
+    ``result`` (:class:`tribopde.monitor.RunResult`), ``charge_tracker``, ``mode_tracker`` (box),
+    ``steady_tracker`` (channel).
+    """
+
+    def __init__(self, case):
+        import fipy as fp
+        from ..equations.charge import ChargeTransport
+        if case.kind not in ("periodic_box", "channel"):
+            raise InputError(f"case.kind = {case.kind!r}: ChargeCase solves periodic_box and channel cases")
+        self.case, self.kind = case, case.kind
+        dom = case["domain"]
+        L, nx, ny, W = dom["length"], dom["cells"], dom["cells_y"], dom["width"]
+        if ny is not None and W is None:
+            raise InputError("domain.width is missing: a 2-D grid (domain.cells_y) needs the width [m]")
+        box = self.kind == "periodic_box"
+        if box and case["initial"]["mode_y"] and ny is None:
+            raise InputError("initial.mode_y needs a 2-D grid: set domain.cells_y (and domain.width)")
+        if ny is None:
+            self.mesh = fp.PeriodicGrid1D(nx=nx, dx=L / nx) if box else fp.Grid1D(nx=nx, dx=L / nx)
+        else:
+            grid = fp.PeriodicGrid2D if box else fp.PeriodicGrid2DTopBottom
+            self.mesh = grid(nx=nx, ny=ny, dx=L / nx, dy=W / ny)
+        self.dim = 1 if ny is None else 2
+        walls = []
+        if not box:
+            if case.q_eq == 0:
+                raise InputError("wall.q_eq is missing: a channel case needs wall.q_eq [C] (or wall.dphi and "
+                                 "wall.delta_c)")
+            walls = [(side, case.wall) for side in ("left", "right") if case["boundary"][side] == "wall"]
+            if not walls:
+                raise InputError("boundary.left and boundary.right are both 'symmetry': a channel needs a wall")
+        es, num = case["electrostatics"], case["numerics"]
+        self.transport = ChargeTransport(
+            self.mesh, case.particle, case.state.alpha, case.state.theta, case.closures, g0=case.g0, walls=walls,
+            permittivity_model=es["permittivity"], particle_permittivity=es["particle_permittivity"],
+            scheme=num["scheme"], solver=num["solver"])
+        self.Q, self.phi = self.transport.Q, self.transport.phi
+        centres = np.atleast_2d(np.asarray(self.mesh.cellCenters.value))
+        self.x = centres[0]
+        self.y = centres[1] if self.dim == 2 else None
+        self.L = L
+        self.Q.setValue(self.initial_charge())
+        self.result = self.charge_tracker = self.mode_tracker = self.steady_tracker = None
+
+    @classmethod
+    def from_file(cls, path, overrides=()):
+        return cls(load_case(path, overrides))
+
+    # -- coefficients of the uniform state ------------------------------------------------------------
+    def coefficient(self, name):
+        """A uniform coefficient as a float: ``sigma``, ``kappa_eff``, ``n`` or ``eps``."""
+        return float(np.mean(getattr(self.transport, name).value))
+
+    @property
+    def wavenumber(self):
+        """(k_x, k_y) [1/m] of the tracked box mode (the first mode for a square start)."""
+        ini = self.case["initial"]
+        if ini["shape"] == "square":
+            return 2 * np.pi / self.L, 0.0
+        W = self.case["domain"]["width"]
+        return 2 * np.pi * ini["mode"] / self.L, (2 * np.pi * ini["mode_y"] / W if ini["mode_y"] else 0.0)
+
+    def initial_charge(self):
+        ini = self.case["initial"]
+        if self.kind == "channel":
+            return np.full(self.x.shape, ini["Q0"])
+        if ini["shape"] == "square":
+            return np.where(self.x < self.L / 2, ini["Q0"], -ini["Q0"])
+        kx, ky = self.wavenumber
+        return ini["Q0"] * np.sin(kx * self.x + (ky * self.y if self.dim == 2 else 0.0))
+
+    def mode_amplitude(self, Q=None):
+        """Amplitude of the tracked Fourier mode in the cell values: (2/N) sum Q sin(k.x) [C]."""
+        Q = np.asarray(self.Q.value if Q is None else Q)
+        kx, ky = self.wavenumber
+        phase = kx * self.x + (ky * self.y if self.dim == 2 else 0.0)
+        return 2 * float(np.mean(Q * np.sin(phase)))
+
+    def exact_decay_rate(self):
+        """lambda = sigma_q/eps + kappa_eff |k|^2/n of the tracked box mode [1/s]."""
+        kx, ky = self.wavenumber
+        return float(analytic.box_decay_rate(np.hypot(kx, ky), self.coefficient("sigma"),
+                                             self.coefficient("kappa_eff"), self.coefficient("n"),
+                                             self.coefficient("eps")))
+
+    def exact_profile(self, t=None, cell_average=True):
+        """Exact Q at the cell centres (cell averages by default): box square start at time t (default: now),
+        box mode start, or the steady channel (None if the channel's walls differ in potential or type)."""
+        c = self.coefficient
+        h = self.L / self.case["domain"]["cells"] if cell_average else None
+        if self.kind == "periodic_box":
+            t = self.transport.t if t is None else t
+            Q0 = self.case["initial"]["Q0"]
+            if self.case["initial"]["shape"] == "square":
+                return analytic.box_profile(self.x, t, self.L, Q0, c("sigma"), c("kappa_eff"), c("n"), c("eps"),
+                                            cell_width=h)
+            kx, ky = self.wavenumber
+            factor = np.sinc(kx * h / (2 * np.pi)) if h else 1.0
+            if self.dim == 2 and ky and cell_average:
+                factor = factor * np.sinc(ky * self.case["domain"]["width"] / self.case["domain"]["cells_y"]
+                                          / (2 * np.pi))
+            phase = kx * self.x + (ky * self.y if self.dim == 2 else 0.0)
+            return Q0 * factor * np.sin(phase) * np.exp(-self.exact_decay_rate() * t)
+        b = self.case["boundary"]
+        if b["left"] == b["right"] == "wall":
+            L, x = self.L, self.x
+        elif b["left"] == "wall":  # symmetry plane at x = L: half of a channel of width 2L
+            L, x = 2 * self.L, self.x
+        else:
+            L, x = 2 * self.L, self.L + self.x
+        return analytic.channel_profile(x, L, self.case.q_eq, self.case.state.alpha, self.case.particle.d,
+                                        c("sigma"), c("kappa_eff"), c("n"), c("eps"), cell_width=h)
+
+    def exact_wall_charge(self):
+        """Exact steady wall charge [C] (closures.md 3.6)."""
+        c = self.coefficient
+        both = self.case["boundary"]["left"] == self.case["boundary"]["right"]
+        L = self.L if both else 2 * self.L
+        return self.case.q_eq * float(analytic.channel_wall_ratio(L, self.case.state.alpha, self.case.particle.d,
+                                                                  c("sigma"), c("kappa_eff"), c("n"), c("eps")))
+
+    # -- running ---------------------------------------------------------------------------------------
+    def solve(self, t_end=None, dt=None, tracker=(), storage=None, interval=None, progress=False):
+        """Run to ``t_end`` [s] (default: [time] t_end) with steps ``dt`` (default: [time] dt).
+
+        tracker: py-pde trackers (names, objects or a list) fed with the FieldCollection of Q, phi, n;
+        storage: HDF5 path or py-pde storage, written every ``interval`` (default: [output] interval or
+        t_end/50).  The case adds its own trackers: total charge (every step), the box's mode amplitude
+        (every step) or the channel's steady-state tracker (every interval, ends the run).
+        Returns the :class:`tribopde.monitor.RunResult` (also kept as ``self.result``).
+        """
+        t_end = self.case["time"]["t_end"] if t_end is None else t_end
+        dt = self.case["time"]["dt"] if dt is None else dt
+        if interval is None:
+            interval = self.case["output"]["interval"] or (t_end - self.transport.t) / 50
+        user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
+        self.charge_tracker = TotalChargeTracker(interrupts=dt)
+        own = [self.charge_tracker]
+        if self.kind == "periodic_box":
+            self.mode_tracker = IntegralTracker(lambda s: self.mode_amplitude(s["Q"].data.T.ravel()
+                                                                              if self.dim == 2 else s["Q"].data),
+                                                interrupts=dt)
+            own.append(self.mode_tracker)
+        else:
+            self.steady_tracker = SteadyStateTracker(interrupts=interval, rtol=self.case["time"]["steady_rtol"],
+                                                     fields=["Q"])
+            own.append(self.steady_tracker)
+        self.result = self.transport.solve(t_end, dt, tracker=own + user, storage=storage, interval=interval,
+                                           progress=progress)
+        return self.result
+
+    def fitted_decay_rate(self):
+        """Decay rate [1/s] of the tracked box mode: least-squares slope of ln|a(t)| over every step after the
+        first (the first step is implicit Euler; it shifts ln a by O(dt^2) but not the slope)."""
+        t, a = np.asarray(self.mode_tracker.times), np.abs(np.asarray(self.mode_tracker.values))
+        keep = t > t[0] + 1.5 * self.case["time"]["dt"]
+        if keep.sum() < 2:
+            raise InputError("time.t_end is too short to fit a decay rate: it needs at least 3 steps")
+        return float(-np.polyfit(t[keep], np.log(a[keep]), 1)[0])
+
+    def mean_charge(self):
+        """Particle-averaged charge sum(n Q V)/sum(n V) [C]."""
+        nV = np.asarray(self.transport.n.value) * np.asarray(self.mesh.cellVolumes)
+        return float(np.sum(nV * self.Q.value) / np.sum(nV))
+
+    def profile_error(self):
+        """max |Q - Q_exact| / max |Q_exact| over the cells (exact cell averages), or None without an exact solution."""
+        exact = self.exact_profile()
+        return float(np.max(np.abs(self.Q.value - exact)) / np.max(np.abs(exact)))
+
+    def results(self):
+        """The kind's results after :meth:`solve` (what summary.json records under ``results``)."""
+        out = {"t_final": self.result.t_final, "steps": self.result.steps, "stop_reason": self.result.reason}
+        if self.kind == "periodic_box":
+            out["total_charge_drift"] = self.charge_tracker.drift
+            exact, fitted = self.exact_decay_rate(), self.fitted_decay_rate()
+            name = "decay_rate_mode1" if self.case["initial"]["shape"] == "square" else "decay_rate_mode"
+            out.update({name: fitted, "decay_rate_exact": exact, "decay_rate_rel_error": fitted / exact - 1,
+                        "profile_error": self.profile_error()})
+            return out
+        exact = self.exact_wall_charge()
+        steady = bool(self.steady_tracker.steady)
+        out.update({"total_charge": self.transport.total_charge(), "wall_charge": self.transport.wall_charge(), "mean_charge": self.mean_charge(), "steady": steady,
+                    "t_steady": self.steady_tracker.t_steady, "wall_charge_exact": exact,
+                    "wall_charge_rel_error": self.transport.wall_charge() / exact - 1,
+                    "wall_charge_per_q_eq": self.transport.wall_charge() / self.case.q_eq,
+                    "profile_error": self.profile_error(),
+                    "last_relative_change": self.steady_tracker.last_change})
+        return out
+
+
+def build(case, overrides=()):
+    """A :class:`ChargeCase` from a case-file path, a :class:`Case` or a nested dict (plus ``--set`` overrides)."""
+    if isinstance(case, Case):
+        return ChargeCase(case.updated(overrides) if overrides else case)
+    if isinstance(case, dict):
+        return ChargeCase(case_from_dict(case, overrides))
+    return ChargeCase(load_case(case, overrides))
+
+
+def _plot(cc, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    storage = read_storage(Path(out) / "fields.h5")
+    times = np.asarray(storage.times)
+    picks = np.unique(np.linspace(0, len(times) - 1, min(8, len(times))).round().astype(int))
+    d = cc.case.particle.d
+    scale = cc.case.q_eq if cc.kind == "channel" else cc.case["initial"]["Q0"]
+    xs = np.asarray(storage.grid.axes_coords[0])
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    cmap = plt.get_cmap("viridis")
+    for i, k in enumerate(picks):
+        q = np.asarray(storage[int(k)]["Q"].data)
+        q = q.mean(axis=1) if q.ndim == 2 else q
+        ax.plot(xs / d, q / scale, color=cmap(i / max(len(picks) - 1, 1)), label=f"t = {times[k]:.3g} s")
+    exact = cc.exact_profile(cell_average=False)
+    if cc.dim == 1:
+        ax.plot(cc.x / d, exact / scale, "k--", lw=1, label="exact" + (" (steady)" if cc.kind == "channel" else ""))
+    ax.set_xlabel("x / d")
+    ax.set_ylabel("Q / q_eq" if cc.kind == "channel" else "Q / Q0")
+    ax.legend(fontsize=7)
+    ax.set_title(cc.case["case"]["title"] or cc.kind)
+    fig.tight_layout()
+    fig.savefig(Path(out) / "profiles.png", dpi=120)
+    plt.close(fig)
+    if cc.kind == "periodic_box":
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        t, a = np.asarray(cc.mode_tracker.times), np.abs(np.asarray(cc.mode_tracker.values))
+        ax.semilogy(t, a / a[0], label="computed mode amplitude")
+        ax.semilogy(t, np.exp(-cc.exact_decay_rate() * (t - t[0])), "k--", label="exact exp(-lambda t)")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("a(t) / a(0)")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(Path(out) / "mode_decay.png", dpi=120)
+        plt.close(fig)
+
+
+def run(case, out=None, trackers=(), progress=True):
+    """Solve a periodic_box or channel case; write summary.json, fields.h5 (py-pde FileStorage) and PNG plots."""
+    wall0 = time.perf_counter()
+    cc = ChargeCase(case)
+    out = prepare_output_dir(out, case.kind)
+    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out),
+               "files": {"fields": "fields.h5"}}
+    try:
+        cc.solve(tracker=trackers, storage=out / "fields.h5", progress=progress and case["output"]["progress"])
+    except DivergenceError as exc:
+        summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
+        write_summary(out, summary)
+        raise
+    summary["results"] = cc.results()
+    summary["status"] = "ok"
+    if case["output"]["plots"]:
+        _plot(cc, out)
+        summary["files"]["plots"] = ["profiles.png"] + (["mode_decay.png"] if cc.kind == "periodic_box" else [])
+    summary["wall_clock_s"] = time.perf_counter() - wall0
+    write_summary(out, summary)
+    return summary
+
+
+__all__ = ["ChargeCase", "build", "run", "BOX_SCHEMA", "CHANNEL_SCHEMA"]
