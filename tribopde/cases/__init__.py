@@ -20,6 +20,8 @@ KINDS = {
 }
 DEM_KINDS = {
     # kind name -> module with the DEM version of that case
+    "periodic_box": "tribopde.dem.cases",
+    "channel": "tribopde.dem.cases",
 }
 
 
