@@ -41,6 +41,8 @@ API for reuse (e.g. by the two-fluid model)::
   kappa_eff, eps, the wall terms) is a lazy FiPy expression of them, so a model that updates alpha, theta
   between steps (``alpha.setValue(...)``) gets new coefficients at the next step automatically.  ``g0=None``
   uses the ClosureChoice's g0 model of alpha.
+- ``wall_conductivity_factor`` scales sigma_qw (a sensitivity knob: the steady channel does not depend on it,
+  closures.md 3.6; only the charging transient does).
 - ``U`` [m/s]: optional particle velocity as a rank-1 FaceVariable; adds ``div(n Q U)`` (upwind).
 - Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
   coupled FiPy equation), ``E`` (face field), ``t``; methods :meth:`step`, :meth:`solve`,
@@ -102,10 +104,11 @@ class ChargeTransport:
 
     def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, walls=(),
                  permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="lu",
-                 Q=None, phi=None):
+                 Q=None, phi=None, wall_conductivity_factor=1.0):
         if scheme not in SCHEMES:
             raise InputError(f"time.scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES)}")
         self.mesh, self.particle, self.choice, self.scheme = mesh, particle, choice, scheme
+        self.wall_conductivity_factor = float(wall_conductivity_factor)
         self.solver = make_solver(solver) if isinstance(solver, str) else solver
         self.alpha = _cell(mesh, alpha, "alpha")
         self.theta = _cell(mesh, theta, "theta")
@@ -152,12 +155,13 @@ class ChargeTransport:
             lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=n_f * U, var=self.Q)
         self.charge_equation = lhs_Q == rhs_Q
         self.gauss_equation = gauss == 0
-        self.equation = self.charge_equation & self.gauss_equation
+        # unknowns ordered [Q, phi] so the diagonal blocks are the charge and Gauss operators
+        self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
 
     def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
         """Cell sources of one conducting wall (boundaries.py): charge equation and Gauss's law."""
         p, a, th, g = self.particle, self.alpha, self.theta, self.g0
-        sqw = sigma_qw(p, wall, a, th, g, self.choice.wall_conductivity)
+        sqw = self.wall_conductivity_factor * sigma_qw(p, wall, a, th, g, self.choice.wall_conductivity)
         gq = gamma_q(p, wall, th)
         sp_f = (sqw / (1 - gq)).arithmeticFaceValue
         h_f = robin_coefficient(sqw, gq, p.d).arithmeticFaceValue
@@ -239,12 +243,12 @@ class ChargeTransport:
 
     def assemble(self, dt):
         """The scipy CSR matrix and right-hand side of one coupled step of ``dt`` from the current state
-        (unknowns ordered as in ``equation._vars``: Q then phi), without solving."""
+        (unknowns ordered [Q, phi]), without solving."""
         self._set_coefficients(dt)
         self.equation.cacheMatrix()
         self.equation.cacheRHSvector()
         self.equation._prepareLinearSystem(var=None, solver=self.solver, boundaryConditions=(), dt=dt)
-        return self.solver.matrix.matrix.tocsr(), np.array(self.solver.RHSvector)
+        return self.solver.matrix.matrix.tocsr().copy(), np.array(self.solver.RHSvector)
 
 
 __all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "SOLVERS"]
