@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from tribopde import DivergenceError, EPS0, InputError
-from tribopde.riser_bvp import (FEMTO, SPEC_PATH, SPEC_SECTION6, RiserPath, base_case, printed_rounding,
-                                quantities)
+from tribopde.riser_bvp import (FEMTO, NEAR_EXISTENCE_LIMIT, SPEC_PATH, SPEC_SECTION6, RiserPath, base_case,
+                                printed_rounding, quantities)
 
 START = Path(__file__).parent / "fixtures" / "riser_bvp_start.npz"
 SPEC_LIMIT = 2e-3
@@ -124,9 +124,27 @@ def test_continuation_table_and_existence_limit(path, solutions):
         s = path.solve(q * FEMTO)
         for got, spec in zip((s.wall["alpha"], s.center["alpha"], s.center["theta"]), SPEC_PATH[q]):
             assert got == pytest.approx(float(spec), rel=printed_rounding(spec))
-    with pytest.raises(DivergenceError, match="exceeds the existence limit of the fully developed state"):
+    with pytest.raises(DivergenceError, match="exceeds the existence limit of the fully developed state") as err:
         path.solve(18 * FEMTO)
     assert 18 * FEMTO not in path.states
+    last = err.value.last_state  # the last good state: close to the fold, where P_p(H) -> 0
+    assert 17 * FEMTO < last.q_eq < 18 * FEMTO
+    assert last.center["P_p"] < NEAR_EXISTENCE_LIMIT * last.wall["P_p"]
+
+
+def test_sign_of_charge_does_not_matter(path, solutions):
+    """n Q E points toward the nearer wall whatever the sign of Q (section 2a): -10 fC mirrors +10 fC."""
+    plus, minus = solutions[10.0], path.solve(-10 * FEMTO)
+    x = np.linspace(0, plus.problem.H, 501)
+    a, b = plus.at(x), minus.at(x)
+    for name, sign in (("alpha", 1), ("theta", 1), ("U_p", 1), ("U_g", 1), ("Q", -1), ("E", -1), ("phi", -1)):
+        np.testing.assert_allclose(b[name], sign * a[name], rtol=1e-6, atol=1e-9 * np.max(np.abs(a[name])))
+
+
+def test_slip_production_option():
+    """Koch-Sangani S_slip on: Theta_w 0.03246 -> 0.03286 (two-fluid.md section 2d)."""
+    s = RiserPath(**base_case(), start=START, slip_production=True).solve(0.0)
+    assert s.wall["theta"] == pytest.approx(0.03286, rel=printed_rounding("0.03286"))
 
 
 def test_bad_input_before_solving():

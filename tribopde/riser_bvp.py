@@ -64,6 +64,8 @@ HOMOTOPY_STEPS = (0.0, 0.1, 0.3, 0.6, 1.0)
 VISCOSITY_RATIO_STEPS = (10.0, 5.0, 3.0, 2.0, 1.5)
 MAX_LOG_THETA_JUMP = 1.5
 """Largest change of ln Theta(H) accepted in one continuation step in q_eq (guards against branch jumps)."""
+NEAR_EXISTENCE_LIMIT = 0.25
+"""A continuation in q_eq that stalls with P_p(H)/P_p(0) below this is at the existence limit (the fold)."""
 BASE_NODE_ALLOWANCE = 5
 """The homotopy and mu~_g steps may use 5 x max_nodes (the first steps from the crude guess need ~13000)."""
 VARIABLES = ("U_g", "tau_g", "U_p", "tau_p", "theta", "F", "alpha", "Q", "E", "phi", "M", "N")
@@ -485,8 +487,8 @@ class RiserPath:
         return xi, result.sol(xi), result.p.copy()
 
     def _initial_guess(self, viscosity_ratio):
-        """Uniform alpha, uniform Theta, a Poiseuille gas profile and solids lagging by the Stokes terminal
-        velocity; G from the mixture balance with the Poiseuille wall shear."""
+        """Uniform alpha and Theta, a Poiseuille gas profile U_g, solids at U_g + U_mean/2 - v_t (v_t the Stokes
+        terminal velocity, so that they slip at the wall); G from the mixture balance with the Poiseuille shear."""
         problem = self.problem
         p, g, H, abar = problem.particle, problem.gas, problem.H, problem.mean_alpha
         xi = np.linspace(0, 1, 401)
@@ -593,7 +595,9 @@ class RiserPath:
                 continue
             step, failed = step / 2, True
             if step < smallest:
-                raise DivergenceError(self._failure_message(q_eq, reached))
+                error = DivergenceError(self._failure_message(q_eq, reached))
+                error.last_state = self.states[reached][0]
+                raise error
         return self.states[q_eq][0]
 
     def _failure_message(self, q_eq, reached):
@@ -601,7 +605,7 @@ class RiserPath:
         ratio = last.center["P_p"] / last.wall["P_p"]
         where = (f"the continuation in q_eq reached {reached:.4g} C, where P_p(H)/P_p(0) = {ratio:.3g} and "
                  f"Theta(H) = {last.center['theta']:.3g} m2/s2")
-        if ratio < 0.25:
+        if ratio < NEAR_EXISTENCE_LIMIT:
             return (f"q_eq = {q_eq:.4g} C exceeds the existence limit of the fully developed state: {where}; "
                     "beyond this fold (Theta(H) -> 0, P_p(H) = P_p(0) - eps0 E(0)^2/2 -> 0) no fully developed "
                     "solution exists")
@@ -631,7 +635,8 @@ def solve_riser_path(particle, wall, gas, mean_alpha, gas_superficial_velocity, 
     state in place of the homotopy and viscosity continuation (ignored when the cache already holds it).
 
     Raises InputError for bad parameters (before solving) and DivergenceError when a q_eq lies beyond
-    the existence limit of the fully developed state (or the continuation fails otherwise).
+    the existence limit of the fully developed state (or the continuation fails otherwise); the error's
+    ``last_state`` is the last RiserSolution reached on the way (also kept in the RiserPath's ``states``).
     """
     args = (particle, wall, gas, mean_alpha, gas_superficial_velocity, width, closures, tol, gravity,
             gas_viscosity_ratio, slip_production, nodes, max_nodes)
