@@ -110,30 +110,35 @@ class TimeLoop:
         state = self.adapter.state()
         t_next = collection.initialize(state, info)
         stored_at = None
+        good, t_good = self.adapter.values(), t
+        finished = False
         try:
             if t >= t_next - atol:
                 t_next = collection.handle(state, t, atol)
                 stored_at = t
             while t < t_end - atol:
-                good, t_good = self.adapter.values(), t
                 h = t_end - t if t_end - t < dt * (1 + 1e-6) else dt
-                self.step(t, h)
+                try:
+                    self.step(t, h)
+                except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                    self._diverged(f"the step from t = {t:g} s failed ({exc})", t + h, good, t_good, store, stored_at)
                 t, steps = (t_end if h == t_end - t else t + h), steps + 1
-                problem = self._problem(self.adapter.values())
+                values = self.adapter.values()
+                problem = self._problem(values)
                 if problem is not None:
                     self._diverged(problem, t, good, t_good, store, stored_at)
-                if t >= t_next - atol or t >= t_end - atol:
-                    state = self.adapter.state()
-                    if t >= t_next - atol:
-                        t_next = collection.handle(state, t, atol)
-                        stored_at = t
+                good, t_good = values, t
+                if t >= t_next - atol:
+                    t_next = collection.handle(self.adapter.state(), t, atol)
+                    stored_at = t
+            finished = True
         except StopIteration as stop:
             reason = str(stop) or "stopped by a tracker"
+            finished = True
         finally:
-            info["controller"].update(t_final=t, successful=True, stop_reason=reason)
-            if store is not None and stored_at != t and reason == "t_end" and math.isfinite(t):
-                if not any(np.isnan(v).any() for v in self.adapter.values().values()):
-                    store.append(self.adapter.state(), time=t)  # the final state is always on disk
+            info["controller"].update(t_final=t, successful=finished, stop_reason=reason)
+            if finished and store is not None and stored_at != t:
+                store.append(self.adapter.state(), time=t)  # the final state is always on disk
             collection.finalize(info)
         return RunResult(t_final=t, state=self.adapter.state(), steps=steps, reason=reason,
                          wall_clock_s=time.perf_counter() - wall0, storage=store)
@@ -146,3 +151,6 @@ class TimeLoop:
                 store.append(self.adapter.state_from_values(good), time=t_good)
             where = f"; the last good state (t = {t_good:g} s) is in {getattr(store, 'filename', 'the storage')}"
         raise DivergenceError(f"{problem} at t = {t:g} s{where}")
+
+    # A field checked after every step is the state the trackers saw; "good" is always a checked state, so a
+    # state spoiled between steps (by a tracker or another model) is never written as the last good one.
