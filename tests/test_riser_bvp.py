@@ -17,11 +17,10 @@ from tribopde.riser_bvp import (FEMTO, NEAR_EXISTENCE_LIMIT, SPEC_PATH, SPEC_SEC
 START = Path(__file__).parent / "fixtures" / "riser_bvp_start.npz"
 SPEC_LIMIT = 2e-3
 """The task's bound on the relative difference to section 6."""
-REACHED = 1e-5
-"""What this solver reaches at tol 1e-6 on the 6-digit quantities (measured: at most 4.3e-6, G_s; the spec
-itself quotes 7e-7 between its tol 1e-5 and 1e-7 solves); fewer printed digits are checked to their rounding."""
-
-
+SOLVER_SPREAD = 1e-6
+"""Allowed on top of the printed rounding: the spec's own solves differ by up to 7e-7 between tolerances (this
+solution changes by at most 1e-9 between tol 1e-6 and 1e-7, bench/bench_riser_bvp.py), so a value whose
+next digit sits at a rounding boundary (alpha_w = 4.0445e-3 at 1 fC; here 4.044449e-3) may print either way."""
 LOOSELY_ROUNDED = {(0.0, "P_p_wall"), (0.0, "P_p_center")}
 """The spec prints the uncharged P_p as 0.2000, but its own alpha_w and Theta_w give P_p = 0.19994
 (test_uncharged_pressure_from_spec_values): these two entries are checked to SPEC_LIMIT only."""
@@ -41,7 +40,7 @@ def solutions(path):
 def test_section6_table(solutions, q):
     got = quantities(solutions[q])
     for name, text in SPEC_SECTION6[q].items():
-        bound = SPEC_LIMIT if (q, name) in LOOSELY_ROUNDED else max(REACHED, printed_rounding(text))
+        bound = SPEC_LIMIT if (q, name) in LOOSELY_ROUNDED else printed_rounding(text) + SOLVER_SPREAD
         assert bound <= SPEC_LIMIT
         assert got[name] == pytest.approx(float(text), rel=bound), name
     if q == 0:  # no charge at all: exactly uncharged, not just small
@@ -120,10 +119,10 @@ def test_charging_raises_wall_fraction(solutions):
 def test_continuation_table_and_existence_limit(path, solutions):
     """The continuation table of section 6 (alpha_w, alpha_c, Theta_c to their printed digits), then 18 fC,
     beyond the fold near 17.5 fC, must raise, not return a profile."""
-    for q in (4.0, 12.5, 17.0):
+    for q in (1.0, 4.0, 12.5, 17.0):  # 10 and 15.6 are in test_section6_table; 0.5, 2, 7 left out for time
         s = path.solve(q * FEMTO)
         for got, spec in zip((s.wall["alpha"], s.center["alpha"], s.center["theta"]), SPEC_PATH[q]):
-            assert got == pytest.approx(float(spec), rel=printed_rounding(spec))
+            assert got == pytest.approx(float(spec), rel=printed_rounding(spec) + SOLVER_SPREAD), (q, spec)
     with pytest.raises(DivergenceError, match="exceeds the existence limit of the fully developed state") as err:
         path.solve(18 * FEMTO)
     assert 18 * FEMTO not in path.states

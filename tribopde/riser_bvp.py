@@ -593,7 +593,7 @@ class RiserPath:
                 reached, step = q_try, step if failed else min(1.5 * step, 0.25 * q_star)
                 failed = False
                 continue
-            step, failed = step / 2, True
+            step, failed = abs(q_try - reached) / 2, True
             if step < smallest:
                 error = DivergenceError(self._failure_message(q_eq, reached))
                 error.last_state = self.states[reached][0]
