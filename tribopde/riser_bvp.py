@@ -4,13 +4,14 @@ Steady, fully developed upward flow between grounded conducting plates at x = 0 
 only 0 <= x <= H = W/2 is solved.  Equation numbers are those of two-fluid.md section 2; the paper's
 (Kolehmainen, Ozel & Sundaresan 2018, "KOS") numbers are given in brackets.
 
-    dP_p/dx = n Q E                                                       (1)   [KOS 2.22 x-component]
+    dP_p/dx = n Q E                                                       (1)   [KOS 2.21-2.22, x]
     P_p - eps0 E^2/2 = P_p(H)                                             (1')  exact first integral
-    d/dx(mu_p dU_p/dx)    = alpha G + alpha rho_p g + beta (U_p - U_g)    (2)   [KOS 2.22 z-component]
-    d/dx(mu_g,eff dU_g/dx) = alpha_g G + alpha_g rho_g g - beta (U_p - U_g) (3)  [KOS 2.21], mu_g,eff = mu~_g mu_g
-    d/dx(kappa_p dTheta/dx) + mu_p (dU_p/dx)^2 - gamma - 3 beta Theta [+ S_slip] = 0   (4)  [KOS 2.26]
-    dQ/dx = sigma_q E / kappa_eff            (J = sigma_q E - kappa_eff dQ/dx = 0)     (5)  [KOS 2.77, corrected]
-    dE/dx = n Q / eps0,  E = -dphi/dx                                     (6)   [KOS 2.78]
+    d/dx(mu_p dU_p/dx)    = alpha G + alpha rho_p g + beta (U_p - U_g)    (2)   [KOS 2.21-2.22, z; 2.82]
+    d/dx(mu_g,eff dU_g/dx) = alpha_g G + alpha_g rho_g g - beta (U_p - U_g) (3)  [KOS 2.79-2.81 in SI],
+                                                                                mu_g,eff = mu~_g mu_g
+    d/dx(kappa_p dTheta/dx) + mu_p (dU_p/dx)^2 - gamma - 3 beta Theta [+ S_slip] = 0   (4)  [KOS 2.26; 2.89]
+    dQ/dx = sigma_q E / kappa_eff    (J = sigma_q E - kappa_eff dQ/dx = 0)   (5)   [KOS 2.28, 2.90; closures.md 2.6]
+    dE/dx = n Q / eps0,  E = -dphi/dx                                     (6)   [KOS 2.91]
 
 with n = alpha/V_p, alpha_g = 1 - alpha, G = dP/dz (a constant) and the closures of tribopde.closures
 (P_p Eq. 2.23, mu_p 2.24 and kappa_p 2.27 with Gidaspow's kinetic parts, gamma 2.26, Wen-Yu drag,
@@ -30,7 +31,8 @@ Boundary conditions (section 3), at the wall x = 0:
     U_g = 0;  tau_p = (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta) U_p      (Johnson-Jackson slip)
     F = (pi sqrt3/(4 alpha_max)) (1 - e_w^2) rho_p alpha g0 Theta^(3/2)
         - (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta) U_p^2                  (JJ energy flux)
-    Q = q_eq + (pi eps0 d^2/2) E        (the Robin condition of closures.md 3.5 reduced with J = 0)
+    Q = q_eq + (pi eps0 d^2/2) E        (the Robin condition, KOS 2.97/2.100 as corrected in closures.md 3.5,
+                                          reduced with J = 0: sigma_qw, gamma_q and h drop out)
     phi = 0, M = 0, N = 0;
 and at the mid-plane x = H: tau_g = tau_p = F = 0, E = 0, M = abar H, N = U_gs H.
 
@@ -40,7 +42,9 @@ from 0 up to the requested value in adaptive steps; after every step the mesh is
 is the existence limit of the fully developed state: beyond it :class:`DivergenceError` is raised.
 
 Entry points: :func:`solve_riser_bvp` (one q_eq), :func:`solve_riser_path` (a sequence of q_eq that reuses
-the continuation), :func:`base_case` (the parameters of section 5).  ``python -m tribopde.riser_bvp``
+the continuation, cached across calls), :class:`RiserPath` (one continuation object, uncached; accepts a
+stored starting guess), :class:`RiserSolution` (profiles, G, G_s, checks, ``at(x)``), :func:`base_case`
+(the parameters of section 5).  ``python -m tribopde.riser_bvp``
 prints the base-case table of section 6 with the relative differences to the specification.
 """
 from dataclasses import dataclass, field
@@ -69,6 +73,8 @@ NEAR_EXISTENCE_LIMIT = 0.25
 BASE_NODE_ALLOWANCE = 5
 """The homotopy and mu~_g steps may use 5 x max_nodes (the first steps from the crude guess need ~13000)."""
 VARIABLES = ("U_g", "tau_g", "U_p", "tau_p", "theta", "F", "alpha", "Q", "E", "phi", "M", "N")
+_LOGARITHMIC = ("theta", "alpha")  # solved for as ln(theta/theta_s), ln(alpha/abar)
+_SCALE_OF = {name: {"U_g": "U", "U_p": "U", "tau_g": "tau", "tau_p": "tau"}.get(name, name) for name in VARIABLES}
 _ODD = ("tau_g", "tau_p", "F", "E")  # antisymmetric about the mid-plane
 
 
@@ -115,6 +121,7 @@ class RiserProblem:
 
     @cached_property
     def scales(self):
+        """Scales of the unknowns {U, tau, theta, F, alpha, Q, E, phi, M, N, G} (class docstring)."""
         p, g, H = self.particle, self.gas, self.H
         us = self.gas_superficial_velocity
         tau = (p.rho * self.mean_alpha + g.rho) * self.gravity * H + g.mu * us / H
@@ -127,6 +134,7 @@ class RiserProblem:
 
     # ----- closures ---------------------------------------------------------------------------------
     def g0(self, alpha):
+        """g0(alpha) of the closure choice."""
         return self.closures.g0_of(alpha)
 
     def granular_pressure(self, alpha, theta):
@@ -165,29 +173,14 @@ class RiserProblem:
     def physical(self, y):
         """Physical unknowns {name: array} from the scaled ones (rows as in :data:`VARIABLES`)."""
         s = self.scales
-        out = {}
-        for i, name in enumerate(VARIABLES):
-            if name == "theta":
-                out[name] = s["theta"] * np.exp(y[i])
-            elif name == "alpha":
-                out[name] = s["alpha"] * np.exp(y[i])
-            else:
-                key = "U" if name.startswith("U_") else "tau" if name.startswith("tau") else name
-                out[name] = s[key] * y[i]
-        return out
+        return {name: s[_SCALE_OF[name]] * (np.exp(row) if name in _LOGARITHMIC else row)
+                for name, row in zip(VARIABLES, y)}
 
     def scaled(self, physical):
         """Inverse of :meth:`physical`: a (12, m) array from {name: array}."""
         s = self.scales
-        rows = []
-        for name in VARIABLES:
-            v = np.asarray(physical[name], dtype=float)
-            if name in ("theta", "alpha"):
-                rows.append(np.log(v / s[name]))
-            else:
-                key = "U" if name.startswith("U_") else "tau" if name.startswith("tau") else name
-                rows.append(v / s[key])
-        return np.array(rows)
+        rows = [np.asarray(physical[name], dtype=float) / s[_SCALE_OF[name]] for name in VARIABLES]
+        return np.array([np.log(row) if name in _LOGARITHMIC else row for name, row in zip(VARIABLES, rows)])
 
     def derivatives(self, v, G, homotopy=1.0, viscosity_ratio=None):
         """Right-hand sides d/dx of the physical unknowns (dict), Eqs. (1)-(6) as a first-order system."""
@@ -230,14 +223,8 @@ class RiserProblem:
         s, H = self.scales, self.H
         v = self.physical(y)
         dv = self.derivatives(v, params[0] * s["G"], homotopy, viscosity_ratio)
-        rows = []
-        for name in VARIABLES:
-            if name in ("theta", "alpha"):
-                rows.append(H * dv[name] / v[name])
-            else:
-                key = "U" if name.startswith("U_") else "tau" if name.startswith("tau") else name
-                rows.append(H * dv[name] / s[key])
-        return np.array(rows)
+        return np.array([H * dv[name] / (v[name] if name in _LOGARITHMIC else s[_SCALE_OF[name]])
+                         for name in VARIABLES])
 
     def bc(self, ya, yb, params, q_eq):
         """The 13 boundary residuals of section 3 (scaled)."""
@@ -715,27 +702,33 @@ def quantities(solution):
 
 
 def main():
-    """Print the base-case table of two-fluid.md section 6 with the relative differences to the specification."""
+    """Print the base-case table of two-fluid.md section 6 with the relative differences to the specification
+    (full continuation from scratch, about a minute on 2 cores)."""
     kw = base_case()
     started = time.perf_counter()
     solutions = solve_riser_path(q_eq_values=[q * FEMTO for q in SPEC_SECTION6], **kw)
     elapsed = time.perf_counter() - started
     print(f"fully developed riser, base case of two-fluid.md section 5 (solve_bvp, tol 1e-6): {elapsed:.1f} s")
-    print(f"{'quantity':<18}" + "".join(f"{f'q_eq = {q:g} fC':>40}" for q in SPEC_SECTION6))
-    print(f"{'':<18}" + "".join(f"{'value':>16}{'spec':>14}{'rel.diff':>10}" for _ in SPEC_SECTION6))
+    print(f"{'quantity':<18}" + "".join(f"{f'q_eq = {q:g} fC':>41}" for q in SPEC_SECTION6))
+    print(f"{'':<18}" + "".join(f"{'value':>16}{'spec':>14}{'rel.diff':>11}" for _ in SPEC_SECTION6))
     for name in SPEC_SECTION6[10.0]:
         row = f"{name:<18}"
         for (q, spec), sol in zip(SPEC_SECTION6.items(), solutions):
             value = quantities(sol)[name]
             if name in spec:
-                row += f"{value:>16.9g}{spec[name]:>14}{abs(value / float(spec[name]) - 1):>10.1e}"
+                diff = abs(value / float(spec[name]) - 1)
+                mark = " " if diff <= printed_rounding(spec[name]) + 1e-6 else "*"
+                row += f"{value:>16.9g}{spec[name]:>14}{diff:>10.1e}{mark}"
             else:
-                row += f"{value:>16.9g}{'0':>14}{'':>10}"
+                row += f"{value:>16.9g}{'0':>14}{'':>11}"
         print(row)
-    print("checks: " + "; ".join(
-        f"{q:g} fC: {s.nodes} nodes, max|P_p - eps0 E^2/2 - P_p(H)|/P_p(0) = "
-        f"{s.first_integral_residual / s.wall['P_p']:.1e}, mixture momentum {s.momentum_residual:.1e} Pa"
-        for q, s in zip(SPEC_SECTION6, solutions)))
+    print("* = differs by more than the rounding of the spec's printed digits (+1e-6).  The spec prints the "
+          "uncharged P_p as 0.2000; its own alpha_w and Theta_w give 0.19994.")
+    for q, s in zip(SPEC_SECTION6, solutions):
+        print(f"{q:g} fC: {s.nodes} nodes; max|P_p - eps0 E^2/2 - P_p(H)| = {s.first_integral_residual:.1e} Pa "
+              f"(P_p(0) = {s.wall['P_p']:.4f} Pa); wall shear {s.wall_shear:.6f} Pa, mixture momentum residual "
+              f"{s.momentum_residual:.1e} Pa; Gauss {s.gauss_residual:.1e} V/m; Theta budget "
+              f"{s.energy_residual:.1e} W/m2")
     base = solutions[0].wall["alpha"]
     print("charging raises alpha_wall by " + ", ".join(f"{100 * (s.wall['alpha'] / base - 1):+.2f} % at {q:g} fC"
                                                         for q, s in zip(SPEC_SECTION6, solutions) if q))
