@@ -331,28 +331,25 @@ def _cells(pos, box, periodic, ncell):
 
 
 @njit(cache=True)
-def _scan_neighbours(p, pos, box, periodic, ncell, cell_of, start, members, rc2, out):
-    """Write the neighbours of p closer than sqrt(rc2) into out; return their number (may exceed len(out))."""
+def _scan_half(p, pos, box, periodic, ncell, cell_of, start, members, rc2, out):
+    """Write the neighbours of p closer than sqrt(rc2) found in p's own cell (those after p in it) and in
+    the 13 forward neighbour cells, so that every close pair is found exactly once (>= 3 cells per periodic
+    side).  Returns their number (which may exceed len(out))."""
     c = cell_of[p]
     cz = c % ncell[2]
     cy = (c // ncell[2]) % ncell[1]
     cx = c // (ncell[1] * ncell[2])
     cap = out.shape[0]
     k = 0
-    for ox in range(-1, 2):
+    for ox in range(0, 2):
         ix = cx + ox
         sx = 0.0
-        if ix < 0:
-            if not periodic[0]:
-                continue
-            ix += ncell[0]
-            sx = -box[0]
-        elif ix >= ncell[0]:
+        if ix >= ncell[0]:
             if not periodic[0]:
                 continue
             ix -= ncell[0]
             sx = box[0]
-        for oy in range(-1, 2):
+        for oy in range(-1 if ox > 0 else 0, 2):
             iy = cy + oy
             sy = 0.0
             if iy < 0:
@@ -361,7 +358,7 @@ def _scan_neighbours(p, pos, box, periodic, ncell, cell_of, start, members, rc2,
             elif iy >= ncell[1]:
                 iy -= ncell[1]
                 sy = box[1]
-            for oz in range(-1, 2):
+            for oz in range(-1 if (ox > 0 or oy > 0) else 0, 2):
                 iz = cz + oz
                 sz = 0.0
                 if iz < 0:
@@ -370,10 +367,11 @@ def _scan_neighbours(p, pos, box, periodic, ncell, cell_of, start, members, rc2,
                 elif iz >= ncell[2]:
                     iz -= ncell[2]
                     sz = box[2]
+                own = ox == 0 and oy == 0 and oz == 0
                 cc = (ix * ncell[1] + iy) * ncell[2] + iz
                 for s in range(start[cc], start[cc + 1]):
                     m = members[s]
-                    if m == p:
+                    if own and m <= p:
                         continue
                     rx = pos[m, 0] + sx - pos[p, 0]
                     ry = pos[m, 1] + sy - pos[p, 1]
@@ -388,17 +386,18 @@ def _scan_neighbours(p, pos, box, periodic, ncell, cell_of, start, members, rc2,
 @njit(cache=True, parallel=_PARALLEL)
 def _scan_all(pos, box, periodic, ncell, cell_of, start, members, rc2, buf, counts):
     for p in prange(pos.shape[0]):
-        counts[p] = _scan_neighbours(p, pos, box, periodic, ncell, cell_of, start, members, rc2, buf[p])
+        counts[p] = _scan_half(p, pos, box, periodic, ncell, cell_of, start, members, rc2, buf[p])
 
 
 @njit(cache=True)
 def build_verlet(pos, box, periodic, rcut, ncell):
-    """CSR near lists (both directions): the neighbours of p are nb[first[p]:first[p+1]].
-    Positions must be wrapped into the box in the periodic directions."""
+    """Near lists in CSR form: all neighbours of p are nb[first[p]:first[p+1]] (both directions, for the
+    re-sweeps), the neighbours m > p are unb[ufirst[p]:ufirst[p+1]] (each pair once, for the sweep at
+    the start of a step).  Positions must be wrapped into the box in the periodic directions."""
     n = pos.shape[0]
     cell_of, start, members = _cells(pos, box, periodic, ncell)
     counts = np.zeros(n, np.int64)
-    cap = 32
+    cap = 16
     while True:
         buf = np.empty((n, cap), np.int64)
         _scan_all(pos, box, periodic, ncell, cell_of, start, members, rcut * rcut, buf, counts)
@@ -407,12 +406,31 @@ def build_verlet(pos, box, periodic, rcut, ncell):
             break
         cap = 2 * most
     first = np.zeros(n + 1, np.int64)
+    ufirst = np.zeros(n + 1, np.int64)
     for p in range(n):
-        first[p + 1] = first[p] + counts[p]
+        for k in range(counts[p]):
+            m = buf[p, k]
+            first[p + 1] += 1
+            first[m + 1] += 1
+            ufirst[min(p, m) + 1] += 1
+    for p in range(n):
+        first[p + 1] += first[p]
+        ufirst[p + 1] += ufirst[p]
     nb = np.empty(first[n], np.int64)
+    unb = np.empty(ufirst[n], np.int64)
+    fill = first[:-1].copy()
+    ufill = ufirst[:-1].copy()
     for p in range(n):
-        nb[first[p]:first[p + 1]] = buf[p, :counts[p]]
-    return first, nb
+        for k in range(counts[p]):
+            m = buf[p, k]
+            nb[fill[p]] = m
+            fill[p] += 1
+            nb[fill[m]] = p
+            fill[m] += 1
+            lo, hi = min(p, m), max(p, m)
+            unb[ufill[lo]] = hi
+            ufill[lo] += 1
+    return first, nb, ufirst, unb
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -461,12 +479,28 @@ def _grow(a, size):
 
 
 @njit(cache=True, parallel=_PARALLEL)
-def _initial_times(pos, vel, tl, box, periodic, d2, first, nb, dt, tpair):
-    n = pos.shape[0]
-    for p in prange(n):
-        for k in range(first[p], first[p + 1]):
-            m = nb[k]
-            tpair[k] = pair_contact_time(p, m, pos, vel, tl, box, periodic, d2) if m > p else INF
+def _initial_times(pos, vel, box, periodic, d2, ufirst, unb, tpair):
+    """Contact times from the start of the step (every tl = 0) of the pairs p < m of the upper list:
+    the same arithmetic as :func:`pair_contact_time` with t0 = 0 (bit for bit)."""
+    for p in prange(pos.shape[0]):
+        px, py, pz = pos[p, 0], pos[p, 1], pos[p, 2]
+        ux, uy, uz = vel[p, 0], vel[p, 1], vel[p, 2]
+        for k in range(ufirst[p], ufirst[p + 1]):
+            m = unb[k]
+            vx = vel[m, 0] - ux
+            vy = vel[m, 1] - uy
+            vz = vel[m, 2] - uz
+            rx = _min_image(pos[m, 0] - px, box[0], periodic[0])
+            ry = _min_image(pos[m, 1] - py, box[1], periodic[1])
+            rz = _min_image(pos[m, 2] - pz, box[2], periodic[2])
+            b = rx * vx + ry * vy + rz * vz
+            tpair[k] = INF
+            if b < 0.0:
+                v2 = vx * vx + vy * vy + vz * vz
+                c = rx * rx + ry * ry + rz * rz - d2
+                disc = b * b - v2 * c
+                if disc > 0.0:
+                    tpair[k] = max(c / (-b + math.sqrt(disc)), 0.0)
 
 
 @njit(cache=True, parallel=_PARALLEL)
@@ -582,9 +616,10 @@ def run_steps(nsteps, dt, pos, vel, q, unwrap, verlet, box, periodic, walls, prm
               ncell, xdep, qdep, acc, cnt, hist):
     """Advance nsteps steps of length dt (see the module docstring).
 
-    verlet = (first, nb, x_built (N, 3) unwrapped positions at the build, skin, cell counts (3,));
+    verlet = (first, nb, ufirst, unb (see build_verlet), x_built (N, 3) unwrapped positions at the build,
+    skin, cell counts (3,));
     returns the (possibly rebuilt) verlet tuple.  acc, cnt, hist accumulate in place."""
-    first, nb, xbuilt, skin, vcells = verlet
+    first, nb, ufirst, unb, xbuilt, skin, vcells = verlet
     n = pos.shape[0]
     d = prm[0]
     tl = np.zeros(n, np.float64)
@@ -595,16 +630,16 @@ def run_steps(nsteps, dt, pos, vel, q, unwrap, verlet, box, periodic, walls, prm
     hcp, hcm = np.empty(cap, np.int64), np.empty(cap, np.int64)
     for step in range(nsteps):
         if _needs_rebuild(pos, vel, unwrap, xbuilt, box, skin, dt, cnt):
-            first, nb = build_verlet(pos, box, periodic, d + skin, vcells)
+            first, nb, ufirst, unb = build_verlet(pos, box, periodic, d + skin, vcells)
             _mark_built(pos, unwrap, box, xbuilt)
             cnt[C_REBUILDS] += 1
-        if nb.shape[0] // 2 + n + 64 > cap:
-            cap = 2 * (nb.shape[0] // 2 + n + 64)
+        if unb.shape[0] + n + 64 > cap:
+            cap = 2 * (unb.shape[0] + n + 64)
             ht, hp, hm = np.empty(cap, np.float64), np.empty(cap, np.int64), np.empty(cap, np.int64)
             hcp, hcm = np.empty(cap, np.int64), np.empty(cap, np.int64)
-        tpair = np.empty(nb.shape[0], np.float64)
-        _initial_times(pos, vel, tl, box, periodic, d * d, first, nb, dt, tpair)
-        nh = _fill_heap(pos, vel, tl, ver, first, nb, tpair, dt, walls, 0.5 * d, box[0] - 0.5 * d,
+        tpair = np.empty(unb.shape[0], np.float64)
+        _initial_times(pos, vel, box, periodic, d * d, ufirst, unb, tpair)
+        nh = _fill_heap(pos, vel, tl, ver, ufirst, unb, tpair, dt, walls, 0.5 * d, box[0] - 0.5 * d,
                         ht, hp, hm, hcp, hcm)
         while True:
             nh = _resolve(nh, ht, hp, hm, hcp, hcm, dt, pos, vel, q, tl, ver, first, nb, box, periodic, walls, prm,
@@ -618,4 +653,4 @@ def run_steps(nsteps, dt, pos, vel, q, unwrap, verlet, box, periodic, walls, prm
     for p in range(n):
         for c in range(3):
             acc[A_JKIN + c] += jkin[p, c]
-    return first, nb, xbuilt, skin, vcells
+    return first, nb, ufirst, unb, xbuilt, skin, vcells

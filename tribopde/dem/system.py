@@ -77,7 +77,8 @@ class DEMSystem:
         if vcells[1] < 3 or vcells[2] < 3 or (not self.walls and vcells[0] < 3) or vcells[0] < 1:
             raise InputError(f"domain: the box {tuple(self.box / d)} d is too small for the near-list cells: "
                              f"every periodic side must be >= {3 * (1 + physics.skin):.2f} d")
-        self._verlet = (np.zeros(n + 1, np.int64), np.empty(0, np.int64), np.full((n, 3), np.inf),
+        self._verlet = (np.zeros(n + 1, np.int64), np.empty(0, np.int64), np.zeros(n + 1, np.int64),
+                        np.empty(0, np.int64), np.full((n, 3), np.inf),
                         physics.skin * d, vcells)
         self.prm = np.array([d, physics.e, physics.e_w, physics.a0_pp, physics.a0_pw, physics.q_eq,
                              1.0 if physics.transfer == "exponential" else 0.0,
