@@ -41,12 +41,13 @@ def measure(box_d, tstar, threads, backend="numba", melt=2.0):
     sim.advance(2)  # compile / warm up
     sim.reset_accumulators()
     steps = max(1, int(round(tstar / 0.005)))
-    start = time.perf_counter()
+    start, cpu0 = time.perf_counter(), time.process_time()
     sim.advance(steps)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
     ncoll = int(sim.cnt[K.C_NCOLL])
     nu = 2 * ncoll / (n * sim.elapsed)
     return dict(N=n, steps=steps, wall=wall, psps=n * steps / wall, cps=ncoll / wall, collisions=ncoll,
+                psps_cpu=n * steps / cpu,
                 nu_ratio=nu / collision_frequency(ALPHA, sim.theta(), D, kolafa(ALPHA)),
                 tstar_per_s=sim.elapsed / TSTAR / wall)
 
@@ -77,14 +78,17 @@ def main():
              f"- numba {numba.__version__}, numpy {np.__version__}, threading layer {numba.threading_layer()}",
              f"- alpha = {ALPHA}, dt = 0.005 t*, Theta = {THETA}, d = {D}, no charges/field; "
              f"measured run {args.tstar} t* (small box: 0.25 t*) after a 2 t* melt\n",
-             "| path | box [d] | N | particle-steps/s | collisions/s | t* per s | nu_c / Enskog(Kolafa) |",
-             "|---|---|---|---|---|---|---|"]
+             "| path | box [d] | N | particle-steps/s (wall) | per CPU second | collisions/s | t* per s | "
+             "nu_c / Enskog(Kolafa) |",
+             "|---|---|---|---|---|---|---|---|"]
     for label, box, r in rows:
-        lines.append(f"| {label} | {'x'.join(map(str, box))} | {r['N']} | {r['psps'] / 1e6:.2f} M | "
-                     f"{r['cps'] / 1e3:.0f} k | {r['tstar_per_s']:.3f} | {r['nu_ratio']:.4f} "
-                     f"({r['collisions']} coll.) |")
-    lines.append(f"\n- two threads / one: {two['psps'] / one['psps']:.2f}; numba / numpy reference (same small box): "
-                 f"{small_numba['psps'] / small_numpy['psps']:.0f}x")
+        nu = f"{r['nu_ratio']:.4f} ({r['collisions']} coll.)" if r["collisions"] > 1e5 else "(too few collisions)"
+        lines.append(f"| {label} | {'x'.join(map(str, box))} | {r['N']} | {r['psps'] / 1e6:.3f} M | "
+                     f"{r['psps_cpu'] / 1e6:.3f} M | {r['cps'] / 1e3:.1f} k | {r['tstar_per_s']:.3f} | {nu} |")
+    lines.append(f"\n- two threads / one (wall clock): {two['psps'] / one['psps']:.2f}; numba / numpy reference "
+                 f"(same small box, wall clock): {small_numba['psps'] / small_numpy['psps']:.0f}x")
+    lines.append("- 'per CPU second' divides by the process CPU time (time.process_time), which discounts the time "
+                 "the process waited for a core on the shared machine; with two threads it adds both threads' time.")
     text = "\n".join(lines) + "\n"
     print(text)
     results = Path(__file__).with_name("dem_speed_results.md")
