@@ -10,7 +10,8 @@ import pytest
 
 from tribopde.cases import load_case
 from tribopde.closures import hertz
-from tribopde.closures.charging import KINETIC_TO_COLLISIONAL, collision_frequency, sigma_collisional
+from tribopde.closures.charging import (KINETIC_TO_COLLISIONAL, collision_frequency, mean_contact_area,
+                                        sigma_collisional)
 from tribopde.closures.radial import kolafa
 from tribopde.dem import DEMSystem, FieldMesh, Physics, lattice_melt, simulate
 from tribopde.dem import kernels as K
@@ -48,10 +49,14 @@ def test_collision_frequency_is_enskog_with_kolafa_g0(dense_box):
 
 
 def test_impact_speeds_are_rayleigh(dense_box):
-    """Per collision <v_n> = sqrt(pi Theta) and <v_n^2> = 4 Theta (molecular chaos); spread of v_n over
-    3.9e5 collisions gives standard errors of 0.08 % and 0.16 %; tolerance 0.5 %."""
-    assert dense_box["mean_vn_over_sqrt_pi_theta"] == pytest.approx(1.0, abs=5e-3)
-    assert dense_box["mean_vn2_over_4theta"] == pytest.approx(1.0, abs=5e-3)
+    """Per collision <v_n> = sqrt(pi Theta), <v_n^2> = 4 Theta and <A_max> = a0 (4 Theta)^(2/5) Gamma(7/5)
+    (molecular chaos, closures.md 2.4, Hertz a0 with r* = d/4, m* = m/2); the spread of v_n over 3.9e5
+    collisions gives standard errors of 0.08 %, 0.16 % and 0.07 %; tolerance 0.5 %."""
+    s = dense_box
+    assert s["mean_vn_over_sqrt_pi_theta"] == pytest.approx(1.0, abs=5e-3)
+    assert s["mean_vn2_over_4theta"] == pytest.approx(1.0, abs=5e-3)
+    particle = load_case(BOX).particle
+    assert s["mean_contact_area"] == pytest.approx(mean_contact_area(particle, s["theta"]), rel=5e-3)
 
 
 def test_energy_and_charge_conserved_and_no_overlap(dense_box):

@@ -215,7 +215,7 @@ def _plot(res, case, out):
     edges = ser["profile_edges"] / s["d"]
     centres = 0.5 * (edges[1:] + edges[:-1])
     for k in np.unique(np.linspace(0, len(t) - 1, 6).round().astype(int)):
-        ax[0].plot(centres, ser["profile"][k] / 1e-15, label=f"t = {t[k]:.0f} t*")
+        ax[0].plot(centres, ser["profile"][k] / 1e-15, label=f"t = {t[k]:.3g} t*")
     ax[0].set(xlabel="x / d", ylabel="Q [fC]", title="charge profile")
     ax[0].legend(fontsize=7)
     if case.kind == "channel":
