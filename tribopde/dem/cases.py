@@ -45,8 +45,8 @@ def prepare(case):
     tstar = time_scale(d, theta)
     dt = dem["dt"] * tstar
     pos, vel, n = lattice_melt(alpha, box, walls, d, theta, dem["seed"], dem["melt"] * tstar, dt,
-                               backend=dem["backend"], skin=dem["skin"])
-    check_time_step(dt, vel, d)
+                               backend=dem["backend"], skin=dem["skin"], tstar=tstar)
+    check_time_step(dt, vel, d, tstar)
     physics = Physics.from_materials(
         case.particle, case.wall if walls else None, q_eq=case.q_eq if walls else 0.0,
         transfer=dem["transfer"], equalisation=dem["equalisation"],

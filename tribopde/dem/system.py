@@ -75,7 +75,8 @@ class DEMSystem:
         cell = d * (1 + physics.skin)
         vcells = np.floor(self.box / cell).astype(np.int64)
         if vcells[1] < 3 or vcells[2] < 3 or (not self.walls and vcells[0] < 3) or vcells[0] < 1:
-            raise InputError(f"domain: the box {tuple(self.box / d)} d is too small for the near-list cells: "
+            raise InputError(f"domain: the box {' x '.join(f'{x:.4g}' for x in self.box / d)} d is too small for the "
+                             "near-list cells: "
                              f"every periodic side must be >= {3 * (1 + physics.skin):.2f} d")
         self._verlet = (np.zeros(n + 1, np.int64), np.empty(0, np.int64), np.zeros(n + 1, np.int64),
                         np.empty(0, np.int64), np.full((n, 3), np.inf),
@@ -201,7 +202,7 @@ def max_start_alpha(box, walls, d):
     return min(FREEZING_ALPHA, np.prod(counts) * (pi * d ** 3 / 6) / np.prod(box))
 
 
-def lattice_melt(alpha, box, walls, d, theta, seed, melt_time, dt, backend="numba", skin=0.3):
+def lattice_melt(alpha, box, walls, d, theta, seed, melt_time, dt, backend="numba", skin=0.3, tstar=None):
     """Seeded start: N = alpha V/V_p spheres on a random subset of a simple-cubic lattice, Maxwellian
     velocities at theta (zero mean, rescaled to theta exactly), melted elastically without charges for
     melt_time [s] and rescaled to theta again.  Returns (pos, vel, N)."""
@@ -221,7 +222,7 @@ def lattice_melt(alpha, box, walls, d, theta, seed, melt_time, dt, backend="numb
     pos = np.column_stack([axes[0][ix], axes[1][iy], axes[2][iz]])
     vel = rng.normal(0.0, sqrt(theta), size=(n, 3))
     vel = _rescaled(vel, theta)
-    check_time_step(dt, vel, d)
+    check_time_step(dt, vel, d, tstar)
     if melt_time > 0:
         sim = DEMSystem(box, walls, Physics(d=d, skin=skin), pos, vel, dt=dt, backend=backend)
         sim.advance(int(round(melt_time / dt)))
@@ -229,12 +230,15 @@ def lattice_melt(alpha, box, walls, d, theta, seed, melt_time, dt, backend="numb
     return pos, vel, n
 
 
-def check_time_step(dt, vel, d):
-    """Refuse dt if the fastest particle would move more than d/10 in one step."""
+def check_time_step(dt, vel, d, tstar=None):
+    """Refuse dt [s] if the fastest particle would move more than d/10 in one step (the message gives dt in
+    units of t* when ``tstar`` is given)."""
     vmax = float(np.sqrt((vel ** 2).sum(axis=1)).max())
     if vmax * dt > 0.1 * d:
-        raise InputError(f"dem.dt = {dt:.4g} s lets the fastest particle ({vmax:.4g} m/s) move {vmax * dt / d:.3f} d "
-                         f"per step: must be <= {0.1 * d / vmax:.4g} s (a tenth of d per step)")
+        unit, scale = ("t*", tstar) if tstar else ("s", 1.0)
+        raise InputError(f"dem.dt = {dt / scale:.4g} {unit} lets the fastest particle ({vmax:.4g} m/s) move "
+                         f"{vmax * dt / d:.3f} d per step: must be <= {0.1 * d / vmax / scale:.4g} {unit} "
+                         "(a tenth of d per step)")
 
 
 def _rescaled(vel, theta):
