@@ -17,7 +17,6 @@ from tribopde.dem import DEMSystem, FieldMesh, Physics, lattice_melt, simulate
 from tribopde.dem import kernels as K
 from tribopde.dem.kernels import EPS0
 from tribopde.errors import InputError
-from tribopde.materials import EPS0 as MATERIALS_EPS0
 
 BOX = "models/periodic_box.toml"
 CHANNEL = "models/channel.toml"
@@ -33,10 +32,6 @@ def box_case(*overrides, length=10, width=10):
 def dense_box():
     """alpha = 0.35, N = 2674 (40 d x 10 d x 10 d), 20 t* at dt = 0.005 t*: about 3.9e5 collisions."""
     return simulate(box_case("state.alpha=0.35", "dem.run=20", "initial.Q0=1e-15", length=40))["summary"]
-
-
-def test_eps0_is_the_packages():
-    assert EPS0 == MATERIALS_EPS0
 
 
 def test_collision_frequency_is_enskog_with_kolafa_g0(dense_box):

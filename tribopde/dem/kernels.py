@@ -31,7 +31,7 @@ import os
 import numpy as np
 from numba import njit, prange
 
-EPS0 = 8.8541878128e-12
+from ..materials import EPS0
 
 # float accumulators (acc[...]); time integrals are in C m (currents times volume and time)
 A_SUM_VN, A_SUM_VN2, A_SUM_AREA, A_SUM_VN_W, A_SUM_AREA_W = 0, 1, 2, 3, 4
