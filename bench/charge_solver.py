@@ -30,7 +30,8 @@ PARTICLE = Particle(250e-6, 1500, 0.5e6, 0.42, 1.0)
 L = 0.048
 
 
-KRYLOV_ITERATIONS = 300
+KRYLOV_ITERATIONS = 200
+KRYLOV_MAX_UNKNOWNS = 40000  # beyond this the (non-converging) Krylov rows only cost time
 
 
 def transport(cells, dim, solver):
@@ -116,18 +117,25 @@ def main():
     rows = []
     for dim, cells in sweep:
         for solver in solvers:
-            if solver == "gmres" and dim == 2 and cells > 256:
-                continue  # unpreconditioned GMRES does not converge in reasonable time there
+            if solver != "lu" and 2 * cells ** dim > KRYLOV_MAX_UNKNOWNS:
+                continue
             repeats = 3 if (cells <= 256 and dim == 2) or (dim == 1 and cells <= 10000) else 1
-            fipy_time, assemble_time, bare_time, unknowns, status = measure(cells, dim, solver, repeats)
             label = f"{cells}" if dim == 1 else f"{cells}^2"
+            try:
+                fipy_time, assemble_time, bare_time, unknowns, status = measure(cells, dim, solver, repeats)
+            except (ValueError, RuntimeError, ArithmeticError) as exc:  # e.g. PyAMG on the indefinite matrix
+                rows.append((f"{dim}-D", label, 2 * cells ** dim, solver, np.nan, np.nan, np.nan, np.nan,
+                             f"failed: {str(exc)[:40]}", "-"))
+                print(*rows[-1], flush=True)
+                continue
             rows.append((f"{dim}-D", label, unknowns, solver, fipy_time, assemble_time, bare_time,
                          fipy_time / bare_time, status["fipy"], status["bare"]))
             print(*rows[-1], flush=True)
+    end_load = machine()["uptime"]
     out = Path(__file__).with_name("charge_solver_results.md")
     lines = ["# Coupled charge-potential step: wall time per step", "",
              f"Date: {info['date']}; machine: {info['nproc']} cores, {info['cpu']}; Python {info['python']}.",
-             f"Load at the end of the run (`uptime`): `{info['uptime']}`.",
+             f"Load (`uptime`) at the start of the run: `{info['uptime']}`; at the end: `{end_load}`.",
              "Other developers' jobs were sharing this 2-core machine during the run, so absolute times are noisy "
              "(best of up to 3 repeats).", "",
              "FiPy step = `ChargeTransport.step` (assembly of the coupled [Q, phi] system + FiPy's solver call);",
@@ -135,7 +143,7 @@ def main():
              "same run (`splu` + solve for lu; `gmres` rtol 1e-12, restart 50, with the same PyAMG smoothed-"
              "aggregation V-cycle preconditioner for gmres-amg).", "",
              f"Krylov solves stop after {KRYLOV_ITERATIONS} iterations; 'converged' says whether they reached "
-             "1e-12 (else the final relative residual).", "",
+             "1e-12 (else the final residual FiPy or scipy reports).", "",
              "| grid | cells | unknowns | solver | FiPy step [s] | assembly [s] | bare solve [s] | ratio FiPy/bare "
              "| converged FiPy | converged bare |",
              "|---|---|---|---|---|---|---|---|---|---|"]

@@ -10,7 +10,7 @@
 
   It is the balance J.k = h (q_eq - Q_w) + sigma'_qw E_w.k of the bulk current J = sigma_q E - kappa_eff grad Q
   against the wall exchange.  Both potential and charge conditions enter as cell sources of the wall cells
-  (:class:`WallClosure`), so FiPy constraints are not used at walls.
+  (built by ``ChargeTransport._wall_terms``), so FiPy constraints are not used at walls.
 
 Wall discretisation (second order at the wall face; delta = distance from the wall cell's centre P to the face):
 the wall values Q_w, E_w follow from Taylor expansions along k with phi'' = -n Q/eps (Gauss at the wall) and

@@ -25,7 +25,7 @@ Boundaries (see :mod:`tribopde.equations.boundaries`): periodic directions come 
 conducting walls (``walls=[("left", wall), ("right", wall)]``) carry the Robin charge condition of
 closures.md 3.5 at potential ``wall.potential``; all other boundary faces are symmetry planes (zero flux,
 zero normal field).  Without any wall phi is fixed up to a constant: a neutralising background (the mean of
-n Q) and a vanishing screening term (1e-10 eps/L^2, closures the gauge) are added to Gauss's law.
+n Q) and a vanishing screening term (1e-10 eps/L^2, which fixes the gauge) are added to Gauss's law.
 
 API for reuse (e.g. by the two-fluid model)::
 
