@@ -11,7 +11,6 @@ import pde
 import pytest
 
 from tribopde import DivergenceError, InputError
-from tribopde.cases import case_from_dict, load_case
 from tribopde.cases.charge import build
 from tribopde.cli import main
 from tribopde.monitor import read_storage
@@ -30,7 +29,7 @@ def raw(path):
     (BOX, lambda r: r["time"].update(dt=-1e-3), "time.dt"),                     # out of range
     (CHANNEL, lambda r: r.setdefault("boundary", {}).update(left="insulator"), "boundary.left"),  # unknown type
     (CHANNEL, lambda r: r.setdefault("electrostatics", {}).update(permittivity="water"), "electrostatics.permittivity"),
-    (BOX, lambda r: r["domain"].update(cells_y=4, width=None) or r["domain"].pop("width"), "domain.width"),
+    (BOX, lambda r: r["domain"].update(cells_y=4) or r["domain"].pop("width"), "domain.width"),
 ])
 def test_bad_case_names_the_key(path, edit, named):
     r = raw(path)

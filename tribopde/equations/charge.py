@@ -51,7 +51,7 @@ API for reuse (e.g. by the two-fluid model)::
 from dataclasses import dataclass
 
 import numpy as np
-from fipy import CellVariable, DiffusionTerm, FaceVariable, UpwindConvectionTerm, Variable
+from fipy import CellVariable, DiffusionTerm, UpwindConvectionTerm, Variable
 
 from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_density, robin_coefficient, sigma_q, sigma_qw
 from ..errors import InputError

@@ -21,7 +21,6 @@ volume fractions) must be >= 0.  Otherwise the FiPy variables are put back to th
 state is appended to the storage file (if any), the trackers are finalized (closing the file) and
 :class:`~tribopde.errors.DivergenceError` is raised naming the field, the time and where the state is.
 """
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
