@@ -138,7 +138,7 @@ def main():
              f"Load (`uptime`) at the start of the run: `{info['uptime']}`; at the end: `{end_load}`.",
              "Other developers' jobs were sharing this 2-core machine during the run, so absolute times are noisy "
              "(best of up to 3 repeats).", "",
-             "FiPy step = `ChargeTransport.step` (assembly of the coupled [Q, phi] system + the FiPy solver call; for lu the equilibrated LU of `make_solver('lu')`);",
+             "FiPy step = `ChargeTransport.step` (assembly of the coupled [Q, phi] system + FiPy's LU (`make_solver('lu')`) or Krylov solver call);",
              "assembly = `ChargeTransport.assemble` alone; bare = scipy.sparse on the same assembled matrix in the "
              "same run (`splu` + solve for lu; `gmres` rtol 1e-12, restart 50, with the same PyAMG smoothed-"
              "aggregation V-cycle preconditioner for gmres-amg).", "",

@@ -104,3 +104,16 @@ def test_large_step_is_stable_monotone_and_conservative(scheme):
         steps = np.arange(len(peaks))
         envelope = peaks[0] * 0.5 ** steps  # generous: 0.5 > 0.21 allows the start-up transient
         assert np.all(peaks[1:] < envelope[1:]) and np.all(amplitudes[1:] < amplitudes[0] * 0.5 ** steps[1:])
+
+
+def test_maxwell_garnett_permittivity_slows_conduction():
+    # eps = eps0 (1 + 2 alpha beta)/(1 - alpha beta), beta = (eps_p - 1)/(eps_p + 2): 1.48837 eps0 at
+    # alpha = 0.35, eps_p = 3, so the first mode decays at sigma_q/eps + kappa_eff k^2/n
+    cc = build(BOX, ["electrostatics.permittivity=\"maxwell-garnett\"", "electrostatics.particle_permittivity=3",
+                     "time.t_end=0.05"])
+    cc.solve()
+    beta = 2 / 5
+    eps = EPS0 * (1 + 2 * 0.35 * beta) / (1 - 0.35 * beta)
+    exact = cc.coefficient("sigma") / eps + cc.coefficient("kappa_eff") / cc.coefficient("n") * (2 * np.pi / cc.L) ** 2
+    assert abs(cc.fitted_decay_rate() / exact - 1) < 1e-3
+    assert cc.charge_tracker.drift < 1e-11

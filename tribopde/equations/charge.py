@@ -63,57 +63,21 @@ SCHEMES = ("bdf2", "euler")
 SOLVERS = ("lu", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
 
 
-def _equilibrated_lu_class():
-    from fipy.solvers.scipy import LinearLUSolver
-
-    class EquilibratedLUSolver(LinearLUSolver):
-        """Sparse LU of the row- and column-equilibrated matrix, with iterative refinement.
-
-        The coupled matrix has a charge block scaled like n V/dt and a Gauss block like eps V/h^2, some 17
-        orders of magnitude apart; scaling every row and then every column to unit max norm lets the
-        factorisation and its refinement work at round-off: in the paper's box the total charge then drifts by
-        ~5e-15 of the integral of n |Q| per step, about 8 times less than with FiPy's own LU wrapper.  (The floor
-        is set by the conduction fluxes, sigma |phi|/h^2 ~ 250 times the charge change of a step.)"""
-
-        def _solve_(self, L, x, b):
-            import scipy.sparse as sp
-            from scipy.sparse.linalg import splu
-            A = sp.csr_matrix(L)
-            rows = 1.0 / abs(A).max(axis=1).toarray().ravel()
-            A = sp.diags(rows) @ A
-            cols = 1.0 / abs(A).max(axis=0).toarray().ravel()
-            A = (A @ sp.diags(cols)).tocsc()
-            rhs = rows * np.asarray(b)
-            lu = splu(A, permc_spec="COLAMD")
-            y = lu.solve(rhs)
-            scale = max(np.linalg.norm(rhs), 1e-300)
-            for iteration in range(max(self.iterations, 1)):
-                residual = rhs - A @ y
-                if np.linalg.norm(residual) <= self.tolerance * scale:
-                    break
-                y += lu.solve(residual)
-            x[:] = cols * y
-            self._setConvergence(suite="scipy", code=0, iterations=iteration + 1,
-                                 residual=float(np.linalg.norm(residual) / scale))
-            self.convergence.warn()
-            return x
-
-    return EquilibratedLUSolver
-
-
 def make_solver(name="lu", tolerance=1e-12, iterations=2000):
-    """A FiPy SciPy-suite solver by name: ``lu`` (sparse LU of the equilibrated matrix, the default), ``gmres``,
-    ``bicgstab``, and the
+    """A FiPy SciPy-suite solver by name: ``lu`` (FiPy's sparse LU with iterative refinement, the default),
+    ``gmres``, ``bicgstab``, and the
     same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).
 
     The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5, and a skip when
-    the residual is already small) is far too loose for a coupled charge-potential step.
+    the residual is already small) is far too loose for a coupled charge-potential step.  (A row- and
+    column-equilibrated LU was tried and dropped: its refinement diverged in the box with a Maxwell Garnett
+    permittivity, where FiPy's LU conserves charge to 5e-14.)
     """
-    from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver
+    from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
     if name not in SOLVERS:
         raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
     if name == "lu":
-        return _equilibrated_lu_class()(tolerance=1e-15, iterations=3)
+        return LinearLUSolver(tolerance=tolerance, criterion="initial", iterations=10)
     precon = None
     if name.endswith("-amg"):
         from fipy.solvers.pyAMG.preconditioners import SmoothedAggregationPreconditioner
