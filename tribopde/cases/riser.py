@@ -118,8 +118,13 @@ class Riser:
         self.theta = CellVariable(mesh=mesh, name="Theta", value=theta0)
         self.ug = no_slip(CellVariable(mesh=mesh, name="U_g", value=flow["gas_superficial_velocity"]), mesh.facesLeft)
         self.up = CellVariable(mesh=mesh, name="U_p", value=flow["gas_superficial_velocity"])
-        self.Q = CellVariable(mesh=mesh, name="Q", value=self.q_eq / (1 + 1.5 * flow["mean_alpha"] * dom["length"] / p.d))
-        self.phi = CellVariable(mesh=mesh, name="phi", value=0.0)
+        # charge and potential are solved in the units q_scale, phi_scale: with SI values the coupled matrix
+        # has column scales 1e16 apart and LU loses the digits Newton-Krylov differences need
+        self.q_scale = abs(self.q_eq) / 20 or 1e-16
+        self.phi_scale = self.q_scale * charging.number_density(flow["mean_alpha"], p.d) * self.H ** 2 / EPS0
+        self.Q = CellVariable(mesh=mesh, name="Q/q_scale",
+                              value=self.q_eq / (1 + 1.5 * flow["mean_alpha"] * dom["length"] / p.d) / self.q_scale)
+        self.phi = CellVariable(mesh=mesh, name="phi/phi_scale", value=0.0)
         self.phi.constrain(0.0, where=mesh.facesLeft)
         self.G = Variable(value=0.0)
         # frozen coefficients, refreshed by each sweep
@@ -156,7 +161,8 @@ class Riser:
         eq_q = (DiffusionTerm(coeff=self.kappa_eff, var=self.Q) + DiffusionTerm(coeff=self.sigma, var=self.phi)
                 - ImplicitSourceTerm(coeff=self.charge_wall_q, var=self.Q)
                 - ImplicitSourceTerm(coeff=self.charge_wall_phi, var=self.phi) + self.charge_wall_source == 0)
-        eq_phi = DiffusionTerm(coeff=EPS0, var=self.phi) + ImplicitSourceTerm(coeff=self.number, var=self.Q) == 0
+        eq_phi = (DiffusionTerm(coeff=1.0, var=self.phi)
+                  + ImplicitSourceTerm(coeff=self.number * (self.q_scale / (EPS0 * self.phi_scale)), var=self.Q) == 0)
         return eq_q & eq_phi
 
     # --- coefficients -------------------------------------------------------------------------------
@@ -198,13 +204,13 @@ class Riser:
         self.theta_wall_source[0] = source
         sig = charging.sigma_q(p, a, th, g0, self.choice.conductivity)
         k_eff = (charging.kappa_q(p, a, th, g0) + charging.kappa_star(p, a, th, g0, self.choice.self_diffusion))
-        self.sigma.setValue(self._faces(sig))
+        self.sigma.setValue(self._faces(sig) * self.phi_scale / self.q_scale)
         self.kappa_eff.setValue(self._faces(k_eff))
         self.number.setValue(charging.number_density(a, p.d))
         c_q = pi * EPS0 * p.d ** 2 / 2
         coef = 2 * k_eff[0] / dx0 ** 2
-        for var, value in ((self.charge_wall_q, coef), (self.charge_wall_phi, coef * 2 * c_q / dx0),
-                           (self.charge_wall_source, coef * self.q_eq)):
+        for var, value in ((self.charge_wall_q, coef), (self.charge_wall_phi, coef * 2 * c_q / dx0 * self.phi_scale / self.q_scale),
+                           (self.charge_wall_source, coef * self.q_eq / self.q_scale)):
             var.setValue(0.0)
             var[0] = value
         return c_s, mu_p
@@ -228,13 +234,29 @@ class Riser:
 
     def _update_alpha(self):
         from ..equations.twofluid import lateral_pressure, mean_constrained_volume_fraction
-        rel = lateral_pressure(self.number.value * self.Q.value, self.phi.value)
+        rel = lateral_pressure(self.number.value * self.Q.value * self.q_scale, self.phi.value * self.phi_scale)
         alpha, pc = mean_constrained_volume_fraction(rel, self.theta.value, self.dx, self.case["flow"]["mean_alpha"],
                                                      self.particle, self.choice.g0_of, self.choice.alpha_max)
         if alpha is None:
             raise DivergenceError("no granular pressure at the mid-plane reaches the prescribed mean solids "
                                   "fraction: the charge is beyond the existence limit of the steady riser")
         self.alpha.setValue(alpha)
+
+    def _charge_and_alpha(self, mu_ratio, solver, tolerance=1e-13, iterations=100):
+        """Solve the charge pair and the lateral balance for alpha together, at the current Theta and
+        velocities, by alternating them until alpha changes by less than ``tolerance`` (relative)."""
+        self._update_alpha()
+        if self.q_eq == 0.0:
+            return
+        for _ in range(iterations):
+            old = self.alpha.value.copy()
+            self._update_coefficients(mu_ratio)
+            self.charge.solve(solver=solver)
+            self._update_alpha()
+            if np.abs(self.alpha.value / old - 1).max() < tolerance:
+                return
+        raise DivergenceError(f"charge and solids fraction did not settle in {iterations} alternations at "
+                              f"mu~_g = {mu_ratio:g}: the charge is near or beyond the existence limit")
 
     def sweep(self, mu_ratio, relax, solver):
         """One Picard sweep; returns the largest relative change of alpha, Theta, U_p, U_g, Q."""
@@ -247,36 +269,41 @@ class Riser:
         self.energy.solve(var=self.theta, solver=solver)
         check_positive(self.theta.value, "riser granular temperature")
         self.theta.setValue(old_theta * (self.theta.value / old_theta) ** relax)
-        if self.q_eq != 0.0:
-            self._update_coefficients(mu_ratio)
-            self.charge.solve(solver=solver)
-        self._update_alpha()
+        self._charge_and_alpha(mu_ratio, solver)
         after = [v.value for v in (self.alpha, self.theta, self.up, self.ug, self.Q)]
         scale = [np.abs(b).max() or 1.0 for b in after]
         return max(np.abs(a - b).max() / s for a, b, s in zip(after, before, scale))
 
+    def set_guess(self, profiles):
+        """Start from given profiles {alpha, theta, U_p, U_g, Q, phi: arrays on :attr:`x`} (e.g. a coarser
+        FiPy solution or :meth:`tribopde.riser_bvp.RiserSolution.at`), skipping the viscosity continuation.
+        Only the starting point changes: the converged state is the fixed point of the FiPy sweep."""
+        for var, name, unit in ((self.theta, "theta", 1), (self.up, "U_p", 1), (self.ug, "U_g", 1),
+                                (self.Q, "Q", self.q_scale), (self.phi, "phi", self.phi_scale), (self.alpha, "alpha", 1)):
+            var.setValue(np.asarray(profiles[name], dtype=float) / unit)
+        self._guessed = True
+
     def stages(self):
         """The mu~_g continuation stages, geometric from [solver] continuation_start to [flow] gas_viscosity_ratio."""
         target, start = self.case["flow"]["gas_viscosity_ratio"], self.case["solver"]["continuation_start"]
+        if getattr(self, "_guessed", False):
+            return [target]
         n = self.case["solver"]["continuation_stages"]
         if start <= target:
             return [target]
         return list(np.geomspace(start, target, n + 1))
 
     def _pack(self):
-        """The iterate z = [ln Theta, U_p/U_gs, U_g/U_gs, Q/q_scale, phi/phi_scale] of the sweep map."""
-        u, qs, ps = self.case["flow"]["gas_superficial_velocity"], self._q_scale, self._phi_scale
-        return np.concatenate([np.log(self.theta.value), self.up.value / u, self.ug.value / u,
-                               self.Q.value / qs, self.phi.value / ps])
+        """The iterate z = [ln Theta, U_p/U_gs, U_g/U_gs] of the sweep map (Q, phi and alpha follow from it)."""
+        u = self.case["flow"]["gas_superficial_velocity"]
+        return np.concatenate([np.log(self.theta.value), self.up.value / u, self.ug.value / u])
 
     def _unpack(self, z):
         n, u = len(self.x), self.case["flow"]["gas_superficial_velocity"]
         self.theta.setValue(np.exp(z[:n]))
         self.up.setValue(z[n:2 * n] * u)
         self.ug.setValue(z[2 * n:3 * n] * u)
-        self.Q.setValue(z[3 * n:4 * n] * self._q_scale)
-        self.phi.setValue(z[4 * n:] * self._phi_scale)
-        self._update_alpha()
+        self._charge_and_alpha(self._mu_ratio, self._solver)
 
     def solve(self, out=None, progress=False):
         """Solve the steady riser; return :meth:`profiles`.
@@ -291,10 +318,8 @@ class Riser:
 
         from ..equations.granular import direct_solver
         sol = self.case["solver"]
-        solver = direct_solver()
+        solver = self._solver = direct_solver()
         self.sweeps = 0
-        self._q_scale = abs(self.q_eq) / 20 or 1e-16
-        self._phi_scale = 1e3
         stages = self.stages()
 
         def check_floor(mu_ratio):
@@ -306,12 +331,13 @@ class Riser:
                            f"{self.existence_limit_estimate():.3g} C, two-fluid.md 5); lower wall.q_eq")
 
         def residual(z, mu_ratio):
+            self._mu_ratio = mu_ratio
             self.sweeps += 1
             self._unpack(z)
             self.sweep(mu_ratio, 1.0, solver)
             return self._pack() - z
 
-        for it in range(sol["relaxed_sweeps"]):
+        for it in range(0 if getattr(self, "_guessed", False) else sol["relaxed_sweeps"]):
             try:
                 self.sweep(stages[0], sol["relaxation"], solver)
             except DivergenceError as exc:
@@ -322,7 +348,7 @@ class Riser:
                 print(f"riser: mu~_g = {mu_ratio:.3g}, {self.sweeps} sweeps so far", flush=True)
             try:
                 z = newton_krylov(lambda z: residual(z, mu_ratio), self._pack(), f_tol=sol["tolerance"],
-                                  maxiter=sol["max_sweeps"] // 10)
+                                  maxiter=sol["max_sweeps"] // 10, verbose=progress, rdiff=1e-6)
             except (NoConvergence, ValueError, FloatingPointError, DivergenceError, np.linalg.LinAlgError) as exc:
                 check_floor(mu_ratio)
                 self._fail(out, f"the steady riser did not converge at mu~_g = {mu_ratio:g} "
@@ -352,7 +378,8 @@ class Riser:
         """Profiles on the cell centres (arrays) and the scalar results of the current state."""
         from ..equations.walls import slip_coefficient, slip_face_value
         p, x = self.particle, self.x
-        a, th, up, ug, q, phi = (v.value.copy() for v in (self.alpha, self.theta, self.up, self.ug, self.Q, self.phi))
+        a, th, up, ug = (v.value.copy() for v in (self.alpha, self.theta, self.up, self.ug))
+        q, phi = self.Q.value * self.q_scale, self.phi.value * self.phi_scale
         g0 = self.choice.g0_of(a)
         field_faces = np.concatenate([[-phi[0] / (x[0])], -np.diff(phi) / np.diff(x), [0.0]])
         e_cells = 0.5 * (field_faces[1:] + field_faces[:-1])
@@ -390,3 +417,59 @@ class Riser:
             "sweeps": getattr(self, "sweeps", 0),
         }
         return res
+
+
+PROFILE_NAMES = ("alpha", "U_g", "U_p", "theta", "Q", "phi")
+
+
+def solve(case, out=None, guess=None, progress=False):
+    """Build and solve a riser case; returns (Riser, profiles).  ``guess``: profiles {name: callable of x or
+    array on the cells} to start from instead of the viscosity continuation (see :meth:`Riser.set_guess`)."""
+    model = Riser(case)
+    if guess is not None:
+        model.set_guess({k: (v(model.x) if callable(v) else v) for k, v in guess.items()})
+    return model, model.solve(out=out, progress=progress)
+
+
+def run(case, out=None, trackers=(), progress=True, guess=None):
+    """Solve the steady riser; write summary.json, profiles.npz (the stretched-grid profiles; py-pde's
+    CartesianGrid storage needs a uniform grid) and profiles.png; return the summary."""
+    t0 = time.perf_counter()
+    model = Riser(case)          # InputError here, before the output folder exists
+    out = prepare_output_dir(out, case.kind)
+    if guess is not None:
+        model.set_guess({k: (v(model.x) if callable(v) else v) for k, v in guess.items()})
+    profiles = model.solve(out=out, progress=progress)
+    arrays = {k: v for k, v in profiles.items() if isinstance(v, np.ndarray)}
+    np.savez(out / "profiles.npz", **arrays)
+    results = {k: v for k, v in profiles.items() if not isinstance(v, np.ndarray)}
+    if case["output"]["plots"]:
+        plot_profiles([(profiles, f"q_eq = {case.q_eq * 1e15:g} fC")], out / "profiles.png")
+    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "results": results,
+               **{k: results[k] for k in ("alpha_wall", "alpha_center", "wall_charge", "solids_flux",
+                                          "pressure_gradient")},
+               "wall_clock_s": time.perf_counter() - t0, "out": str(out)}
+    write_summary(out, summary)
+    return summary
+
+
+def plot_profiles(labelled, path):
+    """Six panels (alpha, U_p, U_g, Theta, Q, phi) against x [mm] for [(profiles, label), ...]; saved as PNG."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = [("alpha", "alpha [-]", 1), ("U_p", "U_p [m/s]", 1), ("U_g", "U_g [m/s]", 1),
+             ("theta", "Theta [m2/s2]", 1), ("Q", "Q [fC]", 1e15), ("phi", "phi [V]", 1)]
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True)
+    for ax, (name, label, scale) in zip(axes.flat, names):
+        for prof, text in labelled:
+            ax.plot(prof["x"] * 1e3, prof[name] * scale, label=text)
+        ax.set_ylabel(label)
+        if name == "theta":
+            ax.set_yscale("log")
+    for ax in axes[1]:
+        ax.set_xlabel("x [mm] (wall at 0, mid-plane at W/2)")
+    axes[0, 0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
