@@ -58,7 +58,7 @@ BOX_SCHEMA = {**_COMMON, "initial": {
 
 CHANNEL_SCHEMA = {
     **_COMMON,
-    "time": {**_COMMON["time"], "steady_rtol": Key(1e-7, **POS, doc="steady when max|dQ| per output interval "
+    "time": {**_COMMON["time"], "steady_rtol": Key(1e-6, **POS, doc="steady when max|dQ| per output interval "
                                                                   "<= steady_rtol max|Q|")},
     "initial": {"Q0": Key(0.0, unit="C", doc="initial uniform charge")},
     "boundary": {"left": Key("wall", str, choices=BOUNDARY_TYPES, doc="boundary at x = 0"),
