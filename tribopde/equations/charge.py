@@ -43,7 +43,8 @@ API for reuse (e.g. by the two-fluid model)::
   uses the ClosureChoice's g0 model of alpha.
 - ``wall_conductivity_factor`` scales sigma_qw (a sensitivity knob: the steady channel does not depend on it,
   closures.md 3.6; only the charging transient does).
-- ``U`` [m/s]: optional particle velocity as a rank-1 FaceVariable; adds ``div(n Q U)`` (upwind).
+- ``U`` [m/s]: optional particle velocity as a rank-1 FaceVariable; adds ``div(n Q U)`` (upwind, FiPy's
+  ``UpwindConvectionTerm`` with coefficient n_f U).  Walls are assumed impermeable (U.k = 0 there).
 - Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
   coupled FiPy equation), ``E`` (face field), ``t``; methods :meth:`step`, :meth:`solve`,
   :meth:`total_charge`, :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step), :meth:`fields`.
