@@ -2,9 +2,51 @@
 
 After Kolehmainen, Ozel & Sundaresan, J. Fluid Mech. 848 (2018), with the corrections of the project's
 equation sheet.  Sign convention: J = sigma_q E - kappa_eff grad Q, d(nQ)/dt + div(nQU) = -div J.
+
+    import tribopde
+    case = tribopde.load_case("models/channel.toml", ["state.alpha=0.25", "state.g0=1.8"])
+    summary = tribopde.run(case, out="runs/channel")          # what `tribopde run` does
+    summary["results"]["wall_charge"]
 """
+from .cases import case_from_dict, load_case
 from .errors import DivergenceError, InputError
 from .materials import EPS0, Gas, Particle, Wall
 
 __version__ = "0.1.0"
-__all__ = ["EPS0", "Gas", "Particle", "Wall", "InputError", "DivergenceError", "__version__"]
+
+
+def _as_case(case, overrides):
+    if isinstance(case, dict):
+        return case_from_dict(case, overrides)
+    if not hasattr(case, "kind"):
+        return load_case(case, overrides)
+    return case.updated(overrides) if overrides else case
+
+
+def run(case, out=None, overrides=(), trackers=(), progress=False):
+    """Solve a case (a path, a dict of tables or a :class:`~tribopde.cases.Case`) with the Eulerian model
+    of its kind; write ``out/summary.json`` and the fields; return the summary dict."""
+    from .cases import kind_module
+    case = _as_case(case, overrides)
+    return kind_module(case.kind).run(case, out=out, trackers=trackers, progress=progress)
+
+
+def run_dem(case, out=None, overrides=(), progress=False):
+    """Run the hard-sphere DEM version of a case; write ``out/summary.json``; return the summary dict."""
+    from .cases import DEM_KINDS, kind_module
+    case = _as_case(case, overrides)
+    return kind_module(case.kind, DEM_KINDS).run_dem(case, out=out, progress=progress)
+
+
+_LAZY = {"ChargeCase": "tribopde.cases.charge", "ChargeTransport": "tribopde.equations.charge"}
+
+
+def __getattr__(name):   # FiPy is imported only when a solver class is asked for
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'tribopde' has no attribute {name!r}")
+
+
+__all__ = ["EPS0", "Gas", "Particle", "Wall", "InputError", "DivergenceError", "load_case", "case_from_dict",
+           "run", "run_dem", "ChargeCase", "ChargeTransport", "__version__"]

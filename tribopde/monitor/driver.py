@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 import pde
 from pde.trackers.base import TrackerCollection
-from pde.trackers.interrupts import RealtimeInterrupts
 
 from ..errors import DivergenceError
 from .fields import FieldAdapter
@@ -101,7 +100,8 @@ class TimeLoop:
             interval = (t_end - t_start) / 50 if interval is None else interval
             trackers.append(store.tracker(interrupts=interval))
         if progress:
-            trackers.append(pde.trackers.ProgressTracker(interrupts=RealtimeInterrupts(duration=1)))
+            # simulated-time interrupts: py-pde's real-time ones never fire when driven from an outside loop
+            trackers.append(pde.trackers.ProgressTracker(interrupts=(t_end - t_start) / 100))
         collection = TrackerCollection(trackers)
         atol = 1e-6 * dt
         info = {"controller": {"t_start": t_start, "t_end": t_end}}
