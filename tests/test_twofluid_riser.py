@@ -1,0 +1,147 @@
+"""Fully developed riser (two-fluid.md): the FiPy finite-volume solve against the independent solve_bvp
+collocation solution of the same ODE system (tribopde.riser_bvp) and against the reference numbers of
+two-fluid.md section 6 (an independent solve in the specification).
+
+The FiPy solve starts from the collocation profiles interpolated to its cells (only to skip the slow
+viscosity continuation; test_continuation_from_scratch_reaches_same_state in bench/twofluid.py shows the
+same fixed point is reached from a uniform start).  Convergence is the FiPy sweep's own fixed point,
+max |S(z) - z| < 1e-8, so the starting point cannot leak into the answer.
+"""
+import json
+import subprocess
+import sys
+from math import pi
+
+import numpy as np
+import pytest
+
+from tribopde.cases import load_case
+from tribopde.cases.riser import Riser, run, solve
+from tribopde.errors import DivergenceError, InputError
+from tribopde.materials import EPS0
+from tribopde.riser_bvp import base_case, solve_riser_path
+
+MODEL = "models/riser.toml"
+SPEC = {  # two-fluid.md section 6
+    0.0: {"pressure_gradient": -328.912254, "alpha_wall": 0.00404324, "alpha_center": 0.0470176,
+          "solids_flux": 109.387, "theta_wall": 0.0324622, "theta_center": 0.00235929, "U_p_wall": 5.36759},
+    10.0: {"pressure_gradient": -328.725752, "alpha_wall": 0.00416971, "alpha_center": 0.0426748,
+           "solids_flux": 110.372, "wall_charge": 7.07811e-16, "theta_center": 0.00185131, "U_p_wall": 5.26352},
+}
+CELLS = 120
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """solve_bvp solutions at q_eq = 0 and 10 fC (tol 1e-6), computed here, not cached across runs."""
+    sols = solve_riser_path(q_eq_values=[0.0, 10e-15], cache=False, **base_case())
+    return dict(zip((0.0, 10.0), sols))
+
+
+def guess_from(ref):
+    return {name: (lambda x, n=name: ref.at(x)[n]) for name in ("alpha", "U_g", "U_p", "theta", "Q", "phi")}
+
+
+@pytest.fixture(scope="module")
+def fipy(reference, tmp_path_factory):
+    """FiPy solutions (120 cells) at 0 and 10 fC; the charged one through run(), which writes the files."""
+    out = tmp_path_factory.mktemp("riser10")
+    base = load_case(MODEL, [f"domain.cells={CELLS}"])
+    _, p0 = solve(base.updated(["wall.q_eq=0.0"]), guess=guess_from(reference[0.0]))
+    summary = run(base, out=out, progress=False, guess=guess_from(reference[10.0]))
+    with np.load(out / "profiles.npz") as data:
+        p10 = {k: data[k] for k in data.files}
+    p10.update(summary["results"])
+    return {0.0: p0, 10.0: p10, "summary": summary, "out": out}
+
+
+@pytest.mark.parametrize("q", [0.0, 10.0])
+def test_against_section6_within_2_percent(fipy, reference, q):
+    from tribopde.riser_bvp import quantities
+    bvp = quantities(reference[q])
+    bvp_names = {"wall_charge": "Q_wall"}
+    for name, value in SPEC[q].items():
+        assert fipy[q][name] == pytest.approx(value, rel=0.02), name
+        assert bvp[bvp_names.get(name, name)] == pytest.approx(value, rel=0.02), name
+
+
+@pytest.mark.parametrize("q", [0.0, 10.0])
+def test_profiles_against_solve_bvp(fipy, reference, q):
+    """Every profile within 1.5 % of its range of the collocation solution at the FiPy cell centres."""
+    f = fipy[q]
+    ref = reference[q].at(f["x"])
+    for name in ("alpha", "U_g", "U_p", "theta", "Q", "phi"):
+        span = np.ptp(ref[name]) or 1.0
+        assert np.abs(f[name] - ref[name]).max() / span < 0.015, name
+    assert f["pressure_gradient"] == pytest.approx(reference[q].pressure_gradient, rel=1e-3)
+
+
+def test_mixture_momentum_and_constraints(fipy):
+    """Prescribed means met; the wall condition Q(0) = q_eq + (pi eps0 d^2/2) E(0) holds (reduced Robin)."""
+    for q in (0.0, 10.0):
+        f = fipy[q]
+        assert f["mean_alpha"] == pytest.approx(0.02, rel=1e-10)
+        assert f["gas_superficial_velocity"] == pytest.approx(4.0, rel=1e-8)
+    f = fipy[10.0]
+    d = 75e-6
+    assert f["wall_charge"] == pytest.approx(10e-15 + pi * EPS0 * d ** 2 / 2 * f["wall_field"], rel=1e-6)
+
+
+def test_first_integral_and_gauss(fipy):
+    """P_p - eps0 E^2/2 is constant (Eq. 1'), to the discretisation error: 1e-3 of P_p,w while eps0 E_w^2/2 is
+    0.31 P_p,w; and Gauss: E(0) = -(1/eps0) int nQ dx."""
+    f = fipy[10.0]
+    assert f["maxwell_defect"] < 1e-3
+    pp = f["granular_pressure"]
+    assert np.ptp(pp) / pp.max() > 0.2          # the pressure really varies: the invariant is not trivial
+    dx = np.diff(np.concatenate([[0.0], 0.5 * (f["x"][1:] + f["x"][:-1]), [0.025]]))
+    nq = 6 * f["alpha"] / (pi * 75e-6 ** 3) * f["Q"]
+    assert f["wall_field"] == pytest.approx(-(nq @ dx) / EPS0, rel=1e-3)
+
+
+def test_charging_raises_wall_fraction(fipy):
+    rise = fipy[10.0]["alpha_wall"] / fipy[0.0]["alpha_wall"] - 1
+    assert 0.02 < rise < 0.045                   # two-fluid.md 6: +3.13 %
+    assert fipy[10.0]["alpha_center"] < fipy[0.0]["alpha_center"]
+
+
+def test_summary_and_files(fipy):
+    s = json.loads((fipy["out"] / "summary.json").read_text())
+    for key in ("alpha_wall", "alpha_center", "wall_charge", "solids_flux", "pressure_gradient", "wall_clock_s"):
+        assert key in s
+    assert (fipy["out"] / "profiles.png").exists()
+
+
+def test_grid_convergence(fipy, reference):
+    """The finest two grids (120 and 240 cells on W/2) agree within 1 % (uncharged)."""
+    case = load_case(MODEL, ["wall.q_eq=0.0", "domain.cells=240"])
+    _, fine = solve(case, guess=guess_from(reference[0.0]))
+    coarse = fipy[0.0]
+    for name in ("pressure_gradient", "alpha_wall", "alpha_center", "theta_wall", "theta_center", "solids_flux",
+                 "U_p_wall", "U_g_max"):
+        assert coarse[name] == pytest.approx(fine[name], rel=0.01), name
+    # and the finer grid is closer to the collocation solution
+    ac = reference[0.0].center["alpha"]
+    assert abs(fine["alpha_center"] - ac) < abs(coarse["alpha_center"] - ac)
+
+
+def test_beyond_existence_limit(fipy, tmp_path):
+    """q_eq = 20 fC lies beyond the fold (~17.5 fC): a DivergenceError naming the limit, last state on disk."""
+    case = load_case(MODEL, [f"domain.cells={CELLS}", "wall.q_eq=20e-15"])
+    guess = {k: fipy[10.0][k] for k in ("alpha", "U_g", "U_p", "theta", "Q", "phi")}
+    with pytest.raises(DivergenceError, match="existence limit"):
+        run(case, out=tmp_path, progress=False, guess=guess)
+    assert (tmp_path / "last_state.npz").exists()
+
+
+def test_bad_input_before_solving(tmp_path):
+    with pytest.raises(InputError, match="flow.mean_alpha"):
+        load_case(MODEL, ["flow.mean_alpha=0.7"])
+    with pytest.raises(InputError, match="domain.cells"):
+        Riser(load_case(MODEL, ["domain.cells=2000"]))
+    with pytest.raises(InputError, match="solver.tolerance"):
+        load_case(MODEL, ["solver.tolerance=0.5"])
+    proc = subprocess.run([sys.executable, "-m", "tribopde.cli", "run", MODEL, "--set", "domain.cells=2000",
+                           "--out", str(tmp_path / "cli")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "domain.cells" in proc.stderr
+    assert not (tmp_path / "cli").exists()
