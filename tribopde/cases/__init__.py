@@ -17,6 +17,7 @@ KINDS = {
     "channel": "tribopde.cases.channel",
     "homogeneous_cooling": "tribopde.cases.cooling",
     "riser": "tribopde.cases.riser",
+    "column": "tribopde.cases.column",
 }
 DEM_KINDS = {
     # kind name -> module with the DEM version of that case
