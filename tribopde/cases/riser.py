@@ -45,7 +45,7 @@ from .casefile import Key
 
 SCHEMA = {
     "domain": {"length": Key(0.05, lo=0, lo_open=True, unit="m", doc="plate separation W (solved on W/2)"),
-               "cells": Key(240, int, lo=8, doc="cells on the half width"),
+               "cells": Key(120, int, lo=8, doc="cells on the half width"),
                "wall_cell": Key(2e-5, lo=0, lo_open=True, unit="m", doc="width of the first cell at the wall"),
                "center_cell": Key(1e-4, lo=0, lo_open=True, unit="m", doc="width of the last cell at the mid-plane")},
     "flow": {"mean_alpha": Key(0.02, lo=0, lo_open=True, hi=0.5, doc="mean solids volume fraction abar"),
@@ -89,6 +89,12 @@ class Riser:
     results; :func:`run` wraps it with output files.
     """
 
+    @classmethod
+    def from_file(cls, path, overrides=()):
+        """Build from a case file (``"table.key=value"`` overrides as for ``--set``)."""
+        from . import load_case
+        return cls(load_case(path, overrides))
+
     def __init__(self, case):
         from fipy import CellVariable, FaceVariable, Grid1D, Variable
 
@@ -101,8 +107,7 @@ class Riser:
         self.particle, self.wall, self.gas, self.choice = case.particle, case.wall, case.gas, case.closures
         if case.particle.e >= 1 and case.wall.e >= 1:
             raise InputError("particle.e = 1 and wall.e = 1: the riser needs some dissipation (e < 1 or e_w < 1)")
-        check_alpha = flow["mean_alpha"] < case.closures.alpha_max
-        if not check_alpha:
+        if flow["mean_alpha"] >= case.closures.alpha_max:
             raise InputError(f"flow.mean_alpha = {flow['mean_alpha']} is out of range: must be < closures.alpha_max")
         self.H = dom["length"] / 2
         self.dx, self.growth = stretched_widths(self.H, dom["cells"], dom["wall_cell"], dom["center_cell"])
@@ -310,8 +315,9 @@ class Riser:
 
         A few under-relaxed Picard sweeps ([solver] relaxed_sweeps, relaxation) start the first
         continuation stage; then each stage solves z = S(z) for the fixed point of one full sweep S by
-        Jacobian-free Newton-Krylov (scipy.optimize.newton_krylov) until max |S(z) - z| < [solver]
-        tolerance.  Raises DivergenceError (after saving ``last_state.npz`` in ``out``) when a stage does
+        Jacobian-free Newton-Krylov (scipy.optimize.newton_krylov, finite-difference step rdiff = 1e-6:
+        the drag's slip regularisation (s^2 + 1e-12)^(1/2) makes S rough on scales below ~1e-7) until
+        max |S(z) - z| < [solver] tolerance.  Raises DivergenceError (after saving ``last_state.npz`` in ``out``) when a stage does
         not converge in [solver] max_sweeps sweep evaluations, when Theta drops below [solver]
         theta_floor, or when a sweep fails."""
         from scipy.optimize import NoConvergence, newton_krylov
@@ -326,9 +332,10 @@ class Riser:
             if self.theta.value.min() < sol["theta_floor"]:
                 self._fail(out, f"Theta = {self.theta.value.min():.3g} m2/s2 fell below solver.theta_floor = "
                            f"{sol['theta_floor']:g} at x = {self.x[self.theta.value.argmin()]:.4g} m "
-                           f"(mu~_g = {mu_ratio:g}): the mid-plane granular temperature vanishes at the existence "
-                           "limit of the steady riser (estimated q* = "
-                           f"{self.existence_limit_estimate():.3g} C, two-fluid.md 5); lower wall.q_eq")
+                           f"(mu~_g = {mu_ratio:g}): wall.q_eq = {self.q_eq:.3g} C is beyond the existence "
+                           "limit of the steady riser, where the mid-plane granular temperature vanishes "
+                           f"(estimated q* = {self.existence_limit_estimate():.3g} C, two-fluid.md 5); "
+                           "lower wall.q_eq")
 
         def residual(z, mu_ratio):
             self._mu_ratio = mu_ratio
@@ -344,6 +351,7 @@ class Riser:
                 self._fail(out, f"{exc} (relaxed sweep {it})")
             self.sweeps += 1
         for mu_ratio in stages:
+            self._stage_wall_pressure = self.wall_pressure()
             if progress:
                 print(f"riser: mu~_g = {mu_ratio:.3g}, {self.sweeps} sweeps so far", flush=True)
             try:
@@ -360,11 +368,16 @@ class Riser:
             self._fail(out, f"the converged riser state changes by {self.converged_change:.3g} in a final sweep")
         return self.profiles()
 
+    def wall_pressure(self):
+        """P_p in the wall cell [Pa] of the current state."""
+        p, a, th = self.particle, self.alpha.value[0], self.theta.value[0]
+        return float(kinetic.granular_pressure(a, p.rho, th, p.e, self.choice.g0_of(a)))
+
     def existence_limit_estimate(self):
-        """q* = (1 + 3 abar W/(2d)) sqrt(2 eps0 P_p,w)/(nbar H) [C] (two-fluid.md 5), with the current P_p,w."""
+        """q* = (1 + 3 abar W/(2d)) sqrt(2 eps0 P_p,w)/(nbar H) [C] (two-fluid.md 5), with P_p,w of the
+        starting state of the last stage (the failing state's own P_p,w is meaningless)."""
         p, abar = self.particle, self.case["flow"]["mean_alpha"]
-        a, th = self.alpha.value[0], self.theta.value[0]
-        pw = kinetic.granular_pressure(a, p.rho, th, p.e, self.choice.g0_of(a))
+        pw = getattr(self, "_stage_wall_pressure", None) or self.wall_pressure()
         nbar = charging.number_density(abar, p.d)
         return (1 + 3 * abar * 2 * self.H / (2 * p.d)) * (2 * EPS0 * pw) ** 0.5 / (nbar * self.H)
 
