@@ -24,9 +24,12 @@ from (G) substituted::
                                          - alpha (rho_p - rho_g) g + K (U_gs - U_p) + n Q E,
     K = beta(alpha, |U_gs - U_p|/alpha_g) / alpha_g^2.                                     (M)
 
-Discretised at the interior faces (implicit in U_p: inertia, upwind advection linearised about the old U_p,
-viscous stress, drag; explicit: P_p, weight, the old drag coefficient, n Q E with E = -dphi/dz at the face),
-one tridiagonal scipy solve per step (:func:`momentum_system`).  The uniform fluidized state (two-fluid.md
+Discretised at the interior faces, one tridiagonal scipy solve per step (:func:`momentum_system`): implicit
+in U_p are inertia, upwind advection linearised about the old U_p, viscous stress, drag and the granular
+pressure's response to the step's own compression, P_p^{n+1} ~ P_p^n + (dP_p/dalpha)_Theta (alpha^{n+1} -
+alpha^n) with alpha^{n+1} - alpha^n = -dt d(alpha_up U_p^{n+1})/dz (without it P_p acts as an explicit
+diffusion of alpha, stable only for dt < dz^2/(2 Theta tau_p)); explicit are the weight, the drag
+coefficient (old slip) and n Q E with E = -dphi/dz at the face.  The uniform fluidized state (two-fluid.md
 8(i)) is an exact discrete solution: with alpha uniform, dP_p/dz = 0 and K U_gs = alpha (rho_p - rho_g) g,
 i.e. beta U_0 = alpha alpha_g^2 (rho_p - rho_g) g.  At rest the discrete balance
 (P_p,f - P_p,f-1)/dz = -alpha_f (rho_p - rho_g) g is the granular atmosphere of 8(ii).
@@ -91,8 +94,25 @@ def momentum_system(u_old, alpha, theta, g0, charge_density, phi, dz, dt, u_gs, 
     field = -np.diff(phi) / dz
     b = (inertia * u_f - np.diff(pressure) / dz - a_f * (rho_p - rho_g) * gravity + K * u_gs
          + face_mean(charge_density) * field)
+    # implicit granular pressure: -(dP_f - dP_f-1)/dz with dP_i = -c_i dt (F_i+1 - F_i)/dz, F_f = alpha_up,f U_f
+    c = dt * pressure_slope(alpha, theta, particle, choice) / dz ** 2
+    a_up = upwind_face_fraction(alpha, u_old)[1:-1]
+    diag = diag + (c[:-1] + c[1:]) * a_up
+    lower = lower - c[1:-1] * a_up[:-1]
+    upper = upper - c[1:-1] * a_up[1:]
     A = diags([lower, diag, upper], [-1, 0, 1], format="csr")
     return A, b
+
+
+def pressure_slope(alpha, theta, particle, choice, step=1e-7):
+    """(dP_p/dalpha) at fixed Theta [Pa], by a central difference of Eq. 2.23 with the choice's g0 model
+    (relative step 1e-7: the derivative to ~1e-8, ample for a linearisation)."""
+    h = step * np.maximum(alpha, 1e-12)
+    p = particle
+
+    def pressure(a):
+        return kinetic.granular_pressure(a, p.rho, theta, p.e, choice.g0_of(a))
+    return (pressure(alpha + h) - pressure(alpha - h)) / (2 * h)
 
 
 def gas_pressure_gradient(u_faces, alpha, u_gs, gravity, particle, gas, choice):
@@ -132,9 +152,8 @@ def energy_equation(theta, alpha, g0, particle, conductivity, heat_flux, product
     eq = granular_temperature_equation(theta, alpha, particle, g0, conductivity=conductivity, production=production,
                                        drag=beta, wall_sink=compression_sink,
                                        wall_source=compression_source + 3 * beta * theta_min)
-    return eq + UpwindConvectionTerm(coeff=heat_flux, var=theta) - AlwaysImplicitSourceTerm(
-        coeff=heat_flux.divergence, var=theta)
+    return eq + UpwindConvectionTerm(coeff=heat_flux) - AlwaysImplicitSourceTerm(coeff=heat_flux.divergence)
 
 
 __all__ = ["face_mean", "normal_viscosity", "drag_factor", "momentum_system", "gas_pressure_gradient",
-           "upwind_face_fraction", "continuity_equation", "energy_equation"]
+           "upwind_face_fraction", "pressure_slope", "continuity_equation", "energy_equation"]
