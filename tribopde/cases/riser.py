@@ -29,7 +29,7 @@ summary.json results: ``alpha_wall``, ``alpha_center``, ``wall_charge``, ``cente
 ``center_potential``, ``theta_wall``, ``theta_center``, the velocities, ``maxwell_defect`` (spread of
 P_p - eps0 E^2/2 over the domain, relative to P_p at the wall), ``wall_condition_defect``, ``sweeps``.
 Wall values are quadratic extrapolations of the first three cells to x = 0, except U_g(0) = 0 and U_p(0) from
-the slip condition.
+the slip condition; centre values are the even quadratic a + b (x - H)^2 through the last two cells.
 """
 import time
 from math import pi
@@ -407,6 +407,11 @@ class Riser:
             l2 = x0 * x1 / ((x2 - x0) * (x2 - x1))
             return l0 * v[0] + l1 * v[1] + l2 * v[2]
 
+        def center(v):
+            """Even (symmetric) quadratic v = a + b (x - H)^2 through the last two cells, at x = H."""
+            s1, s2 = (x[-1] - self.H) ** 2, (x[-2] - self.H) ** 2
+            return v[-1] - (v[-1] - v[-2]) * s1 / (s1 - s2)
+
         mu_p0 = kinetic.shear_viscosity(a[0], p.rho, p.d, th[0], p.e, g0[0], self.choice.dilute)
         c_s = slip_coefficient(a[0], th[0], g0[0], p, self.wall, self.choice.alpha_max)
         E_w = field_faces[0]
@@ -414,15 +419,15 @@ class Riser:
         res = {
             "x": x, "alpha": a, "U_g": ug, "U_p": up, "theta": th, "Q": q, "phi": phi, "E": e_cells,
             "granular_pressure": pp,
-            "pressure_gradient": float(self.G.value), "alpha_wall": wall(a), "alpha_center": a[-1],
-            "theta_wall": wall(th), "theta_center": th[-1],
-            "U_p_wall": slip_face_value(up[0], c_s, mu_p0, self.dx[0]), "U_p_center": up[-1],
-            "U_g_center": ug[-1], "U_g_max": ug.max(),
+            "pressure_gradient": float(self.G.value), "alpha_wall": wall(a), "alpha_center": center(a),
+            "theta_wall": wall(th), "theta_center": center(th),
+            "U_p_wall": slip_face_value(up[0], c_s, mu_p0, self.dx[0]), "U_p_center": center(up),
+            "U_g_center": center(ug), "U_g_max": ug.max(),
             "solids_flux": float(p.rho * (a * up) @ self.dx / self.H),
             "gas_superficial_velocity": float(((1 - a) * ug) @ self.dx / self.H),
             "mean_alpha": float(a @ self.dx / self.H),
-            "wall_charge": q_w, "center_charge": q[-1], "wall_field": E_w, "center_potential": phi[-1],
-            "granular_pressure_wall": wall(pp), "granular_pressure_center": pp[-1],
+            "wall_charge": q_w, "center_charge": center(q), "wall_field": E_w, "center_potential": center(phi),
+            "granular_pressure_wall": wall(pp), "granular_pressure_center": center(pp),
             "maxwell_defect": float(np.ptp(maxwell) / pp.max()),
             "wall_condition_defect": (float(abs(q_w - self.q_eq - pi * EPS0 * p.d ** 2 / 2 * E_w) / abs(self.q_eq))
                                       if self.q_eq else 0.0),
