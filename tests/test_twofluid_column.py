@@ -9,6 +9,7 @@ import json
 import subprocess
 import sys
 from math import sqrt
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -148,7 +149,8 @@ def test_bad_input_names_the_key(key, value, message):
 
 
 def test_cli_bad_input_exits_2(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "tribopde.cli", "run", "models/column.toml", "--set",
+    case_file = Path(__file__).resolve().parents[1] / "models" / "column.toml"
+    proc = subprocess.run([sys.executable, "-m", "tribopde.cli", "run", str(case_file), "--set",
                            "flow.gravity=-1", "--out", str(tmp_path)], capture_output=True, text=True)
     assert proc.returncode == 2
     assert "flow.gravity" in proc.stderr

@@ -30,8 +30,9 @@ Python API::
     col.alpha, col.theta, col.Q, col.phi, col.u_faces, col.results()
 
 summary.json results: ``bed_height`` [m] (where alpha falls through half its maximum, counted from the top),
-``mean_alpha``, ``total_charge`` [C/m2], ``mean_charge`` [C], ``solids_mass_drift``, ``charge_drift``
-(relative, over every step), ``max_solids_speed`` [m/s], ``pressure_drop`` [Pa] (gas P between the first and
+``mean_alpha``, ``total_charge`` [C/m2], ``mean_charge`` [C], ``solids_mass_drift`` (max |M(t) - M(0)|/M(0)
+over every step), ``charge_drift`` (max |C(t) - C(0)| over every step relative to int n |Q| dz at the start;
+absolute, in C/m2, for a neutral start; a conservation measure only with ``wall_charging = false``), ``max_solids_speed`` [m/s], ``pressure_drop`` [Pa] (gas P between the first and
 the last cell centre), ``weight_per_area`` [Pa] (int alpha (rho_p - rho_g) g dz + rho_g g L: the pressure drop
 over L of a fully supported bed), ``uniform_alpha`` (the alpha fluidized uniformly at U_gs by the drag law,
 None when none in (0, alpha_max)), ``bed_height_uniform`` (solids volume per area / uniform_alpha),
