@@ -36,7 +36,7 @@ absolute, in C/m2, for a neutral start; a conservation measure only with ``wall_
 the last cell centre), ``weight_per_area`` [Pa] (int alpha (rho_p - rho_g) g dz + rho_g g L: the pressure drop
 over L of a fully supported bed), ``uniform_alpha`` (the alpha fluidized uniformly at U_gs by the drag law,
 None when none in (0, alpha_max)), ``bed_height_uniform`` (solids volume per area / uniform_alpha),
-``theta_min``, ``theta_max``, ``t_final``, ``steps``.
+``lowest_theta``, ``highest_theta`` [m2/s2], ``t_final``, ``steps``.
 """
 import time
 from pathlib import Path
@@ -292,7 +292,7 @@ class Column:
                "pressure_drop": float(self.pressure.value[0] - self.pressure.value[-1]),
                "weight_per_area": volume * (p.rho - self.gas.rho) * g + self.gas.rho * g * self.L,
                "uniform_alpha": alpha_u, "bed_height_uniform": volume / alpha_u if alpha_u else None,
-               "theta_min": float(np.min(self.theta.value)), "theta_max": float(np.max(self.theta.value))}
+               "lowest_theta": float(np.min(self.theta.value)), "highest_theta": float(np.max(self.theta.value))}
         if self.transport is not None:
             particles = float(np.sum(self.transport.n.value)) * self.dz
             out.update(total_charge=self.transport.total_charge(),
