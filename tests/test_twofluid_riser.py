@@ -3,8 +3,8 @@ collocation solution of the same ODE system (tribopde.riser_bvp) and against the
 two-fluid.md section 6 (an independent solve in the specification).
 
 The FiPy solve starts from the collocation profiles interpolated to its cells (only to skip the slow
-viscosity continuation; test_continuation_from_scratch_reaches_same_state in bench/twofluid.py shows the
-same fixed point is reached from a uniform start).  Convergence is the FiPy sweep's own fixed point,
+viscosity continuation; bench/twofluid.py shows that the same fixed point, to 1e-8, is reached from a
+uniform start through the continuation).  Convergence is the FiPy sweep's own fixed point,
 max |S(z) - z| < 1e-8, so the starting point cannot leak into the answer.
 """
 import json
@@ -77,11 +77,17 @@ def test_profiles_against_solve_bvp(fipy, reference, q):
 
 
 def test_mixture_momentum_and_constraints(fipy):
-    """Prescribed means met; the wall condition Q(0) = q_eq + (pi eps0 d^2/2) E(0) holds (reduced Robin)."""
+    """Prescribed means met; the finite-volume sums give the mixture momentum balance to round-off, and the
+    wall shear and its gas share match two-fluid.md 6; Q(0) = q_eq + (pi eps0 d^2/2) E(0) (reduced Robin)."""
     for q in (0.0, 10.0):
         f = fipy[q]
         assert f["mean_alpha"] == pytest.approx(0.02, rel=1e-10)
         assert f["gas_superficial_velocity"] == pytest.approx(4.0, rel=1e-8)
+        # mixture momentum: wall shear = -G H - g (rho_p abar + rho_g (1 - abar)) H (0.5769 Pa, two-fluid.md 6)
+        weight = 9.81 * (1500 * 0.02 + 1.2 * 0.98) * 0.025
+        assert f["wall_shear"] == pytest.approx(-f["pressure_gradient"] * 0.025 - weight, rel=1e-7)
+    assert fipy[0.0]["wall_shear"] == pytest.approx(0.5769, rel=0.01)
+    assert fipy[0.0]["wall_shear_gas_fraction"] == pytest.approx(0.985, abs=0.01)   # gas layer carries 98.5 %
     f = fipy[10.0]
     d = 75e-6
     assert f["wall_charge"] == pytest.approx(10e-15 + pi * EPS0 * d ** 2 / 2 * f["wall_field"], rel=1e-6)

@@ -28,8 +28,17 @@ summary.json results: ``alpha_wall``, ``alpha_center``, ``wall_charge``, ``cente
 ``solids_flux`` (G_s = (1/H) int rho_p alpha U_p dx), ``pressure_gradient`` (G), ``wall_field``,
 ``center_potential``, ``theta_wall``, ``theta_center``, the velocities, ``maxwell_defect`` (spread of
 P_p - eps0 E^2/2 over the domain, relative to P_p at the wall), ``wall_condition_defect``, ``sweeps``.
+``wall_shear`` is the stress on the wall, mu_g,eff U_g'(0) + c_s U_p(0) [Pa].
 Wall values are quadratic extrapolations of the first three cells to x = 0, except U_g(0) = 0 and U_p(0) from
 the slip condition; centre values are the even quadratic a + b (x - H)^2 through the last two cells.
+
+Python API::
+
+    from tribopde.cases.riser import Riser, solve, run
+    model = Riser.from_file("models/riser.toml", ["wall.q_eq=0"])   # or Riser(case)
+    profiles = model.solve()            # dict: x, alpha, U_g, U_p, theta, Q, phi, E, ... and scalars
+    model, profiles = solve(case, guess=None)                   # the same in one call
+    summary = run(case, out="runs/riser")                       # files + summary.json (tribopde run)
 """
 import time
 from math import pi
@@ -416,12 +425,15 @@ class Riser:
         c_s = slip_coefficient(a[0], th[0], g0[0], p, self.wall, self.choice.alpha_max)
         E_w = field_faces[0]
         q_w = wall(q)
+        u_wall = slip_face_value(up[0], c_s, mu_p0, self.dx[0])
+        gas_shear = self.case["flow"]["gas_viscosity_ratio"] * self.gas.mu * ug[0] / x[0]
         res = {
             "x": x, "alpha": a, "U_g": ug, "U_p": up, "theta": th, "Q": q, "phi": phi, "E": e_cells,
             "granular_pressure": pp,
             "pressure_gradient": float(self.G.value), "alpha_wall": wall(a), "alpha_center": center(a),
             "theta_wall": wall(th), "theta_center": center(th),
-            "U_p_wall": slip_face_value(up[0], c_s, mu_p0, self.dx[0]), "U_p_center": center(up),
+            "U_p_wall": u_wall, "U_p_center": center(up),
+            "wall_shear": gas_shear + c_s * u_wall, "wall_shear_gas_fraction": gas_shear / (gas_shear + c_s * u_wall),
             "U_g_center": center(ug), "U_g_max": ug.max(),
             "solids_flux": float(p.rho * (a * up) @ self.dx / self.H),
             "gas_superficial_velocity": float(((1 - a) * ug) @ self.dx / self.H),
@@ -440,10 +452,23 @@ class Riser:
 PROFILE_NAMES = ("alpha", "U_g", "U_p", "theta", "Q", "phi")
 
 
-def solve(case, out=None, guess=None, progress=False):
-    """Build and solve a riser case; returns (Riser, profiles).  ``guess``: profiles {name: callable of x or
-    array on the cells} to start from instead of the viscosity continuation (see :meth:`Riser.set_guess`)."""
+def solve(case, out=None, guess=None, progress=False, charge_steps=2):
+    """Build and solve a riser case; returns (Riser, profiles).
+
+    ``guess``: profiles {name: callable of x, or array on the cells} to start from (see
+    :meth:`Riser.set_guess`).  Without a guess a charged case is reached by continuation: the uncharged
+    state from a uniform start (viscosity continuation), then ``charge_steps`` equal steps in q_eq, each
+    started from the previous state with Q = q_eq/(1 + 3 abar W/(2d)) (two-fluid.md 7)."""
     model = Riser(case)
+    if guess is None and case.q_eq != 0.0:
+        _, state = solve(case.updated(["wall.q_eq=0.0"]), out=out, progress=progress)
+        spread = 1 + 1.5 * case["flow"]["mean_alpha"] * case["domain"]["length"] / case.particle.d
+        for q in np.linspace(0, case.q_eq, charge_steps + 1)[1:-1]:
+            guess = {k: state[k] for k in PROFILE_NAMES}
+            guess["Q"] = np.full_like(state["Q"], q / spread)
+            _, state = solve(case.updated([f"wall.q_eq={float(q)!r}"]), out=out, guess=guess, progress=progress)
+        guess = {k: state[k] for k in PROFILE_NAMES}
+        guess["Q"] = np.full_like(state["Q"], case.q_eq / spread)
     if guess is not None:
         model.set_guess({k: (v(model.x) if callable(v) else v) for k, v in guess.items()})
     return model, model.solve(out=out, progress=progress)
@@ -453,11 +478,9 @@ def run(case, out=None, trackers=(), progress=True, guess=None):
     """Solve the steady riser; write summary.json, profiles.npz (the stretched-grid profiles; py-pde's
     CartesianGrid storage needs a uniform grid) and profiles.png; return the summary."""
     t0 = time.perf_counter()
-    model = Riser(case)          # InputError here, before the output folder exists
+    Riser(case)                  # InputError here, before the output folder exists
     out = prepare_output_dir(out, case.kind)
-    if guess is not None:
-        model.set_guess({k: (v(model.x) if callable(v) else v) for k, v in guess.items()})
-    profiles = model.solve(out=out, progress=progress)
+    _, profiles = solve(case, out=out, guess=guess, progress=progress)
     arrays = {k: v for k, v in profiles.items() if isinstance(v, np.ndarray)}
     np.savez(out / "profiles.npz", **arrays)
     results = {k: v for k, v in profiles.items() if not isinstance(v, np.ndarray)}

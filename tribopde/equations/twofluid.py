@@ -5,9 +5,9 @@ with P_p, mu_p, lambda_p from :mod:`tribopde.closures.kinetic`; drag beta (U_g -
 :mod:`tribopde.closures.drag`; gas pressure gradient shared by both phases (-alpha grad P on the solids,
 -alpha_g grad P on the gas); gravity; electrostatic body force n Q E on the solids only.
 
-Two reductions are built here:
+The reduction built here is
 
-* **Fully developed flow between plates** (riser, two-fluid.md section 2): nothing depends on z or t, the
+* **fully developed flow between plates** (riser, two-fluid.md section 2): nothing depends on z or t, the
   phases move only in z, G = dP/dz is a constant.  The axial balances are
 
       d/dx(mu_g,eff dU_g/dx) = alpha_g (G + rho_g g) - beta (U_p - U_g)              (3)
@@ -16,7 +16,7 @@ Two reductions are built here:
   and the lateral balance is dP_p/dx = n Q E_x (1); see :func:`axial_momentum_equations`,
   :func:`lateral_pressure` and :func:`volume_fraction_from_pressure`.
 
-* **A 1-D vertical column** (two-fluid.md section 8): see :func:`column_equations`.
+(The transient 1-D vertical column is in :mod:`tribopde.equations.vertical`, written separately.)
 """
 import numpy as np
 from scipy.optimize import brentq
