@@ -62,7 +62,11 @@ def main():
                      f"{diff:+.2e} |")
     lines += ["", "A sweep is one evaluation of the FiPy sweep map (momentum pair twice for the G superposition, "
               "energy, charge/alpha alternation); the FiPy assembly of ~30 ms per linear solve dominates, "
-              "not the sparse LU.  The column kind is benchmarked by its own developer."]
+              "not the sparse LU.  The charged sweep alternates charge and alpha to 1e-13 inside each sweep, "
+              "hence its cost.  Every grid keeps the first cell (0.02 mm) and the last cell (0.1 mm) of "
+              "models/riser.toml, so refinement adds cells in between and the ~0.25 % left in alpha_center "
+              "(and ~0.2 % in Theta_wall) against solve_bvp does not shrink with the cell count.  The column "
+              "kind is benchmarked by its own developer."]
     Path(__file__).with_name("twofluid_results.md").write_text("\n".join(lines) + "\n")
 
 
