@@ -25,7 +25,7 @@ SCHEMA = {
     "domain": {"length": Key(1e-3, lo=0, lo_open=True, unit="m", doc="periodic extent"),
                "cells": Key(4, int, lo=1, doc="cells of the periodic 1-D mesh")},
     "time": {"t_end": Key(0.0671, lo=0, lo_open=True, unit="s"),
-             "dt": Key(3.4e-4, lo=0, lo_open=True, unit="s"),
+             "dt": Key(2.2e-4, lo=0, lo_open=True, unit="s"),
              "scheme": Key("crank-nicolson", str, choices=("crank-nicolson", "implicit"),
                            doc="time scheme of the sources"),
              "adapt": Key(True, bool, doc="scale dt with the local cooling time, dt = dt0 (Theta0/Theta)^(1/2)")},
