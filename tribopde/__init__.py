@@ -38,7 +38,8 @@ def run_dem(case, out=None, overrides=(), progress=False):
     return kind_module(case.kind, DEM_KINDS).run_dem(case, out=out, progress=progress)
 
 
-_LAZY = {"ChargeCase": "tribopde.cases.charge", "ChargeTransport": "tribopde.equations.charge"}
+_LAZY = {"ChargeCase": "tribopde.cases.charge", "ChargeTransport": "tribopde.equations.charge",
+         "Riser": "tribopde.cases.riser", "Column": "tribopde.cases.column"}
 
 
 def __getattr__(name):   # FiPy is imported only when a solver class is asked for
@@ -49,4 +50,4 @@ def __getattr__(name):   # FiPy is imported only when a solver class is asked fo
 
 
 __all__ = ["EPS0", "Gas", "Particle", "Wall", "InputError", "DivergenceError", "load_case", "case_from_dict",
-           "run", "run_dem", "ChargeCase", "ChargeTransport", "__version__"]
+           "run", "run_dem", "ChargeCase", "ChargeTransport", "Riser", "Column", "__version__"]
