@@ -10,11 +10,6 @@ assembly and its solver wrapper.  Results go to bench/charge_solver_results.md.
     .venv/bin/python bench/charge_solver.py --quick    # smaller sweep
 """
 import argparse
-import datetime
-import os
-import platform
-import subprocess
-import time
 import warnings
 from pathlib import Path
 
@@ -22,6 +17,7 @@ import fipy as fp
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from benchutil import best_of, machine
 from tribopde import Particle
 from tribopde.closures import ClosureChoice
 from tribopde.equations.charge import ChargeTransport, make_solver
@@ -45,15 +41,6 @@ def transport(cells, dim, solver):
     x = np.asarray(mesh.cellCenters[0])
     ct.Q.setValue(np.where(x < L / 2, 1e-15, -1e-15))
     return ct
-
-
-def best_of(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def bare_solve(A, b, solver, status):
@@ -83,25 +70,14 @@ def measure(cells, dim, solver, repeats):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         ct.step(dt)  # first step (Euler) builds caches
-        fipy_time = best_of(lambda: ct.step(dt), repeats)
+        fipy_time = best_of(lambda: ct.step(dt), repeats)[0]
     failed = [str(w.message) for w in caught if "residual" in str(w.message)]
     if failed:
         status["fipy"] = "no (" + failed[-1].split("residual=")[-1][:8] + ")"
     A, b = ct.assemble(dt)
-    assemble_time = best_of(lambda: ct.assemble(dt), repeats)
-    bare_time = best_of(bare_solve(A, b, solver, status), repeats)
+    assemble_time = best_of(lambda: ct.assemble(dt), repeats)[0]
+    bare_time = best_of(bare_solve(A, b, solver, status), repeats)[0]
     return fipy_time, assemble_time, bare_time, A.shape[0], status
-
-
-def machine():
-    cpu = "unknown"
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            cpu = line.split(":", 1)[1].strip()
-            break
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    return {"nproc": os.cpu_count(), "cpu": cpu, "uptime": load, "python": platform.python_version(),
-            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
 
 
 def main():

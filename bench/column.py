@@ -8,28 +8,18 @@ the same state: one bare ``scipy.sparse.linalg.spsolve`` of the same assembled c
 
 Run: ``.venv/bin/python bench/column.py`` (writes bench/column_results.md).
 """
-import platform
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.sparse.linalg import spsolve
 
+from benchutil import best_of, machine
 from tribopde.cases.column import build
 
 CELLS = (50, 100, 200, 400, 800)
 WARM, STEPS, DT = 20, 20, 1e-3
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def best_of(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
 
 
 def measure(cells):
@@ -65,15 +55,13 @@ def measure(cells):
 
 
 def main():
-    uptime_before = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    before = machine()
     rows = [measure(n) for n in CELLS]
-    uptime_after = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    uptime_after = machine()["uptime"]
     lines = ["# Column benchmark (bench/column.py)", "",
-             f"- date: {time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}",
-             f"- machine: {platform.node()}, {platform.processor() or platform.machine()}, "
-             f"{subprocess.run(['nproc'], capture_output=True, text=True).stdout.strip()} cores, "
-             f"Python {platform.python_version()}",
-             f"- load before: `{uptime_before}`", f"- load after: `{uptime_after}`",
+             f"- date: {before['date']}",
+             f"- machine: {before['cpu']}, {before['nproc']} cores, Python {before['python']}",
+             f"- load before: `{before['uptime']}`", f"- load after: `{uptime_after}`",
              f"- case: models/column.toml (expanding fluidized bed, charge on), dt = {DT} s, {WARM} warm-up steps, "
              f"mean of {STEPS} timed steps; charge step and bare solve: best of 10 on the same state",
              "- baseline: one scipy.sparse.linalg.spsolve of the assembled charge-Gauss matrix of the same step;"

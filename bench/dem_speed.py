@@ -9,9 +9,6 @@ small box (16 d x 10 d x 10 d, N = 1070), where the reference is affordable.
     .venv/bin/python bench/dem_speed.py [--tstar 2.0]
 """
 import argparse
-import os
-import platform
-import subprocess
 import sys
 import time
 from math import sqrt
@@ -23,6 +20,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchutil import machine  # noqa: E402
 from tribopde.closures.charging import collision_frequency  # noqa: E402
 from tribopde.closures.radial import kolafa  # noqa: E402
 from tribopde.dem import DEMSystem, Physics, lattice_melt  # noqa: E402
@@ -52,24 +50,18 @@ def measure(box_d, tstar, threads, backend="numba", melt=2.0):
                 tstar_per_s=sim.elapsed / TSTAR / wall)
 
 
-def machine():
-    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
-               platform.processor())
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    return cpu, os.cpu_count(), load
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--tstar", type=float, default=2.0, help="measured run per configuration [t*]")
     args = ap.parse_args()
-    cpu, nproc, load0 = machine()
+    m = machine()
+    cpu, nproc, load0 = m["cpu"], m["nproc"], m["uptime"]
     full = (192, 12, 12)
     one = measure(full, args.tstar, 1)
     two = measure(full, args.tstar, 2)
     small_numba = measure((16, 10, 10), 0.25, 1)
     small_numpy = measure((16, 10, 10), 0.25, 1, backend="numpy")
-    load1 = machine()[2]
+    load1 = machine()["uptime"]
     rows = [("numba, 1 thread", full, one), ("numba, 2 threads", full, two),
             ("numba, 1 thread (small box)", (16, 10, 10), small_numba),
             ("numpy reference (small box)", (16, 10, 10), small_numpy)]

@@ -9,12 +9,11 @@ mu~_g continuation (the path a user's `tribopde run models/riser.toml` takes).  
 time, the number of sweep evaluations, the time per sweep and alpha_center against the collocation value.
 """
 import os
-import platform
-import subprocess
 import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from benchutil import machine
 from tribopde.cases import load_case
 from tribopde.cases.riser import solve
 from tribopde.riser_bvp import base_case, solve_riser_path
@@ -23,15 +22,9 @@ MODEL = Path(__file__).resolve().parents[1] / "models" / "riser.toml"
 NAMES = ("alpha", "U_g", "U_p", "theta", "Q", "phi")
 
 
-def cpu_model():
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor()
-
-
 def main():
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    m = machine()
+    load = m["uptime"]
     t0 = time.perf_counter()
     refs = dict(zip((0.0, 10.0), solve_riser_path(q_eq_values=[0.0, 10e-15], cache=False, **base_case())))
     t_bvp = time.perf_counter() - t0
@@ -49,7 +42,7 @@ def main():
     lines = [
         "# Two-fluid riser benchmark (bench/twofluid.py)", "",
         f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
-        f"- machine: {os.cpu_count()} cores (nproc), {cpu_model()}",
+        f"- machine: {os.cpu_count()} cores (nproc), {m['cpu']}",
         f"- load before the run: `{load}`",
         f"- baseline: solve_bvp reference (tribopde.riser_bvp, tol 1e-6, q_eq = 0 and 10 fC with its full "
         f"continuation) in the same run: **{t_bvp:.1f} s**", "",

@@ -16,7 +16,6 @@ Three curves per panel:
     .venv/bin/python gallery/fig1_fig2.py     # writes gallery/fig1.png, gallery/fig2.png
 """
 import json
-from math import pi
 from pathlib import Path
 
 import matplotlib
