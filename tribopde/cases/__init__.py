@@ -1,7 +1,7 @@
 """Case kinds: each maps a ``[case] kind`` name to the module that solves it.
 
 A kind module provides ``SCHEMA`` (the tables and keys it adds to
-:data:`tribopde.cases.casefile.BASE_SCHEMA`) and ``run(case, out=None, trackers=(), **options)``, which
+:data:`tribopde.cases.casefile.BASE_SCHEMA`), or ``SCHEMAS = {kind: schema}`` when it solves several kinds, and ``run(case, out=None, trackers=(), **options)``, which
 solves the case and returns its summary dict (also written as ``out/summary.json``).  The DEM's extra
 keys (:data:`tribopde.dem.schema.SCHEMA`) are accepted in every case file that the DEM can run.
 """
@@ -13,8 +13,8 @@ from .casefile import BASE_SCHEMA, REQUIRED, Case, Key, case_from_dict, load_cas
 KINDS = {
     # kind name -> module (imported only when a case of that kind is loaded or run)
     "uniform": "tribopde.cases.uniform",
-    "periodic_box": "tribopde.cases.periodic_box",
-    "channel": "tribopde.cases.channel",
+    "periodic_box": "tribopde.cases.charge",
+    "channel": "tribopde.cases.charge",
     "homogeneous_cooling": "tribopde.cases.cooling",
     "riser": "tribopde.cases.riser",
     "column": "tribopde.cases.column",
@@ -36,7 +36,8 @@ def kind_module(kind, registry=None):
 
 def kind_schema(kind):
     """Schema additions of a kind: its Eulerian module's SCHEMA, plus the DEM's where the DEM runs it."""
-    schemas = [getattr(kind_module(kind), "SCHEMA", {})]
+    module = kind_module(kind)
+    schemas = [getattr(module, "SCHEMAS", {}).get(kind, getattr(module, "SCHEMA", {}))]
     if kind in DEM_KINDS:
         schemas.append(importlib.import_module("tribopde.dem.schema").SCHEMA)
     return merge_schemas(*schemas)

@@ -65,6 +65,8 @@ CHANNEL_SCHEMA = {
                  "right": Key("wall", str, choices=BOUNDARY_TYPES, doc="boundary at x = L")},
 }
 
+SCHEMAS = {"periodic_box": BOX_SCHEMA, "channel": CHANNEL_SCHEMA}
+
 
 class ChargeCase:
     """A periodic_box or channel case built into a :class:`tribopde.equations.charge.ChargeTransport`.
