@@ -8,7 +8,7 @@ override with an unknown table or key, a missing required value or an out-of-ran
 """
 import copy
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..closures import ClosureChoice, State
@@ -112,7 +112,6 @@ class Case:
     closures: ClosureChoice
     tables: dict
     source: str | None = None
-    schema: dict = field(default=None, repr=False)
 
     def __getitem__(self, table):
         return self.tables[table]
@@ -190,7 +189,7 @@ def case_from_dict(raw, overrides=(), source=None):
     state = State(**tables["state"]).validated(choice)
     return Case(kind=kind, particle=Particle(**tables["particle"]), wall=Wall(**tables["wall"]),
                 gas=Gas(**tables["gas"]), state=state, closures=choice, tables=tables,
-                source=None if source is None else str(source), schema=schema)
+                source=None if source is None else str(source))
 
 
 def load_case(path, overrides=()):
