@@ -8,33 +8,25 @@ equation sheet.  Sign convention: J = sigma_q E - kappa_eff grad Q, d(nQ)/dt + d
     summary = tribopde.run(case, out="runs/channel")          # what `tribopde run` does
     summary["results"]["wall_charge"]
 """
-from .cases import case_from_dict, load_case
+from .cases import as_case, case_from_dict, load_case
 from .errors import DivergenceError, InputError
 from .materials import EPS0, Gas, Particle, Wall
 
 __version__ = "0.1.0"
 
 
-def _as_case(case, overrides):
-    if isinstance(case, dict):
-        return case_from_dict(case, overrides)
-    if not hasattr(case, "kind"):
-        return load_case(case, overrides)
-    return case.updated(overrides) if overrides else case
-
-
 def run(case, out=None, overrides=(), trackers=(), progress=False):
     """Solve a case (a path, a dict of tables or a :class:`~tribopde.cases.Case`) with the Eulerian model
     of its kind; write ``out/summary.json`` and the fields; return the summary dict."""
     from .cases import kind_module
-    case = _as_case(case, overrides)
+    case = as_case(case, overrides)
     return kind_module(case.kind).run(case, out=out, trackers=trackers, progress=progress)
 
 
 def run_dem(case, out=None, overrides=(), progress=False):
     """Run the hard-sphere DEM version of a case; write ``out/summary.json``; return the summary dict."""
     from .cases import DEM_KINDS, kind_module
-    case = _as_case(case, overrides)
+    case = as_case(case, overrides)
     return kind_module(case.kind, DEM_KINDS).run_dem(case, out=out, progress=progress)
 
 

@@ -8,7 +8,8 @@ keys (:data:`tribopde.dem.schema.SCHEMA`) are accepted in every case file that t
 import importlib
 
 from ..errors import InputError
-from .casefile import BASE_SCHEMA, REQUIRED, Case, Key, case_from_dict, load_case, merge_schemas, parse_override
+from .casefile import (BASE_SCHEMA, REQUIRED, Case, Key, as_case, case_from_dict, load_case, merge_schemas,
+                       parse_override)
 
 KINDS = {
     # kind name -> module (imported only when a case of that kind is loaded or run)
@@ -43,5 +44,5 @@ def kind_schema(kind):
     return merge_schemas(*schemas)
 
 
-__all__ = ["BASE_SCHEMA", "REQUIRED", "Case", "Key", "KINDS", "DEM_KINDS", "case_from_dict", "load_case",
+__all__ = ["BASE_SCHEMA", "REQUIRED", "Case", "Key", "KINDS", "DEM_KINDS", "as_case", "case_from_dict", "load_case",
            "merge_schemas", "parse_override", "kind_module", "kind_schema"]

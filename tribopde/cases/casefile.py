@@ -204,6 +204,16 @@ def load_case(path, overrides=()):
     return case_from_dict(raw, overrides, source=path)
 
 
+def as_case(case, overrides=()):
+    """A validated :class:`Case` from a case-file path, a nested dict of tables or a :class:`Case`,
+    with ``"table.key=value"`` overrides applied."""
+    if isinstance(case, Case):
+        return case.updated(overrides) if overrides else case
+    if isinstance(case, dict):
+        return case_from_dict(case, overrides)
+    return load_case(case, overrides)
+
+
 def _known_kinds():
     from . import KINDS
     return list(KINDS)

@@ -31,7 +31,7 @@ from ..monitor import SteadyStateTracker, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
 from ..equations.charge import SCHEMES, SOLVERS
 from ..equations.electrostatics import PERMITTIVITY_MODELS
-from .casefile import REQUIRED, Case, Key, case_from_dict, load_case
+from .casefile import REQUIRED, Key, as_case, load_case
 
 POS = dict(lo=0, lo_open=True)
 BOUNDARY_TYPES = ("wall", "symmetry")
@@ -266,11 +266,7 @@ class ChargeCase:
 
 def build(case, overrides=()):
     """A :class:`ChargeCase` from a case-file path, a :class:`Case` or a nested dict (plus ``--set`` overrides)."""
-    if isinstance(case, Case):
-        return ChargeCase(case.updated(overrides) if overrides else case)
-    if isinstance(case, dict):
-        return ChargeCase(case_from_dict(case, overrides))
-    return ChargeCase(load_case(case, overrides))
+    return ChargeCase(as_case(case, overrides))
 
 
 def _plot(cc, out):

@@ -50,7 +50,7 @@ from ..errors import DivergenceError, InputError
 from ..io import closure_summary, prepare_output_dir, write_summary
 from ..monitor import TimeLoop, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
-from .casefile import REQUIRED, Case, Key, case_from_dict, load_case
+from .casefile import REQUIRED, Key, as_case
 
 POS = dict(lo=0, lo_open=True)
 
@@ -303,11 +303,7 @@ class Column:
 
 def build(case, overrides=()):
     """A :class:`Column` from a case-file path, a :class:`Case` or a nested dict (plus ``--set`` overrides)."""
-    if isinstance(case, Case):
-        return Column(case.updated(overrides) if overrides else case)
-    if isinstance(case, dict):
-        return Column(case_from_dict(case, overrides))
-    return Column(load_case(case, overrides))
+    return Column(as_case(case, overrides))
 
 
 def _plot(col, out):
