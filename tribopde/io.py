@@ -46,6 +46,36 @@ def write_summary(out, summary):
     return path
 
 
+def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flatten_results=False):
+    """Solve a built case model into a run folder and return its summary (also ``out/summary.json``).
+
+    ``model.solve(tracker=, storage=, progress=)`` runs with py-pde storage in ``out/fields.h5``;
+    ``model.results()`` gives the results; ``plot(model, out)`` writes PNGs and returns their names.
+    A :class:`~tribopde.errors.DivergenceError` is recorded in summary.json (status "diverged") and re-raised;
+    the last good state is already in fields.h5.  ``flatten_results`` also puts the results at the top level.
+    """
+    from .errors import DivergenceError
+    wall0 = time.perf_counter()
+    out = prepare_output_dir(out, case.kind)
+    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out),
+               "files": {"fields": "fields.h5"}}
+    try:
+        model.solve(tracker=trackers, storage=out / "fields.h5", progress=progress and case["output"]["progress"])
+    except DivergenceError as exc:
+        summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
+        write_summary(out, summary)
+        raise
+    results = model.results()
+    summary.update(results=results, status="ok")
+    if flatten_results:
+        summary.update(results)
+    if plot is not None and case["output"]["plots"]:
+        summary["files"]["plots"] = plot(model, out)
+    summary["wall_clock_s"] = time.perf_counter() - wall0
+    write_summary(out, summary)
+    return summary
+
+
 def closure_summary(case):
     """The closure values of the case's uniform state as ``{name: value}`` plus ``units``."""
     from .closures import evaluate

@@ -19,14 +19,13 @@ steady wall charge and the profile error against the cosh solution (closures.md 
     result = case.solve(tracker=["progress"])                         # py-pde trackers, storage=..., ...
     case.results()["decay_rate_mode1"], case.Q, result.state["Q"]
 """
-import time
 from pathlib import Path
 
 import numpy as np
 
 from .. import analytic
-from ..errors import DivergenceError, InputError
-from ..io import closure_summary, prepare_output_dir, write_summary
+from ..errors import InputError
+from ..io import run_model
 from ..monitor import SteadyStateTracker, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
 from ..equations.charge import SCHEMES, SOLVERS
@@ -306,29 +305,12 @@ def _plot(cc, out):
         fig.tight_layout()
         fig.savefig(Path(out) / "mode_decay.png", dpi=120)
         plt.close(fig)
+    return ["profiles.png"] + (["mode_decay.png"] if cc.kind == "periodic_box" else [])
 
 
 def run(case, out=None, trackers=(), progress=True):
     """Solve a periodic_box or channel case; write summary.json, fields.h5 (py-pde FileStorage) and PNG plots."""
-    wall0 = time.perf_counter()
-    cc = ChargeCase(case)
-    out = prepare_output_dir(out, case.kind)
-    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out),
-               "files": {"fields": "fields.h5"}}
-    try:
-        cc.solve(tracker=trackers, storage=out / "fields.h5", progress=progress and case["output"]["progress"])
-    except DivergenceError as exc:
-        summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
-        write_summary(out, summary)
-        raise
-    summary["results"] = cc.results()
-    summary["status"] = "ok"
-    if case["output"]["plots"]:
-        _plot(cc, out)
-        summary["files"]["plots"] = ["profiles.png"] + (["mode_decay.png"] if cc.kind == "periodic_box" else [])
-    summary["wall_clock_s"] = time.perf_counter() - wall0
-    write_summary(out, summary)
-    return summary
+    return run_model(case, ChargeCase(case), out, trackers, progress, plot=_plot)
 
 
 __all__ = ["ChargeCase", "build", "run", "BOX_SCHEMA", "CHANNEL_SCHEMA"]

@@ -38,7 +38,6 @@ over L of a fully supported bed), ``uniform_alpha`` (the alpha fluidized uniform
 None when none in (0, alpha_max)), ``bed_height_uniform`` (solids volume per area / uniform_alpha),
 ``lowest_theta``, ``highest_theta`` [m2/s2], ``t_final``, ``steps``.
 """
-import time
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +46,7 @@ from scipy.sparse.linalg import spsolve
 
 from ..closures import kinetic
 from ..errors import DivergenceError, InputError
-from ..io import closure_summary, prepare_output_dir, write_summary
+from ..io import run_model
 from ..monitor import TimeLoop, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
 from .casefile import REQUIRED, Key, as_case
@@ -328,29 +327,12 @@ def _plot(col, out):
     fig.tight_layout()
     fig.savefig(Path(out) / "profiles.png", dpi=110)
     plt.close(fig)
+    return ["profiles.png"]
 
 
 def run(case, out=None, trackers=(), progress=True):
     """Solve a column case; write summary.json, fields.h5 (py-pde FileStorage) and profiles.png."""
-    wall0 = time.perf_counter()
-    col = Column(case)
-    out = prepare_output_dir(out, case.kind)
-    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out),
-               "files": {"fields": "fields.h5"}}
-    try:
-        col.solve(tracker=trackers, storage=out / "fields.h5", progress=progress and case["output"]["progress"])
-    except DivergenceError as exc:
-        summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
-        write_summary(out, summary)
-        raise
-    results = col.results()
-    summary.update(results=results, **results, status="ok")
-    if case["output"]["plots"]:
-        _plot(col, out)
-        summary["files"]["plots"] = ["profiles.png"]
-    summary["wall_clock_s"] = time.perf_counter() - wall0
-    write_summary(out, summary)
-    return summary
+    return run_model(case, Column(case), out, trackers, progress, plot=_plot, flatten_results=True)
 
 
 __all__ = ["SCHEMA", "Column", "build", "run", "uniform_fluidization_alpha"]
