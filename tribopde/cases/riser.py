@@ -162,7 +162,7 @@ class Riser:
                                                  self.G, p, self.gas, self.gravity, wall_sink=self.slip_sink)
         self.energy = granular_temperature_equation(
             self.theta, self.alpha, p, self.g0, conductivity=self.kappa_p, production=self.production,
-            drag=self.beta, wall_sink=self.theta_wall_sink, wall_source=self.theta_wall_source, transient=False)
+            drag=self.beta, extra_sink=self.theta_wall_sink, extra_source=self.theta_wall_source, transient=False)
         self.charge = self._charge_equations()
 
     def _charge_equations(self):

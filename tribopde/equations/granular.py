@@ -31,24 +31,24 @@ def dissipation_coefficient(alpha, particle, theta, g0):
 
 
 def granular_temperature_equation(theta, alpha, particle, g0, *, conductivity=None, production=0.0,
-                                  drag=0.0, wall_sink=0.0, wall_source=0.0, transient=True, weight=1.0):
+                                  drag=0.0, extra_sink=0.0, extra_source=0.0, transient=True, weight=1.0):
     """The FiPy equation (2.26) for the CellVariable ``theta``.
 
     alpha, g0: cell values (numbers, arrays or CellVariables); conductivity: a face coefficient
     kappa_p [kg/(m s)] (None: no conduction, a uniform state); production: the non-negative shear work
-    mu_p (dU_p/dx)^2 [W/m3]; drag: beta [kg/(m3 s)] of the sink 3 beta Theta; wall_sink [kg/(m3 s)]
-    and wall_source [W/m3]: the linearised Johnson-Jackson wall exchange as cell sources (see
-    :mod:`tribopde.equations.walls`).  ``transient=False`` gives the steady balance.  ``weight`` is the
-    implicit weight w of the sources (needs ``theta.old``, i.e. ``hasOld=True``, when w < 1).
+    mu_p (dU_p/dx)^2 [W/m3]; drag: beta [kg/(m3 s)] of the sink 3 beta Theta; extra_sink [kg/(m3 s)]
+    and extra_source [W/m3]: further implicit sink and non-negative source, such as
+    the linearised Johnson-Jackson wall exchange (:mod:`tribopde.equations.walls`) or compression work.
+    ``transient=False`` gives the steady balance.  ``weight`` is the implicit weight w of the sources (needs ``theta.old``, i.e. ``hasOld=True``, when w < 1).
     """
     from fipy import DiffusionTerm, ImplicitSourceTerm, TransientTerm
 
     dissipation = dissipation_coefficient(alpha, particle, theta, g0)
-    sink = 1.5 * dissipation + 3 * drag + wall_sink
-    rhs = production + wall_source + 0.5 * weight * dissipation * theta
+    sink = 1.5 * dissipation + 3 * drag + extra_sink
+    rhs = production + extra_source + 0.5 * weight * dissipation * theta
     eq_rhs = -ImplicitSourceTerm(coeff=weight * sink) + rhs
     if weight != 1.0:
-        old_sink = dissipation_coefficient(alpha, particle, theta.old, g0) + 3 * drag + wall_sink
+        old_sink = dissipation_coefficient(alpha, particle, theta.old, g0) + 3 * drag + extra_sink
         eq_rhs = eq_rhs - (1 - weight) * old_sink * theta.old
     if conductivity is not None:
         eq_rhs = DiffusionTerm(coeff=conductivity) + eq_rhs

@@ -150,8 +150,8 @@ def energy_equation(theta, alpha, g0, particle, conductivity, heat_flux, product
     from .boundaries import AlwaysImplicitSourceTerm
     from .granular import granular_temperature_equation
     eq = granular_temperature_equation(theta, alpha, particle, g0, conductivity=conductivity, production=production,
-                                       drag=beta, wall_sink=compression_sink,
-                                       wall_source=compression_source + 3 * beta * theta_min)
+                                       drag=beta, extra_sink=compression_sink,
+                                       extra_source=compression_source + 3 * beta * theta_min)
     return eq + UpwindConvectionTerm(coeff=heat_flux) - AlwaysImplicitSourceTerm(coeff=heat_flux.divergence)
 
 
