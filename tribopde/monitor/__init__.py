@@ -1,10 +1,16 @@
 """Monitoring FiPy runs with py-pde: field adapter, time loop, trackers and HDF5 storage.
 
 - :class:`FieldAdapter`: named FiPy ``CellVariable`` s on a uniform ``Grid1D``/``Grid2D`` (periodic or not)
-  -> :class:`pde.FieldCollection` on a :class:`pde.CartesianGrid` (2-D: ``values.reshape(ny, nx).T``).
+  -> :class:`pde.FieldCollection` on a :class:`pde.CartesianGrid` (2-D: ``values.reshape(ny, nx).T``);
+  ``FieldAdapter(fields, coordinate="index")`` takes a stretched grid onto the grid of its cell indices
+  (:func:`index_grid`, bounds (0, N), values stored exactly; store the cell centres as a field ``"x"``).
+- :class:`Monitor`: ``start(state, t_start, t_end)`` / ``observe(state, t)`` / ``finish(state, t)`` feed
+  py-pde trackers, storage and progress bar from any loop (e.g. Newton iterations as "time");
+  ``keep_last_good(state, t)`` stores the last good state on a divergence.
 - :class:`TimeLoop`: ``TimeLoop(fields, step, nonnegative=()).run(t_end, dt, tracker=[...], storage=path,
-  interval=..., progress=True)`` advances any FiPy model with its own ``step(t, dt)`` and drives py-pde
-  trackers (``initialize``/``handle``/``finalize``), a progress bar and :class:`pde.FileStorage` (HDF5);
+  interval=..., progress=True)`` (``dt`` a number or a callable ``dt(t)``) advances any FiPy model with its
+  own ``step(t, dt)`` and drives py-pde trackers, a progress bar and :class:`pde.FileStorage` (HDF5) through
+  a :class:`Monitor`;
   a NaN or a negative density raises :class:`tribopde.errors.DivergenceError` after saving the last good state.
 - :class:`SteadyStateTracker` (relative change per interrupt, ends the run), :class:`IntegralTracker`,
   :class:`TotalChargeTracker` (integral of n Q, with its relative drift).
@@ -12,8 +18,8 @@
 """
 import pde
 
-from .driver import RunResult, TimeLoop, open_storage
-from .fields import FieldAdapter, pde_grid, to_fipy_values, to_pde_data
+from .driver import Monitor, RunResult, TimeLoop, open_storage
+from .fields import FieldAdapter, index_grid, pde_grid, to_fipy_values, to_pde_data
 from .trackers import IntegralTracker, SteadyStateTracker, TotalChargeTracker
 
 
@@ -22,5 +28,5 @@ def read_storage(path):
     return pde.FileStorage(path, write_mode="readonly")
 
 
-__all__ = ["FieldAdapter", "pde_grid", "to_pde_data", "to_fipy_values", "TimeLoop", "RunResult", "open_storage",
-           "SteadyStateTracker", "IntegralTracker", "TotalChargeTracker", "read_storage"]
+__all__ = ["FieldAdapter", "pde_grid", "index_grid", "to_pde_data", "to_fipy_values", "Monitor", "TimeLoop",
+           "RunResult", "open_storage", "SteadyStateTracker", "IntegralTracker", "TotalChargeTracker", "read_storage"]

@@ -3,7 +3,12 @@
 FiPy keeps cell values of a ``Grid1D``/``Grid2D`` (or a periodic variant) in one flat array, with cell
 ``i + j nx`` at column ``i``, row ``j``; py-pde keeps a field on a :class:`pde.CartesianGrid` as an array
 indexed ``[i, j]``.  So a 2-D FiPy array maps onto py-pde as ``values.reshape(ny, nx).T`` and back with
-``data.T.ravel()``.  Only uniform grids map (py-pde grids are uniform); a stretched FiPy grid is refused.
+``data.T.ravel()``.  py-pde grids are uniform, so by default (``coordinate="physical"``) only a uniform FiPy
+grid maps and a stretched one is refused.  ``coordinate="index"`` maps any rectangular FiPy grid (stretched
+or not) onto the grid of its cell indices, bounds (0, nx) (and (0, ny)) with unit cells, so cell i sits at
+i + 1/2: the values are stored as they are (lossless), but py-pde's coordinates, derivatives and integrals
+are then in index units, not metres.  Store the physical cell centres as a field to make the file
+self-describing, e.g. ``{"x": CellVariable(mesh=mesh, value=mesh.cellCenters[0]), ...}``.
 
 >>> import fipy as fp
 >>> mesh = fp.Grid2D(nx=3, ny=2, dx=1.0, dy=2.0)
@@ -26,12 +31,20 @@ PERIODIC_MESHES = {
 }
 
 
-def pde_grid(mesh, periodic=None):
-    """The :class:`pde.CartesianGrid` whose support points are the cell centres of a uniform 1-D or 2-D FiPy grid.
+COORDINATES = ("physical", "index")
 
-    ``periodic`` (one bool per axis) defaults to what the FiPy mesh class says (``PeriodicGrid1D`` etc.).
-    Raises ``ValueError`` for a non-uniform or non-rectangular mesh.
+
+def pde_grid(mesh, periodic=None, coordinate="physical"):
+    """The :class:`pde.CartesianGrid` whose support points are the cells of a 1-D or 2-D FiPy grid.
+
+    coordinate: ``"physical"`` -- the support points are the cell centres (uniform grids only);
+    ``"index"`` -- the grid of cell indices, bounds (0, n) per axis with n cells (any spacing; see the module
+    docstring).  ``periodic`` (one bool per axis) defaults to what the FiPy mesh class says
+    (``PeriodicGrid1D`` etc.).  Raises ``ValueError`` for a non-rectangular mesh, and for a non-uniform one
+    with ``coordinate="physical"``.
     """
+    if coordinate not in COORDINATES:
+        raise ValueError(f"coordinate = {coordinate!r} is not one of {COORDINATES}")
     centres = np.atleast_2d(np.asarray(mesh.cellCenters.value))
     dim = centres.shape[0]
     if dim not in (1, 2):
@@ -40,15 +53,6 @@ def pde_grid(mesh, periodic=None):
     shape = tuple(len(a) for a in axes)
     if int(np.prod(shape)) != centres.shape[1]:
         raise ValueError("the FiPy mesh is not a rectangular grid")
-    bounds = []
-    for a in axes:
-        h = np.diff(a)
-        spacing = h[0] if len(h) else None
-        if len(h) and not np.allclose(h, spacing, rtol=1e-9):
-            raise ValueError("the FiPy grid is not uniform; py-pde grids are uniform")
-        if spacing is None:  # one cell along this axis: take its width from the mesh
-            spacing = float(np.asarray(mesh.cellVolumes).max() ** (1 / dim))
-        bounds.append((a[0] - spacing / 2, a[-1] + spacing / 2))
     if dim == 2:
         ids = np.arange(centres.shape[1])
         i = np.searchsorted(axes[0], np.round(centres[0], 12))
@@ -57,7 +61,25 @@ def pde_grid(mesh, periodic=None):
             raise ValueError("the FiPy cells are not numbered i + j nx")
     if periodic is None:
         periodic = PERIODIC_MESHES.get(type(mesh).__name__, [False] * dim)
+    if coordinate == "index":
+        return pde.CartesianGrid([(0, n) for n in shape], shape, periodic=list(periodic))
+    bounds = []
+    for a in axes:
+        h = np.diff(a)
+        spacing = h[0] if len(h) else None
+        if len(h) and not np.allclose(h, spacing, rtol=1e-9):
+            raise ValueError("the FiPy grid is not uniform; py-pde grids are uniform (watch it on the grid of "
+                             "cell indices with coordinate=\"index\")")
+        if spacing is None:  # one cell along this axis: take its width from the mesh
+            spacing = float(np.asarray(mesh.cellVolumes).max() ** (1 / dim))
+        bounds.append((a[0] - spacing / 2, a[-1] + spacing / 2))
     return pde.CartesianGrid(bounds, shape, periodic=list(periodic))
+
+
+def index_grid(mesh, periodic=None):
+    """The py-pde grid of the cell indices of a (stretched or uniform) FiPy grid: ``pde_grid(mesh, periodic,
+    "index")``, bounds (0, n) per axis, cell i at i + 1/2."""
+    return pde_grid(mesh, periodic, "index")
 
 
 def to_pde_data(values, grid):
@@ -87,14 +109,18 @@ class FieldAdapter:
     FieldCollection whose fields carry the names as labels (``state["Q"]``); ``.values()`` and
     ``.restore(values)`` save and put back the raw FiPy values (the time loop uses them to keep the last
     good state).  Variables that are FiPy expressions (not settable) are read but never restored.
+
+    ``coordinate="index"`` watches a stretched grid on the grid of its cell indices (:func:`index_grid`;
+    values stored exactly, coordinates in index units): add the cell centres as a field (``"x"``) then.
     """
 
-    def __init__(self, variables, mesh=None, periodic=None):
+    def __init__(self, variables, mesh=None, periodic=None, coordinate="physical"):
         if not variables:
             raise ValueError("FieldAdapter needs at least one variable")
         self.variables = dict(variables)
         self.mesh = mesh if mesh is not None else next(iter(self.variables.values())).mesh
-        self.grid = pde_grid(self.mesh, periodic)
+        self.coordinate = coordinate
+        self.grid = pde_grid(self.mesh, periodic, coordinate)
 
     @property
     def names(self):
