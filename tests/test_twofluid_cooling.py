@@ -4,13 +4,15 @@ import subprocess
 import sys
 
 import numpy as np
+import pde
 import pytest
 
 from tribopde.analytic import haff_theta
 from tribopde.cases import load_case
 from tribopde.cases.cooling import run
 from tribopde.closures import kinetic
-from tribopde.errors import InputError
+from tribopde.errors import DivergenceError, InputError
+from tribopde.monitor import read_storage
 
 MODEL = "models/homogeneous_cooling.toml"
 
@@ -32,6 +34,45 @@ def test_haff_law_within_1e3(tmp_path, e):
     assert abs(s["solids_mass_change"]) < 1e-14
     assert json.loads((tmp_path / "summary.json").read_text())["theta"] == pytest.approx(s["theta"])
     assert kinetic.haff_time(alpha, d, theta0, e, g0) == pytest.approx(tau, rel=1e-12)
+
+
+def test_user_tracker_and_storage_follow_haff(tmp_path):
+    """A py-pde CallbackTracker at interrupts tau/4 gets the state at the first step reaching each interrupt:
+    9 states from 0 to t_end = 2 tau, uniform to round-off, each within 1e-3 of Haff's law at its own time; fields.h5 ends
+    at t_end with the summary's theta and the untouched alpha."""
+    case = load_case(MODEL)
+    tau = kinetic.haff_time(case.state.alpha, case.particle.d, case.state.theta, case.particle.e, case.g0)
+    dt0 = tau / 50
+    case = case.updated([f"time.dt={dt0}", f"time.t_end={2 * tau}", "solver.sweeps=2", "output.plots=false",
+                         f"output.interval={tau / 2}"])
+    seen = []
+    tracker = pde.CallbackTracker(lambda state, t: seen.append((t, state["theta"].data.copy())), interrupts=tau / 4)
+    s = run(case, out=tmp_path, trackers=[tracker], progress=False)
+    times = np.array([t for t, _ in seen])
+    assert len(seen) == 9 and times[-1] == pytest.approx(2 * tau, rel=1e-12)
+    largest_step = dt0 * (case.state.theta / s["theta"]) ** 0.5
+    assert np.all(times >= np.arange(9) * tau / 4 * (1 - 1e-9)) and np.all(times < np.arange(9) * tau / 4 + largest_step)
+    for t, theta in seen:
+        assert np.ptp(theta) < 1e-15 * case.state.theta and abs(theta[0] / haff_theta(t, case.state.theta, tau) - 1) < 1e-3
+    stored = read_storage(tmp_path / "fields.h5")
+    assert stored.times[0] == 0 and stored.times[-1] == pytest.approx(2 * tau, rel=1e-12)
+    assert np.mean(stored[-1]["theta"].data) == s["theta"] == json.loads((tmp_path / "summary.json").read_text())["theta"]
+    assert np.all(stored[-1]["alpha"].data == case.state.alpha)
+    assert list(json.loads((tmp_path / "summary.json").read_text())["files"]) == ["fields"]
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the failing step's Theta^(1/2)
+def test_divergence_keeps_last_good_state_in_fields_h5(tmp_path):
+    """Crank-Nicolson at dt = 3 tau (beyond its positivity limit dt < tau) fails in the first step: the run
+    stops with DivergenceError, summary.json says so, and fields.h5 holds the last good (initial) state only."""
+    case = load_case(MODEL)
+    tau = kinetic.haff_time(case.state.alpha, case.particle.d, case.state.theta, case.particle.e, case.g0)
+    case = case.updated([f"time.dt={3 * tau}", f"time.t_end={9 * tau}", "time.adapt=false", "output.plots=false"])
+    with pytest.raises(DivergenceError, match="fields.h5"):
+        run(case, out=tmp_path, progress=False)
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
+    stored = read_storage(tmp_path / "fields.h5")
+    assert list(stored.times) == [0.0] and np.all(stored[-1]["theta"].data == case.state.theta)
 
 
 def test_implicit_scheme_positive_at_huge_step(tmp_path):

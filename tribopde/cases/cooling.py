@@ -8,17 +8,29 @@ with Crank-Nicolson (``[time] scheme``) and ``[solver] sweeps`` Picard sweeps pe
 Newton-linearised dissipation; with ``[time] adapt`` the step follows the local cooling time,
 dt = dt0 (Theta0/Theta)^(1/2), so that the relative accuracy per step stays uniform.
 
-summary.json: ``theta`` (Theta at t_end), ``theta_exact``, ``relative_error``, ``max_relative_error``
-(over all stored times), ``tau``, ``solids_mass_change`` (relative, must be round-off).
-"""
-import time
+One run goes through :class:`tribopde.monitor.TimeLoop` (adaptive dt as the callable ``dt(t)``) and
+:func:`tribopde.io.run_model`: fields.h5 (py-pde FileStorage of ``theta`` and ``alpha`` every ``[output]
+interval``, default t_end/50, with the initial and the final state), user trackers, summary.json, theta.png.
+A step whose Theta turns non-positive or non-finite raises DivergenceError with the last good state in
+fields.h5.
 
+summary.json (results, also at the top level): ``theta`` (Theta at t_end), ``theta_exact``,
+``relative_error``, ``max_relative_error`` (over every step), ``tau``, ``g0``, ``theta_spread``, ``steps``,
+``solids_mass_change`` (relative, must be round-off).
+
+Python API::
+
+    from tribopde.cases.cooling import Cooling
+    model = Cooling(case)                                # a Case (tribopde.cases.load_case)
+    result = model.solve(tracker=[pde.CallbackTracker(f, interrupts=1e-3)], storage="out/fields.h5")
+    model.results(), model.times, model.history          # every step's t and mean Theta
+"""
 import numpy as np
 
 from ..analytic import haff_theta
 from ..closures import kinetic
-from ..errors import DivergenceError, InputError
-from ..io import closure_summary, prepare_output_dir, write_summary
+from ..errors import InputError
+from ..io import run_model
 from .casefile import Key
 
 SCHEMA = {
@@ -33,81 +45,105 @@ SCHEMA = {
 }
 
 
+class Cooling:
+    """A built cooling case: ``mesh``, ``theta``, ``alpha`` (CellVariables), ``equation``, ``tau``, ``g0``;
+    after :meth:`solve`: ``result`` (the :class:`tribopde.monitor.RunResult`), ``times`` and ``history``
+    (mean Theta after every step, from t = 0)."""
+
+    def __init__(self, case):
+        from fipy import CellVariable, PeriodicGrid1D
+
+        from ..equations.granular import direct_solver, granular_temperature_equation
+
+        dom = case["domain"]
+        if case["time"]["dt"] > case["time"]["t_end"]:
+            raise InputError(f"time.dt = {case['time']['dt']} is out of range: must be <= time.t_end = "
+                             f"{case['time']['t_end']} [s]")
+        if case.particle.e == 1.0:
+            raise InputError("particle.e = 1.0 is out of range: homogeneous cooling needs e in [0, 1) [-]")
+        self.case = case
+        self.mesh = PeriodicGrid1D(nx=dom["cells"], dx=dom["length"] / dom["cells"])
+        self.alpha = CellVariable(mesh=self.mesh, name="alpha", value=case.state.alpha)
+        self.theta = CellVariable(mesh=self.mesh, name="theta", value=case.state.theta, hasOld=True)
+        self.g0 = case.g0
+        kappa = kinetic.granular_conductivity(self.alpha.faceValue, case.particle.rho, case.particle.d,
+                                              self.theta.faceValue, case.particle.e, self.g0, case.closures.dilute)
+        weight = 0.5 if case["time"]["scheme"] == "crank-nicolson" else 1.0
+        self.equation = granular_temperature_equation(self.theta, self.alpha, case.particle, self.g0,
+                                                      conductivity=kappa, weight=weight)
+        self.tau = kinetic.haff_time(case.state.alpha, case.particle.d, case.state.theta, case.particle.e, self.g0)
+        self.solver = direct_solver()
+        self.mass0 = self.solids_volume()
+        self.times, self.history = [0.0], [self.mean_theta()]
+        self.result = None
+
+    def mean_theta(self):
+        return float(np.mean(self.theta.value))
+
+    def solids_volume(self):
+        return float(np.sum(self.alpha.value * self.mesh.cellVolumes))
+
+    def step(self, t, dt):
+        """Advance Theta from t by dt: ``[solver] sweeps`` sweeps of Eq. 2.26; Theta must stay finite and > 0."""
+        from ..equations.granular import check_positive
+        self.theta.updateOld()
+        for _ in range(self.case["solver"]["sweeps"]):
+            self.equation.sweep(var=self.theta, dt=dt, solver=self.solver)
+        check_positive(self.theta.value)
+        self.times.append(t + dt)
+        self.history.append(self.mean_theta())
+
+    def adaptive_step(self, t):
+        """The next step with ``[time] adapt``: dt0 (Theta0/Theta)^(1/2), Theta the current mean (the local
+        cooling time grows as Theta^(-1/2))."""
+        return self.case["time"]["dt"] * (self.case.state.theta / self.mean_theta()) ** 0.5
+
+    def solve(self, tracker=(), storage=None, progress=False):
+        """March to ``[time] t_end`` through :class:`tribopde.monitor.TimeLoop`, watching ``theta`` and
+        ``alpha`` (py-pde trackers, HDF5 ``storage`` every ``[output] interval`` or t_end/50).  Returns the
+        RunResult."""
+        from ..monitor import TimeLoop
+        t_end, dt0 = self.case["time"]["t_end"], self.case["time"]["dt"]
+        loop = TimeLoop({"theta": self.theta, "alpha": self.alpha}, self.step, nonnegative=("theta", "alpha"))
+        self.result = loop.run(t_end, self.adaptive_step if self.case["time"]["adapt"] else dt0, tracker=tracker,
+                               storage=storage, interval=self.case["output"]["interval"] or t_end / 50,
+                               progress=progress)
+        return self.result
+
+    def results(self):
+        """The results recorded in summary.json (see the module docstring)."""
+        times, values = np.array(self.times), np.array(self.history)
+        exact = haff_theta(times, self.case.state.theta, self.tau)
+        rel = np.abs(values / exact - 1)
+        return {"theta": values[-1], "theta_exact": exact[-1], "relative_error": rel[-1],
+                "max_relative_error": rel.max(), "tau": self.tau, "g0": self.g0,
+                "theta_spread": float(np.ptp(self.theta.value)), "steps": len(times) - 1,
+                "solids_mass_change": self.solids_volume() / self.mass0 - 1}
+
+
 def build(case):
-    """Mesh, variables and equation of a cooling case: ``dict(mesh, theta, alpha, equation, tau)``."""
-    from fipy import CellVariable, PeriodicGrid1D
-
-    from ..equations.granular import granular_temperature_equation
-
-    dom = case["domain"]
-    if case["time"]["dt"] > case["time"]["t_end"]:
-        raise InputError(f"time.dt = {case['time']['dt']} is out of range: must be <= time.t_end = "
-                         f"{case['time']['t_end']} [s]")
-    if case.particle.e == 1.0:
-        raise InputError("particle.e = 1.0 is out of range: homogeneous cooling needs e in [0, 1) [-]")
-    mesh = PeriodicGrid1D(nx=dom["cells"], dx=dom["length"] / dom["cells"])
-    alpha = CellVariable(mesh=mesh, name="alpha", value=case.state.alpha)
-    theta = CellVariable(mesh=mesh, name="theta", value=case.state.theta, hasOld=True)
-    g0 = case.g0
-    kappa = kinetic.granular_conductivity(alpha.faceValue, case.particle.rho, case.particle.d, theta.faceValue,
-                                          case.particle.e, g0, case.closures.dilute)
-    weight = 0.5 if case["time"]["scheme"] == "crank-nicolson" else 1.0
-    eq = granular_temperature_equation(theta, alpha, case.particle, g0, conductivity=kappa, weight=weight)
-    tau = kinetic.haff_time(case.state.alpha, case.particle.d, case.state.theta, case.particle.e, g0)
-    return dict(mesh=mesh, theta=theta, alpha=alpha, equation=eq, tau=tau, g0=g0)
+    """A :class:`Cooling` model of a validated case (bad input raises InputError here, before any solve)."""
+    return Cooling(case)
 
 
 def run(case, out=None, trackers=(), progress=True):
-    """March Eq. 2.26 to t_end; write summary.json (and theta.png); return the summary."""
-    from ..equations.granular import check_positive, direct_solver
-
-    model = build(case)
-    t0 = time.perf_counter()
-    out = prepare_output_dir(out, case.kind)
-    theta, alpha, eq, tau = model["theta"], model["alpha"], model["equation"], model["tau"]
-    dt0, t_end = case["time"]["dt"], case["time"]["t_end"]
-    solver = direct_solver()
-    mass0 = float(np.sum(alpha.value * model["mesh"].cellVolumes))
-    times, values = [0.0], [float(theta.value.mean())]
-    while times[-1] < t_end * (1 - 1e-12):
-        dt = dt0 * (case.state.theta / theta.value.mean()) ** 0.5 if case["time"]["adapt"] else dt0
-        dt = min(dt, t_end - times[-1])
-        theta.updateOld()
-        for _ in range(case["solver"]["sweeps"]):
-            eq.sweep(var=theta, dt=dt, solver=solver)
-        try:
-            check_positive(theta.value)
-        except DivergenceError:
-            np.savez(out / "last_good.npz", t=times[-1], theta=theta.old.value)
-            raise
-        times.append(times[-1] + dt)
-        values.append(float(theta.value.mean()))
-    times, values = np.array(times), np.array(values)
-    exact = haff_theta(times, case.state.theta, tau)
-    rel = np.abs(values / exact - 1)
-    np.savez(out / "fields.npz", t=times, theta=values, theta_exact=exact)
-    results = {"theta": values[-1], "theta_exact": exact[-1], "relative_error": rel[-1],
-               "max_relative_error": rel.max(), "tau": tau, "g0": model["g0"],
-               "theta_spread": float(np.ptp(theta.value)),
-               "steps": len(times) - 1, "solids_mass_change": float(np.sum(alpha.value * model["mesh"].cellVolumes)) / mass0 - 1}
-    if case["output"]["plots"]:
-        _plot(out, times, values, exact, tau)
-    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case),
-               "results": results, **results, "wall_clock_s": time.perf_counter() - t0, "out": str(out)}
-    write_summary(out, summary)
-    return summary
+    """March Eq. 2.26 to t_end; write summary.json, fields.h5 and theta.png; return the summary."""
+    return run_model(case, Cooling(case), out, trackers, progress, plot=_plot, flatten_results=True)
 
 
-def _plot(out, times, values, exact, tau):
+def _plot(model, out):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    times, values, tau = np.array(model.times), np.array(model.history), model.tau
     fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.loglog(1 + times / tau, values, "o", ms=3, label="FiPy")
-    ax.loglog(1 + times / tau, exact, "-", label="Haff: $\\Theta_0/(1+t/\\tau)^2$")
+    ax.loglog(1 + times / tau, haff_theta(times, model.case.state.theta, tau), "-",
+              label="Haff: $\\Theta_0/(1+t/\\tau)^2$")
     ax.set_xlabel("1 + t/tau")
     ax.set_ylabel("Theta [m2/s2]")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "theta.png", dpi=120)
     plt.close(fig)
+    return ["theta.png"]
