@@ -14,7 +14,7 @@ kinetic-theory normal stress (P_p, lambda_p + 4/3 mu_p), Wen-Yu drag (``[closure
 gradient, gravity and n Q E; granular energy (Eq. 2.26 with compression work, Theta_min floor
 ``[granular] theta_min``, or Theta held at ``[state] theta`` with ``[granular] solve = false``); charge
 transport with convection by U_p and Gauss's law (:class:`tribopde.equations.charge.ChargeTransport`, implicit
-Euler; its convective mass flux is made identical to the continuity equation's upwind flux, so a uniform Q
+Euler; its number flux is the continuity equation's upwind solids flux times 6/(pi d^3), so a uniform Q
 stays uniform under convection).
 
 One step (dt): solids momentum (scipy tridiagonal solve at the faces) -> continuity (FiPy) -> granular
@@ -44,7 +44,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.sparse.linalg import spsolve
 
-from ..closures import kinetic
+from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
 from ..io import run_model
 from ..monitor import TimeLoop, TotalChargeTracker, read_storage
@@ -156,9 +156,9 @@ class Column:
 
         self.transport = self.Q = self.phi = None
         if case["charge"]["enabled"]:
-            self.charge_velocity = fp.FaceVariable(mesh=self.mesh, rank=1, value=0.0)
+            self.number_flux = fp.FaceVariable(mesh=self.mesh, rank=1, value=0.0)
             self.transport = ChargeTransport(
-                self.mesh, self.p, self.alpha, self.theta, self.choice, g0=self.g0, U=self.charge_velocity,
+                self.mesh, self.p, self.alpha, self.theta, self.choice, g0=self.g0, number_flux=self.number_flux,
                 walls=[("left", case.wall), ("right", case.wall)], scheme="euler",
                 wall_conductivity_factor=1.0 if case["charge"]["wall_charging"] else 0.0)
             self.Q, self.phi = self.transport.Q, self.transport.phi
@@ -175,6 +175,8 @@ class Column:
     def step(self, dt):
         """Advance every field by ``dt`` [s] (momentum -> continuity -> granular energy -> charge)."""
         v, p = self.vertical, self.p
+        if self.transport is not None and self.steps == 0:
+            self.transport.restart()  # the charge's old value n Q is taken before alpha moves
         alpha, theta, g0 = (np.array(self.alpha.value), np.array(self.theta.value), np.array(self.g0.value))
         if self.transport is not None:
             nq, phi = np.asarray((self.transport.n * self.Q).value), np.asarray(self.phi.value)
@@ -198,10 +200,9 @@ class Column:
         if self.solve_theta:
             self._energy_step(dt, a_new)
         if self.transport is not None:
-            # n_f U_eff = n_upwind U: the charge is carried by exactly the continuity equation's solids flux
-            up = v.upwind_face_fraction(a_new, self.u_faces)
-            mean = np.concatenate([[1.0], v.face_mean(a_new), [1.0]])
-            self.charge_velocity.setValue((self.u_faces * up / mean)[np.newaxis, :])
+            # the charge rides on exactly the continuity equation's upwind solids flux, as a number flux
+            solids_flux = v.upwind_face_fraction(a_new, self.u_faces) * self.u_faces
+            self.number_flux.setValue(charging.number_density(solids_flux, p.d)[np.newaxis, :])
             self.transport.step(dt)
         self._update_pressure()
         self.t += dt

@@ -21,6 +21,20 @@ built from old-value terms, or ``euler`` (b0 = c1 = 1, c2 = 0: first order, low 
 rate, but sign-preserving at any step).  At very large steps (lambda dt >~ 5) BDF2 is stable and its
 amplitudes shrink every step, but a decaying mode may change sign once; Euler never does.
 
+Steady mode (``scheme="steady"``, :meth:`ChargeTransport.solve_steady`): the same coupled system, the same
+bulk and wall terms, without the transient part, in one linear solve at the current coefficients:
+
+    0 = -div J - div(n Q U),    div(eps grad phi) = -n Q.
+
+It needs at least one conducting wall (otherwise Q is fixed only up to a neutral redistribution).  In 1-D
+with one wall and a symmetry plane J = 0 everywhere, so the wall condition reduces to
+Q_w = q_eq + (pi eps0 d^2/2) E_w.k.  The solve is in SI units although Q [C] and phi [V] differ in magnitude
+by ~1e18: LU with row pivoting does not see column scales (FiPy's LU passes its largest diagonal entry as
+SuperLU's diag_pivot_thresh, so it pivots partially when that exceeds 1, as it does in SI here).  On the
+riser's stretched grid (wall cell 2e-5 m, Theta 1e-2 -> 1e-4 m2/s2) the error against an extended-precision
+reference is 2.5e-13 in Q and 9e-14 in phi (relative to their maxima), the conditioning limit: a row- and
+column-equilibrated LU is no better overall.
+
 Boundaries (see :mod:`tribopde.equations.boundaries`): periodic directions come from the FiPy mesh;
 conducting walls (``walls=[("left", wall), ("right", wall)]``) carry the Robin charge condition of
 closures.md 3.5 at potential ``wall.potential``; all other boundary faces are symmetry planes (zero flux,
@@ -30,12 +44,15 @@ n Q) and a vanishing screening term (1e-10 eps/L^2, which fixes the gauge) are a
 API for reuse (e.g. by the two-fluid model)::
 
     from tribopde.equations.charge import ChargeTransport
-    ct = ChargeTransport(mesh, particle, alpha, theta, ClosureChoice(), g0=None, U=None,
-                         walls=[("left", wall), ("right", wall)], permittivity="vacuum",
+    ct = ChargeTransport(mesh, particle, alpha, theta, ClosureChoice(), g0=None, U=None, number_flux=None,
+                         walls=[("left", wall), ("right", wall)], permittivity_model="vacuum",
                          scheme="bdf2", solver="lu")
     ct.Q.setValue(...)        # initial mean charge per particle [C] (CellVariable); ct.phi: potential [V]
     ct.step(dt)               # one coupled implicit step; or
     result = ct.solve(t_end, dt, tracker=["progress"], storage="fields.h5", interval=1e-3)
+
+    steady = ChargeTransport(mesh, particle, alpha, theta, walls=[("left", wall)], scheme="steady")
+    steady.solve_steady()     # sets steady.Q, steady.phi (step() and solve() raise InputError)
 
 - ``alpha`` [-], ``theta`` [m2/s2] and ``g0`` are numbers or FiPy CellVariables; every coefficient (n, sigma_q,
   kappa_eff, eps, the wall terms) is a lazy FiPy expression of them, so a model that updates alpha, theta
@@ -45,9 +62,15 @@ API for reuse (e.g. by the two-fluid model)::
   closures.md 3.6; only the charging transient does).
 - ``U`` [m/s]: optional particle velocity as a rank-1 FaceVariable; adds ``div(n Q U)`` (upwind, FiPy's
   ``UpwindConvectionTerm`` with coefficient n_f U).  Walls are assumed impermeable (U.k = 0 there).
+- ``number_flux`` [1/(m2 s)]: instead of ``U``, the particle number flux N_f at the faces (a rank-1
+  FaceVariable), used directly as the coefficient of the upwind term ``div(N_f Q)``; a two-fluid model passes
+  its continuity equation's solids volume flux times 6/(pi d^3), so that a uniform Q stays uniform.
+  ``U`` and ``number_flux`` are exclusive.
+- ``scheme``: one of :data:`SCHEMES` (time schemes) or :data:`STEADY`.
 - Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
-  coupled FiPy equation), ``E`` (face field), ``t``; methods :meth:`step`, :meth:`solve`,
-  :meth:`total_charge`, :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step), :meth:`fields`.
+  coupled FiPy equation), ``E`` (face field), ``walls`` (:class:`ConductingWall`: ``.charge`` Q_w, ``.field``
+  E_w.k at the faces), ``t``; methods :meth:`step`, :meth:`solve`, :meth:`solve_steady`, :meth:`total_charge`,
+  :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step, or of the steady system), :meth:`fields`.
 """
 from dataclasses import dataclass
 
@@ -60,7 +83,8 @@ from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
 from .electrostatics import electric_field, gauss_terms, permittivity
 
-SCHEMES = ("bdf2", "euler")
+SCHEMES = ("bdf2", "euler")  # time schemes of step() and solve()
+STEADY = "steady"  # the scheme of solve_steady()
 SOLVERS = ("lu", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
 
 
@@ -106,11 +130,17 @@ class ConductingWall:
 class ChargeTransport:
     """The coupled charge-potential system on a FiPy mesh (see the module docstring for the equations)."""
 
-    def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, walls=(),
-                 permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="lu",
+    def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, number_flux=None,
+                 walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="lu",
                  Q=None, phi=None, wall_conductivity_factor=1.0):
-        if scheme not in SCHEMES:
-            raise InputError(f"time.scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES)}")
+        if scheme not in SCHEMES + (STEADY,):
+            raise InputError(f"scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES + (STEADY,))}")
+        if scheme == STEADY and not walls:
+            raise InputError("scheme = 'steady' needs at least one conducting wall (walls=[...]): without one the "
+                             "steady charge is fixed only up to a neutral redistribution and the system is singular")
+        if U is not None and number_flux is not None:
+            raise InputError("U and number_flux are exclusive: give the particle velocity U [m/s] or the number "
+                             "flux number_flux [1/(m2 s)], not both")
         self.mesh, self.particle, self.choice, self.scheme = mesh, particle, choice, scheme
         self.wall_conductivity_factor = float(wall_conductivity_factor)
         self.solver = make_solver(solver) if isinstance(solver, str) else solver
@@ -132,7 +162,8 @@ class ChargeTransport:
         self._c1, self._c2 = Variable(1.0), Variable(0.0)
         self.nQ_old = CellVariable(mesh=mesh, value=0.0, name="nQ_old")
         self.nQ_older = CellVariable(mesh=mesh, value=0.0, name="nQ_older")
-        self._dt_prev = None
+        self._dt_prev = None  # no step history: the next step is implicit Euler from nQ_old
+        self._start_recorded = False  # nQ_old not yet taken: the first step takes n Q as it is then
 
         sig_f, kap_f = self.sigma.arithmeticFaceValue, self.kappa_eff.arithmeticFaceValue
         eps_f, n_f = self.eps.arithmeticFaceValue, self.n.arithmeticFaceValue
@@ -153,11 +184,15 @@ class ChargeTransport:
             gauge = 1e-10 * self.eps.arithmeticFaceValue.min() / extent ** 2
             gauss = gauss - mean_charge_density - Implicit(coeff=gauge, var=self.phi)
 
-        lhs_Q = (Implicit(coeff=self._b0 * self.n / self._dt, var=self.Q)
-                 - (self._c1 * self.nQ_old - self._c2 * self.nQ_older) / self._dt)
+        lhs_Q = 0
+        if scheme != STEADY:
+            lhs_Q = (Implicit(coeff=self._b0 * self.n / self._dt, var=self.Q)
+                     - (self._c1 * self.nQ_old - self._c2 * self.nQ_older) / self._dt)
         if U is not None:
-            lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=n_f * U, var=self.Q)
-        self.charge_equation = lhs_Q == rhs_Q
+            number_flux = n_f * U
+        if number_flux is not None:
+            lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=number_flux, var=self.Q)
+        self.charge_equation = lhs_Q - rhs_Q == 0
         self.gauss_equation = gauss == 0
         # unknowns ordered [Q, phi] so the diagonal blocks are the charge and Gauss operators
         self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
@@ -192,7 +227,7 @@ class ChargeTransport:
 
     # -- time stepping -------------------------------------------------------------------------------
     def _set_coefficients(self, dt):
-        if self._dt_prev is None:
+        if self._dt_prev is None and not self._start_recorded:
             self.nQ_old.setValue((self.n * self.Q).value)
         if self.scheme == "euler" or self._dt_prev is None:
             b0, c1, c2 = 1.0, 1.0, 0.0
@@ -204,8 +239,14 @@ class ChargeTransport:
         self._c1.setValue(c1)
         self._c2.setValue(c2)
 
+    def _require_time_scheme(self, method):
+        if self.scheme == STEADY:
+            raise InputError(f"scheme = 'steady' has no time steps: {method}() needs a time scheme "
+                             f"({', '.join(SCHEMES)}); call solve_steady() instead")
+
     def step(self, dt):
         """Advance Q and phi by one coupled implicit step of ``dt`` [s]."""
+        self._require_time_scheme("step")
         self._set_coefficients(dt)
         self.equation.solve(dt=dt, solver=self.solver)
         self.nQ_older.setValue(self.nQ_old.value)
@@ -213,9 +254,20 @@ class ChargeTransport:
         self._dt_prev = dt
         self.t += dt
 
+    def solve_steady(self):
+        """Solve the steady coupled system (``scheme="steady"``) at the current coefficients: Q and phi."""
+        if self.scheme != STEADY:
+            raise InputError(f"scheme = {self.scheme!r}: solve_steady() needs a ChargeTransport built with "
+                             "scheme='steady'")
+        self.equation.solve(solver=self.solver)
+
     def restart(self):
-        """Forget the step history (call after changing Q by hand between steps); the next step is Euler."""
+        """Forget the step history: the next step is implicit Euler from n Q as it is now.  Call it after changing
+        Q by hand between steps, and in a model that moves alpha before the charge step, before the first move
+        (otherwise the first step starts from the new n times the old Q)."""
         self._dt_prev = None
+        self.nQ_old.setValue((self.n * self.Q).value)
+        self._start_recorded = True
 
     def solve(self, t_end, dt, tracker=(), storage=None, interval=None, progress=False):
         """Step to ``t_end`` [s] with steps ``dt`` [s] through :class:`tribopde.monitor.TimeLoop`, feeding py-pde
@@ -223,6 +275,7 @@ class ChargeTransport:
         storage) every ``interval``.  Returns the :class:`tribopde.monitor.RunResult`; raises DivergenceError
         (after saving the last good state) on a non-finite field or a negative density."""
         from ..monitor import TimeLoop
+        self._require_time_scheme("solve")
         loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("n",))
         return loop.run(t_end, dt, t_start=self.t, tracker=tracker, storage=storage, interval=interval,
                         progress=progress)
@@ -245,14 +298,16 @@ class ChargeTransport:
         values = np.concatenate([np.asarray(w.charge.value)[w.faces] for w in walls])
         return float(values.mean())
 
-    def assemble(self, dt):
+    def assemble(self, dt=None):
         """The scipy CSR matrix and right-hand side of one coupled step of ``dt`` from the current state
-        (unknowns ordered [Q, phi]), without solving."""
-        self._set_coefficients(dt)
+        (of the steady system for ``scheme="steady"``, which takes no ``dt``; unknowns ordered [Q, phi]),
+        without solving."""
+        if self.scheme != STEADY:
+            self._set_coefficients(dt)
         self.equation.cacheMatrix()
         self.equation.cacheRHSvector()
         self.equation._prepareLinearSystem(var=None, solver=self.solver, boundaryConditions=(), dt=dt)
         return self.solver.matrix.matrix.tocsr().copy(), np.array(self.solver.RHSvector)
 
 
-__all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "SOLVERS"]
+__all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "STEADY", "SOLVERS"]
