@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 from tribopde.cases import load_case
-from tribopde.cases.riser import Riser, run, solve
+from tribopde.cases.riser import PROFILE_NAMES, Riser, run, solve
 from tribopde.errors import DivergenceError, InputError
 from tribopde.materials import EPS0
+from tribopde.monitor import read_storage
 from tribopde.riser_bvp import base_case, solve_riser_path
 
 MODEL = "models/riser.toml"
@@ -113,9 +114,97 @@ def test_charging_raises_wall_fraction(fipy):
 
 def test_summary_and_files(fipy):
     s = json.loads((fipy["out"] / "summary.json").read_text())
-    for key in ("alpha_wall", "alpha_center", "wall_charge", "solids_flux", "pressure_gradient", "wall_clock_s"):
-        assert key in s
+    for key in ("alpha_wall", "alpha_center", "wall_charge", "solids_flux", "pressure_gradient"):
+        assert s[key] == pytest.approx(fipy[10.0][key], rel=1e-12), key     # the public keys, top level
+    assert s["status"] == "ok" and s["wall_clock_s"] > 0
     assert (fipy["out"] / "profiles.png").exists()
+
+
+def test_storage_holds_the_newton_history_ending_in_the_converged_state(fipy):
+    """fields.h5 (py-pde storage on the cell-index grid) has one state per iteration; its last state is the
+    converged profile bit for bit, with the stretched cell centres; Newton's steps shrink to the tolerance."""
+    storage = read_storage(fipy["out"] / "fields.h5")
+    times = np.asarray(storage.times)
+    assert np.array_equal(times, np.arange(len(times)))      # every iteration, counted from the start
+    last = storage[-1]
+    for name in PROFILE_NAMES + ("x",):
+        assert np.array_equal(last[name].data, fipy[10.0][name]), name
+    theta = [state["theta"].data for state in (storage[-3], storage[-2], storage[-1])]
+    steps = [np.abs(b / a - 1).max() for a, b in zip(theta[:-1], theta[1:])]
+    assert steps[-1] < 1e-6 < np.abs(storage[1]["theta"].data / storage[0]["theta"].data - 1).max()
+
+
+def test_a_tracker_that_ends_the_solve_is_not_a_converged_state(reference, tmp_path):
+    """A user tracker sees every iteration; ending the solve early raises DivergenceError (no profiles)
+    and keeps the state on disk."""
+    import pde
+    from pde.trackers.base import FinishedSimulation
+    seen = []
+
+    def stop_after_two(state, t):
+        seen.append(t)
+        if t >= 2:
+            raise FinishedSimulation("enough")
+
+    case = load_case(MODEL, [f"domain.cells={CELLS}", "wall.q_eq=0.0"])
+    with pytest.raises(DivergenceError, match="tracker ended the solve"):
+        run(case, out=tmp_path, progress=False, guess=guess_from(reference[0.0]),
+            trackers=[pde.CallbackTracker(stop_after_two, interrupts=1)])
+    assert seen == [0, 1, 2]
+    assert (tmp_path / "last_state.npz").exists()
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
+
+
+def mirror(z):
+    """The iterate [ln Theta, U_p, U_g] of a full-width state reflected about the mid-plane."""
+    return np.concatenate([block[::-1] for block in np.split(z, 3)])
+
+
+def test_full_width_returns_to_the_symmetric_solution(reference):
+    """Uncharged, on all of W between both walls (nothing imposes symmetry), started from the half-width
+    reference tilted by 4 % across the channel: the solve lands on a profile symmetric about the mid-plane
+    and equal, cell by cell, to the half-width solve on the same cells."""
+    cells = CELLS // 2
+    half_case = load_case(MODEL, [f"domain.cells={cells}", "wall.q_eq=0.0"])
+    _, half = solve(half_case, guess=guess_from(reference[0.0]))
+    case = half_case.updated(["domain.symmetric=false"])
+    x = Riser(case).x
+    assert np.allclose(x[:cells], half["x"], rtol=1e-12) and np.allclose(x[::-1], 0.05 - x, rtol=1e-12)
+    start = reference[0.0].at(np.minimum(x, 0.05 - x))
+    tilt = 1 + 0.04 * (x / 0.05 - 0.5)
+    _, full = solve(case, guess={name: start[name] * tilt for name in PROFILE_NAMES})
+    assert full["asymmetry"] < 1e-6
+    for name in ("alpha", "U_g", "U_p", "theta"):
+        assert np.abs(full[name][:cells] - half[name]).max() / np.ptp(half[name]) < 1e-6, name
+    for name in ("pressure_gradient", "alpha_wall", "alpha_center", "solids_flux", "theta_center"):
+        assert full[name] == pytest.approx(half[name], rel=1e-6), name
+
+
+def test_charged_full_width_map_is_mirror_symmetric_and_fixed_at_the_mirrored_half_solution(fipy):
+    """At 10 fC, on all of W with both walls charging: one sweep S of the full width applied to the mirrored
+    half-width solution is the mirrored half-width sweep, and S commutes with the reflection about the
+    mid-plane for an asymmetric state; so the charged symmetric profile solves the full-width problem.
+    Tolerance 1e-7 on iterates of order 1: the LU round-off of the momentum pair (4e-10 in U between the
+    two grids) grows through the sweep's energy and charge feedback; a missing or wrong wall term on the
+    right shows up at 1e-3 or more."""
+    half = fipy[10.0]
+    case = load_case(MODEL, [f"domain.cells={CELLS}"])
+    half_model, model = Riser(case), Riser(case.updated(["domain.symmetric=false"]))
+    half_model.set_guess({name: half[name] for name in PROFILE_NAMES})
+    r_half = half_model.residual(half_model.iterate())
+    assert np.abs(r_half).max() < 1e-6      # converged on W/2 (the Picard map S amplifies 1e-8 a little)
+    model.set_guess({name: np.concatenate([half[name], half[name][::-1]]) for name in PROFILE_NAMES})
+    z_sym = model.iterate()
+    r_full = model.residual(z_sym)
+    extended = np.concatenate([np.concatenate([b, b[::-1]]) for b in np.split(r_half, 3)])
+    assert np.abs(r_full - extended).max() < 1e-7                 # the same sweep, cell for cell
+    for side in ("left", "right"):
+        assert model.charge.wall_charge(side) == pytest.approx(half_model.charge.wall_charge("left"), rel=1e-10)
+    tilted = z_sym + 0.02 * np.tile(model.x / 0.05 - 0.5, 3)
+    s_tilted = model.residual(tilted) + tilted
+    s_mirror = model.residual(mirror(tilted)) + mirror(tilted)
+    assert np.abs(s_mirror - mirror(s_tilted)).max() < 1e-7
+    assert np.abs(s_tilted - mirror(s_tilted)).max() > 1e-3   # the tilted state really is asymmetric
 
 
 def test_grid_convergence(fipy, reference):
