@@ -170,14 +170,19 @@ class ChargeTransport:
         rhs_Q = DiffusionTerm(coeff=sig_f, var=self.phi) + DiffusionTerm(coeff=kap_f, var=self.Q)
         gauss = gauss_terms(self.phi, self.Q, self.n, eps_f)
 
-        self.walls = []
+        self.walls, wall_fluxes = [], None
         for side, wall in walls:
             faces = side_faces(mesh, side) if isinstance(side, str) else np.asarray(side, dtype=bool)
             name = side if isinstance(side, str) else "wall"
-            w_rhs_Q, w_gauss, wall_obj = self._wall_terms(name, faces, wall, sig_f, kap_f, eps_f, n_f)
-            rhs_Q, gauss = rhs_Q + w_rhs_Q, gauss + w_gauss
+            fluxes, wall_obj = self._wall_terms(name, faces, wall, sig_f, kap_f, eps_f, n_f)
+            wall_fluxes = fluxes if wall_fluxes is None else [a + b for a, b in zip(wall_fluxes, fluxes)]
             self.walls.append(wall_obj)
-        if not self.walls:
+        if self.walls:
+            # all walls in one set of six terms: FiPy's assembly cost grows with the number of terms
+            q_q, q_phi, q_source, g_q, g_phi, g_source = (flux.divergence for flux in wall_fluxes)
+            rhs_Q = rhs_Q + Implicit(coeff=-q_q, var=self.Q) + Implicit(coeff=-q_phi, var=self.phi) + q_source
+            gauss = gauss + Implicit(coeff=-g_q, var=self.Q) + Implicit(coeff=-g_phi, var=self.phi) + g_source
+        else:
             volume = mesh.cellVolumes
             mean_charge_density = (self.nQ_old * volume).sum() / volume.sum()
             extent = float(np.max(np.ptp(np.asarray(mesh.faceCenters), axis=1)))
@@ -198,7 +203,9 @@ class ChargeTransport:
         self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
 
     def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
-        """Cell sources of one conducting wall (boundaries.py): charge equation and Gauss's law."""
+        """One conducting wall (boundaries.py): the face vectors whose divergences are the wall-cell
+        coefficients [Q and phi coefficients and source of the charge equation, the same of Gauss's law],
+        and its :class:`ConductingWall`."""
         p, a, th, g = self.particle, self.alpha, self.theta, self.g0
         sqw = self.wall_conductivity_factor * sigma_qw(p, wall, a, th, g, self.choice.wall_conductivity)
         gq = gamma_q(p, wall, th)
@@ -207,23 +214,17 @@ class ChargeTransport:
         q_eq, phi_w = wall.equilibrium_charge(p), wall.potential
         delta, to_cells = wall_geometry(self.mesh, faces)
 
-        def cells(face_expr):
-            return (face_expr * to_cells).divergence
-
         stiff = sp_f * delta * n_f / (2 * eps_f)
         D = kap_f / delta + h_f + stiff
         w = kap_f / delta / D
         g_phi = (sig_f + w * (sp_f - sig_f)) / delta
-        rhs_Q = (Implicit(coeff=-cells(w * (h_f + stiff)), var=self.Q)
-                 + Implicit(coeff=-cells(g_phi), var=self.phi)
-                 + cells(g_phi * phi_w + w * h_f * q_eq))
-        gauss = (Implicit(coeff=-cells(n_f * w * delta / 2), var=self.Q)
-                 + Implicit(coeff=-cells(eps_f / delta - n_f * (sp_f - sig_f) / (2 * D)), var=self.phi)
-                 + cells(eps_f * phi_w / delta - delta * n_f / (2 * D) * (h_f * q_eq + (sp_f - sig_f) * phi_w / delta)))
+        coefficients = (w * (h_f + stiff), g_phi, g_phi * phi_w + w * h_f * q_eq,
+                        n_f * w * delta / 2, eps_f / delta - n_f * (sp_f - sig_f) / (2 * D),
+                        eps_f * phi_w / delta - delta * n_f / (2 * D) * (h_f * q_eq + (sp_f - sig_f) * phi_w / delta))
         Q_P, phi_P = self.Q.arithmeticFaceValue, self.phi.arithmeticFaceValue
         charge = (kap_f / delta * Q_P + h_f * q_eq + (sp_f - sig_f) * (phi_w - phi_P) / delta) / D
         field = -(phi_P - phi_w) / delta - delta * n_f * charge / (2 * eps_f)
-        return rhs_Q, gauss, ConductingWall(name, faces, wall, charge, field)
+        return [c * to_cells for c in coefficients], ConductingWall(name, faces, wall, charge, field)
 
     # -- time stepping -------------------------------------------------------------------------------
     def _set_coefficients(self, dt):
