@@ -443,7 +443,8 @@ class Riser:
             "maxwell_defect": float(np.ptp(maxwell) / pp.max()),
             "wall_condition_defect": (float(abs(q_w - self.q_eq - pi * EPS0 * p.d ** 2 / 2 * wall_field[0]) / abs(self.q_eq))
                                       if self.q_eq else 0.0),
-            "grid_growth_ratio": self.growth, "first_cell": dx[0], "last_cell": dx[len(dx) // 2 - 1],
+            "grid_growth_ratio": self.growth, "first_cell": dx[0],
+            "last_cell": dx[len(dx) - 1 if self.symmetric else len(dx) // 2 - 1],      # at the mid-plane
             "sweeps": getattr(self, "sweeps", 0),
         }
         if not self.symmetric:
