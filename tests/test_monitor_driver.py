@@ -6,7 +6,7 @@ import pde
 import pytest
 
 from tribopde.errors import DivergenceError
-from tribopde.monitor import FieldAdapter, Monitor, SteadyStateTracker, TimeLoop, index_grid, read_storage
+from tribopde.monitor import FieldAdapter, Monitor, SteadyStateTracker, TimeLoop, pde_grid, read_storage
 
 
 def stretched_mesh():
@@ -38,9 +38,9 @@ def test_stretched_grid_round_trips_exactly_on_the_index_grid(tmp_path):
     for t, state in stored.items():
         assert np.array_equal(state["v"].data, written[int(t)])  # bit for bit
         assert np.array_equal(state["x"].data, centres)           # the file carries the physical centres
-    assert index_grid(mesh).shape == (7,)
+    assert pde_grid(mesh, coordinate="index").shape == (7,)
     mesh2 = fp.Grid2D(dx=[1.0, 2.0, 4.0], dy=[1.0, 3.0])
-    assert list(index_grid(mesh2).axes_bounds) == [(0.0, 3.0), (0.0, 2.0)]
+    assert list(pde_grid(mesh2, coordinate="index").axes_bounds) == [(0.0, 3.0), (0.0, 2.0)]
 
 
 def test_newton_iterations_as_time_stop_at_steady_state(tmp_path):

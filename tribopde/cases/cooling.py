@@ -31,7 +31,7 @@ from ..analytic import haff_theta
 from ..closures import kinetic
 from ..errors import InputError
 from ..io import run_model
-from .casefile import Key
+from .casefile import Key, as_case
 
 SCHEMA = {
     "domain": {"length": Key(1e-3, lo=0, lo_open=True, unit="m", doc="periodic extent"),
@@ -121,9 +121,10 @@ class Cooling:
                 "solids_mass_change": self.solids_volume() / self.mass0 - 1}
 
 
-def build(case):
-    """A :class:`Cooling` model of a validated case (bad input raises InputError here, before any solve)."""
-    return Cooling(case)
+def build(case, overrides=()):
+    """A :class:`Cooling` from a case-file path, a :class:`Case` or a nested dict (plus ``--set`` overrides);
+    bad input raises InputError here, before any solve."""
+    return Cooling(as_case(case, overrides))
 
 
 def run(case, out=None, trackers=(), progress=True):

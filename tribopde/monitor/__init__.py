@@ -3,7 +3,7 @@
 - :class:`FieldAdapter`: named FiPy ``CellVariable`` s on a uniform ``Grid1D``/``Grid2D`` (periodic or not)
   -> :class:`pde.FieldCollection` on a :class:`pde.CartesianGrid` (2-D: ``values.reshape(ny, nx).T``);
   ``FieldAdapter(fields, coordinate="index")`` takes a stretched grid onto the grid of its cell indices
-  (:func:`index_grid`, bounds (0, N), values stored exactly; store the cell centres as a field ``"x"``).
+  (``pde_grid(mesh, coordinate="index")``, bounds (0, N), values stored exactly; store the cell centres as a field ``"x"``).
 - :class:`Monitor`: ``start(state, t_start, t_end)`` / ``observe(state, t)`` / ``finish(state, t)`` feed
   py-pde trackers, storage and progress bar from any loop (e.g. Newton iterations as "time");
   ``keep_last_good(state, t)`` stores the last good state on a divergence.
@@ -19,7 +19,7 @@
 import pde
 
 from .driver import Monitor, RunResult, TimeLoop, open_storage
-from .fields import FieldAdapter, index_grid, pde_grid, to_fipy_values, to_pde_data
+from .fields import FieldAdapter, pde_grid, to_fipy_values, to_pde_data
 from .trackers import IntegralTracker, SteadyStateTracker, TotalChargeTracker
 
 
@@ -28,5 +28,5 @@ def read_storage(path):
     return pde.FileStorage(path, write_mode="readonly")
 
 
-__all__ = ["FieldAdapter", "pde_grid", "index_grid", "to_pde_data", "to_fipy_values", "Monitor", "TimeLoop",
+__all__ = ["FieldAdapter", "pde_grid", "to_pde_data", "to_fipy_values", "Monitor", "TimeLoop",
            "RunResult", "open_storage", "SteadyStateTracker", "IntegralTracker", "TotalChargeTracker", "read_storage"]

@@ -76,12 +76,6 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
     return pde.CartesianGrid(bounds, shape, periodic=list(periodic))
 
 
-def index_grid(mesh, periodic=None):
-    """The py-pde grid of the cell indices of a (stretched or uniform) FiPy grid: ``pde_grid(mesh, periodic,
-    "index")``, bounds (0, n) per axis, cell i at i + 1/2."""
-    return pde_grid(mesh, periodic, "index")
-
-
 def to_pde_data(values, grid):
     """FiPy cell values (flat) -> py-pde data array on ``grid`` (2-D: ``reshape(ny, nx).T``)."""
     values = np.asarray(values, dtype=float)
@@ -110,7 +104,7 @@ class FieldAdapter:
     ``.restore(values)`` save and put back the raw FiPy values (the time loop uses them to keep the last
     good state).  Variables that are FiPy expressions (not settable) are read but never restored.
 
-    ``coordinate="index"`` watches a stretched grid on the grid of its cell indices (:func:`index_grid`;
+    ``coordinate="index"`` watches a stretched grid on the grid of its cell indices (``pde_grid(mesh, coordinate="index")``;
     values stored exactly, coordinates in index units): add the cell centres as a field (``"x"``) then.
     """
 
