@@ -1,10 +1,15 @@
-"""The paper's Figures 1 and 2: Eulerian charge model against the hard-sphere DEM (tests/fixtures/dem_*.npz).
+"""
+The paper's Figures 1 and 2: Eulerian charge model against the DEM
+==================================================================
+
+The paper's Figures 1 and 2: Eulerian charge model against the hard-sphere DEM (tests/fixtures/dem_*.npz).
 
 Figure 1: (A) periodic box, alpha = 0.25; (B) channel, alpha = 0.25; (C) box, alpha = 0.35; (D) channel,
 alpha = 0.35.  Figure 2: (A) box, alpha = 0.15; (B) channel, alpha = 0.15.  Box panels: Q/Q0 against x/L at
 several t* = t sqrt(Theta)/d; channel panels: the steady Q/q_eq against x/L (L = 64 d).
 
 Three curves per panel:
+
 * DEM: slab averages of the particle charges (channel: averaged over the second half of the run);
 * "paper": the Eulerian model with the paper's closure (collisional sigma_q, kappa_q + mean-free-path
   kappa*, its g0 = 1.6/1.8/2.5), run with the Eulerian solver for the box and from the exact steady
@@ -12,6 +17,8 @@ Three curves per panel:
 * "corrected": the same model with g0 = g0_eff measured by the DEM, the collisional+kinetic conductivity
   and the self-diffusion the DEM measures in the box (exact solutions, tribopde.analytic; the channel
   uses the box's g0_eff and D/(d sqrt(Theta)) at the same alpha).
+
+::
 
     .venv/bin/python gallery/fig1_fig2.py     # writes gallery/fig1.png, gallery/fig2.png
 """
@@ -28,7 +35,7 @@ from tribopde import analytic  # noqa: E402
 from tribopde.cases import case_from_dict  # noqa: E402
 from tribopde.closures.charging import kappa_q, kappa_star, number_density, sigma_collisional, sigma_q  # noqa: E402
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).parent if "__file__" in globals() else Path.cwd()  # sphinx-gallery: no __file__, cwd is gallery/
 FIXTURES = HERE.parent / "tests" / "fixtures"
 PAPER_G0 = {0.15: 1.6, 0.25: 1.8, 0.35: 2.5}
 TIMES = {0.15: (0, 20, 50, 100, 150), 0.25: (0, 10, 25, 50, 80), 0.35: (0, 5, 10, 20, 40)}

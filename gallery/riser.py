@@ -1,4 +1,8 @@
-"""Fully developed riser between grounded conducting plates: uncharged and q_eq = 10 fC, side by side.
+"""
+Riser: the FiPy solver, uncharged and charged
+=============================================
+
+Fully developed riser between grounded conducting plates: uncharged and q_eq = 10 fC, side by side.
 
 The base case of two-fluid.md section 5 (d = 75 um, rho_p = 1500 kg/m3, W = 50 mm, U_gs = 4 m/s,
 abar = 0.02, e = e_w = 0.9, specularity 1e-3), solved by the FiPy finite-volume riser
@@ -12,8 +16,13 @@ at the mid-plane):
 The charge pulls solids toward the walls: alpha at the wall rises by about 3 %, alpha at the mid-plane
 falls by about 9 %, and the mid-plane granular temperature drops; Q(0) = q_eq + (pi eps0 d^2/2) E(0).
 The dots are the independent solve_bvp solution (:mod:`tribopde.riser_bvp`) at every 8th FiPy cell.
+The documentation build does not run this script (it takes minutes); the figure is the stored
+``gallery/riser.png``, and :doc:`riser_reference` runs the solve_bvp reference during the build::
 
     .venv/bin/python gallery/riser.py      # writes gallery/riser.png (about 3 minutes on 2 cores)
+
+.. image:: ../../gallery/riser.png
+   :alt: FiPy riser profiles against the solve_bvp reference, uncharged and at 10 fC
 """
 from pathlib import Path
 
