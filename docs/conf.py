@@ -8,6 +8,7 @@ The gallery scripts in ``gallery/`` run during the build (sphinx-gallery); the p
 written from the schema (``_ext/casekeys.py``); the notebook ``gallery/charge_transport.ipynb`` is rendered
 by myst-nb with its stored outputs, or executed if it has none.
 """
+import importlib
 import sys
 from pathlib import Path
 
@@ -80,12 +81,23 @@ sphinx_gallery_conf = {
     "min_reported_time": 1,
     "show_memory": False,
     "within_subsection_order": "FileNameSortKey",
+    "show_signature": False,
+    "write_computation_times": False,
 }
+
+# The pages load nothing from outside the repository: MathJax comes from the jupyter-server-mathjax package (copied
+# into _static/), and the theme's and the gallery's "powered by" links and the CDN-backed timing table are off.
+MATHJAX = Path(importlib.import_module("jupyter_server_mathjax").__file__).parent / "static"
+mathjax_path = "MathJax.js?config=TeX-AMS-MML_HTMLorMML-full"
+myst_update_mathjax = False
 
 html_theme = "alabaster"
 html_title = f"tribopde {release}"
-html_static_path = []
-html_theme_options = {"description": "Eulerian gas-solid flow with triboelectric charging", "fixed_sidebar": True}
+html_static_path = [str(MATHJAX)]
+html_show_sphinx = False
+html_show_sourcelink = True
+html_theme_options = {"description": "Eulerian gas-solid flow with triboelectric charging", "fixed_sidebar": True,
+                      "show_powered_by": False}
 
 
 def has_outputs(notebook):

@@ -28,9 +28,9 @@ fig, axes = plt.subplots(1, 3, figsize=(11, 4), sharey=True)
 z = np.asarray(storage.grid.axes_coords[0])
 for i, (t, fields) in enumerate(storage.items()):
     colour = plt.cm.viridis(i / max(len(storage) - 1, 1))
-    for ax, name, scale in zip(axes, ("alpha", "theta", "Q"), (1, 1, 1e15)):
-        ax.plot(np.asarray(fields[name].data) * scale, z * 100, color=colour, label=f"t = {t:.1f} s")
-for ax, label in zip(axes, ("alpha [-]", "Theta [m2/s2]", "Q [fC]")):
+    for ax, name, scale in zip(axes, ("alpha", "theta", "Q"), (1, 1e3, 1e15)):
+        ax.plot(np.asarray(fields[name].data) * scale, z * 100, color=colour, label=f"t = {t:.2f} s")
+for ax, label in zip(axes, ("alpha [-]", "Theta [1e-3 m2/s2]", "Q [fC]")):
     ax.set_xlabel(label)
 axes[0].axvline(results["uniform_alpha"], color="k", ls=":", lw=1, label="uniform fluidization")
 axes[0].set_ylabel("z [cm]")
