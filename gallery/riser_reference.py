@@ -27,20 +27,22 @@ path = RiserPath(**parameters, start=START)
 charges = (0.0, 10e-15, 15.6e-15)
 solutions = path.solve_many(charges)
 
-panels = [("alpha", "alpha [-]", 1), ("U_p", "U_p [m/s]", 1), ("U_g", "U_g [m/s]", 1),
-          ("theta", "Theta [m2/s2]", 1), ("Q", "Q [fC]", 1e15), ("E", "E [kV/m]", 1e-3)]
-fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+LABELS = {"alpha": "alpha [-]", "U_p": "U_p [m/s]", "U_g": "U_g [m/s]", "theta": "Theta [m2/s2]", "Q": "Q [fC]",
+          "E": "E [kV/m]"}
+SCALES = {"Q": 1e15, "E": 1e-3}
+LOG = {"alpha", "theta"}
+fig, grid = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+axes = dict(zip(LABELS, grid.flat))
 x = np.linspace(0, parameters["width"] / 2, 600)
 for q, solution, colour in zip(charges, solutions, ("C0", "C1", "C3")):
     profile = solution.at(x)
-    for ax, (name, label, scale) in zip(axes.flat, panels):
-        ax.plot(x * 1e3, profile[name] * scale, color=colour, label=f"q_eq = {q * 1e15:g} fC")
-        ax.set_ylabel(label)
-for ax in axes.flat[:4:3]:
-    ax.set_yscale("log")
-for ax in axes[1]:
-    ax.set_xlabel("x [mm] (wall at 0, mid-plane at 25 mm)")
-axes[0, 0].legend(fontsize=7)
+    for name, ax in axes.items():
+        ax.plot(x * 1e3, profile[name] * SCALES.get(name, 1), color=colour, label=f"q_eq = {q * 1e15:g} fC")
+for name, ax in axes.items():
+    ax.set(ylabel=LABELS[name], yscale="log" if name in LOG else "linear")
+for ax in grid[1]:
+    ax.set_xlabel("x [mm]: wall at 0, mid-plane at 25 mm")
+axes["alpha"].legend(fontsize=7)
 fig.suptitle("Fully developed riser, solve_bvp reference")
 fig.tight_layout()
 
