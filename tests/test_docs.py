@@ -120,3 +120,17 @@ def test_every_closure_is_documented_with_its_equation(qualified, fn):
     for number in cited:
         assert re.search(r"KOS " + re.escape(number) + r"(?![\d])", row_text), \
             f"{qualified}: its docstring cites Eq. {number}, its row does not"
+
+
+@pytest.mark.parametrize("name", list(THEORY))
+def test_theory_table_rows_have_the_header_cell_count(name):
+    """A | inside math in a table row splits the cell: use \\lvert ... \\rvert there."""
+    cells = None
+    lines = THEORY[name].splitlines()
+    for previous, line in zip([""] + lines, lines):
+        if not line.startswith("|"):
+            continue
+        n = len(re.split(r"(?<!\\)\|", line.strip().strip("|")))
+        if not previous.startswith("|"):
+            cells = n
+        assert n == cells, f"{name}: {line[:80]}"
