@@ -6,6 +6,7 @@
   a table row that links it and gives its equation: the paper's number ("KOS 2.50") or a labelled equation
   of the theory pages ({eq}`label`, defined there); an equation number the docstring cites must be the one
   the row gives.
+- Every table row of the theory pages has as many cells as its header (a | inside math splits a cell).
 """
 import importlib
 import inspect
