@@ -2,10 +2,16 @@
 collocation solution of the same ODE system (tribopde.riser_bvp) and against the reference numbers of
 two-fluid.md section 6 (an independent solve in the specification).
 
-The FiPy solve starts from the collocation profiles interpolated to its cells (only to skip the slow
-viscosity continuation; bench/twofluid.py shows that the same fixed point, to 1e-8, is reached from a
-uniform start through the continuation).  Convergence is the FiPy sweep's own fixed point,
-max |S(z) - z| < 1e-8, so the starting point cannot leak into the answer.
+The riser solve starts from the collocation profiles interpolated to its cells (only to skip the
+continuations; bench/twofluid.py shows that the same root, to 1e-9, is reached from a uniform start).
+Convergence is Newton's on the discrete system (largest scaled correction < 1e-8, then quadratic), so the
+starting point cannot leak into the answer.
+
+Tolerances against solve_bvp are twice the measured discretisation gap on the 120-cell grid of
+models/riser.toml (q_eq = 0 and 10 fC alike; bench/twofluid_results.md): alpha 0.23 % and Theta 0.37 %
+(largest pointwise relative differences), the wall charge 0.03 %, Q 0.04 %, U_g 0.15 %, U_p 0.03 % and
+phi 0.01 % of their ranges, G 0.015 %.  The gap is the finite-volume error: it falls as h^2 when every
+cell, the wall cell included, is halved (test_refinement_shows_second_order).
 """
 import json
 import subprocess
@@ -18,7 +24,7 @@ import pytest
 from tribopde.cases import load_case
 from tribopde.cases.riser import PROFILE_NAMES, Riser, run, solve
 from tribopde.errors import DivergenceError, InputError
-from tribopde.materials import EPS0
+from tribopde.materials import EPS0, Wall
 from tribopde.monitor import read_storage
 from tribopde.riser_bvp import base_case, solve_riser_path
 
@@ -30,6 +36,8 @@ SPEC = {  # two-fluid.md section 6
            "solids_flux": 110.372, "wall_charge": 7.07811e-16, "theta_center": 0.00185131, "U_p_wall": 5.26352},
 }
 CELLS = 120
+GAP = {"alpha": 5e-3, "theta": 8e-3, "Q": 1e-3}          # 2 x the measured largest relative difference
+GAP_OF_RANGE = {"U_g": 3e-3, "U_p": 7e-4, "phi": 2e-4}   # 2 x the measured largest difference / range
 
 
 @pytest.fixture(scope="module")
@@ -56,25 +64,53 @@ def fipy(reference, tmp_path_factory):
     return {0.0: p0, 10.0: p10, "summary": summary, "out": out}
 
 
+SECTION6_GAP = {"pressure_gradient": 3e-4, "alpha_wall": 2e-3, "alpha_center": 6e-3, "solids_flux": 3e-4,
+                "theta_wall": 5e-3, "theta_center": 3e-3, "U_p_wall": 3e-4, "wall_charge": 7e-4}
+"""2 x the measured relative gap of the 120-cell solve to solve_bvp, per quantity."""
+
+
 @pytest.mark.parametrize("q", [0.0, 10.0])
-def test_against_section6_within_2_percent(fipy, reference, q):
+def test_against_section6(fipy, reference, q):
+    """The FiPy results against two-fluid.md section 6 within twice their measured gap; the collocation
+    solution of this run against the same numbers to their printed six digits (1e-5)."""
     from tribopde.riser_bvp import quantities
     bvp = quantities(reference[q])
     bvp_names = {"wall_charge": "Q_wall"}
     for name, value in SPEC[q].items():
-        assert fipy[q][name] == pytest.approx(value, rel=0.02), name
-        assert bvp[bvp_names.get(name, name)] == pytest.approx(value, rel=0.02), name
+        assert fipy[q][name] == pytest.approx(value, rel=SECTION6_GAP[name]), name
+        assert bvp[bvp_names.get(name, name)] == pytest.approx(value, rel=1e-5), name
 
 
 @pytest.mark.parametrize("q", [0.0, 10.0])
 def test_profiles_against_solve_bvp(fipy, reference, q):
-    """Every profile within 1.5 % of its range of the collocation solution at the FiPy cell centres."""
+    """Every profile at the cell centres within twice the measured gap to the collocation solution."""
+    from tribopde.riser_bvp import quantities
     f = fipy[q]
     ref = reference[q].at(f["x"])
-    for name in ("alpha", "U_g", "U_p", "theta", "Q", "phi"):
-        span = np.ptp(ref[name]) or 1.0
-        assert np.abs(f[name] - ref[name]).max() / span < 0.015, name
-    assert f["pressure_gradient"] == pytest.approx(reference[q].pressure_gradient, rel=1e-3)
+    for name, bound in GAP.items():
+        if q or name != "Q":
+            assert np.abs(f[name] / ref[name] - 1).max() < bound, name
+    for name, bound in GAP_OF_RANGE.items():
+        if q or name != "phi":
+            assert np.abs(f[name] - ref[name]).max() / np.ptp(ref[name]) < bound, name
+    assert f["pressure_gradient"] == pytest.approx(reference[q].pressure_gradient, rel=3e-4)
+    if q:
+        assert f["wall_charge"] == pytest.approx(quantities(reference[q])["Q_wall"], rel=7e-4)
+
+
+SWEEP_SOLVER_10FC = {"alpha_wall": 0.004173418853658898, "alpha_center": 0.042550174883925235,
+                     "wall_charge": 7.075895185113646e-16, "pressure_gradient": -328.6765735430734,
+                     "solids_flux": 110.38423168988011, "theta_center": 0.0018530317945288238,
+                     "center_potential": 1456.4127370306796}
+"""`tribopde run models/riser.toml` with the Newton-Krylov sweep solver this one replaced (commit d6798cc,
+tolerance 1e-8 on the sweep map)."""
+
+
+def test_same_solution_as_the_sweep_solver(fipy):
+    """The discrete system is unchanged: the previous solver's results are reproduced to 1e-6 (measured
+    3e-9, the previous solver's own convergence tolerance)."""
+    for name, value in SWEEP_SOLVER_10FC.items():
+        assert fipy[10.0][name] == pytest.approx(value, rel=1e-6), name
 
 
 def test_mixture_momentum_and_constraints(fipy):
@@ -106,10 +142,13 @@ def test_first_integral_and_gauss(fipy):
     assert f["wall_field"] == pytest.approx(-(nq @ dx) / EPS0, rel=1e-3)
 
 
-def test_charging_raises_wall_fraction(fipy):
+def test_charging_raises_wall_fraction(fipy, reference):
+    """The rise of alpha_wall by the charge (+3.13 %, two-fluid.md 6) within 5e-4 of solve_bvp's (measured 5e-5);
+    alpha_center falls by 9 %."""
     rise = fipy[10.0]["alpha_wall"] / fipy[0.0]["alpha_wall"] - 1
-    assert 0.02 < rise < 0.045                   # two-fluid.md 6: +3.13 %
-    assert fipy[10.0]["alpha_center"] < fipy[0.0]["alpha_center"]
+    assert rise == pytest.approx(reference[10.0].wall["alpha"] / reference[0.0].wall["alpha"] - 1, abs=5e-4)
+    fall = 1 - fipy[10.0]["alpha_center"] / fipy[0.0]["alpha_center"]
+    assert fall == pytest.approx(1 - reference[10.0].center["alpha"] / reference[0.0].center["alpha"], abs=1e-3)
 
 
 def test_summary_and_files(fipy):
@@ -155,11 +194,6 @@ def test_a_tracker_that_ends_the_solve_is_not_a_converged_state(reference, tmp_p
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
 
 
-def mirror(z):
-    """The iterate [ln Theta, U_p, U_g] of a full-width state reflected about the mid-plane."""
-    return np.concatenate([block[::-1] for block in np.split(z, 3)])
-
-
 def test_full_width_returns_to_the_symmetric_solution(reference):
     """Uncharged, on all of W between both walls (nothing imposes symmetry), started from the half-width
     reference tilted by 4 % across the channel: the solve lands on a profile symmetric about the mid-plane
@@ -180,44 +214,106 @@ def test_full_width_returns_to_the_symmetric_solution(reference):
         assert full[name] == pytest.approx(half[name], rel=1e-6), name
 
 
-def test_charged_full_width_map_is_mirror_symmetric_and_fixed_at_the_mirrored_half_solution(fipy):
-    """At 10 fC, on all of W with both walls charging: one sweep S of the full width applied to the mirrored
-    half-width solution is the mirrored half-width sweep, and S commutes with the reflection about the
-    mid-plane for an asymmetric state; so the charged symmetric profile solves the full-width problem.
-    Tolerance 1e-7 on iterates of order 1: the LU round-off of the momentum pair (4e-10 in U between the
-    two grids) grows through the sweep's energy and charge feedback; a missing or wrong wall term on the
-    right shows up at 1e-3 or more."""
+def test_charged_full_width_is_solved_by_the_mirrored_half_solution(fipy):
+    """At 10 fC, on all of W with both walls charging: the mirrored half-width solution is a root of the
+    full-width system (Newton stops at once and moves it by less than 1e-9), both walls carry the half-width
+    wall charge.  A missing or wrong wall term on the right would leave a residual of order 1e-3 or more."""
     half = fipy[10.0]
-    case = load_case(MODEL, [f"domain.cells={CELLS}"])
-    half_model, model = Riser(case), Riser(case.updated(["domain.symmetric=false"]))
-    half_model.set_guess({name: half[name] for name in PROFILE_NAMES})
-    r_half = half_model.residual(half_model.iterate())
-    assert np.abs(r_half).max() < 1e-6      # converged on W/2 (the Picard map S amplifies 1e-8 a little)
-    model.set_guess({name: np.concatenate([half[name], half[name][::-1]]) for name in PROFILE_NAMES})
-    z_sym = model.iterate()
-    r_full = model.residual(z_sym)
-    extended = np.concatenate([np.concatenate([b, b[::-1]]) for b in np.split(r_half, 3)])
-    assert np.abs(r_full - extended).max() < 1e-7                 # the same sweep, cell for cell
+    case = load_case(MODEL, [f"domain.cells={CELLS}", "domain.symmetric=false"])
+    model = Riser(case)
+    model.set_guess({name: np.concatenate([half[name], half[name][::-1]]) for name in PROFILE_NAMES}
+                    | {"pressure_gradient": half["pressure_gradient"]})
+    full = model.solve()
+    assert full["newton_iterations"] <= 2 and full["asymmetry"] < 1e-9
+    for name in PROFILE_NAMES:
+        scale = np.abs(half[name]).max()
+        assert np.abs(full[name][:CELLS] - half[name]).max() < 1e-9 * scale, name
     for side in ("left", "right"):
-        assert model.charge.wall_charge(side) == pytest.approx(half_model.charge.wall_charge("left"), rel=1e-10)
-    tilted = z_sym + 0.02 * np.tile(model.x / 0.05 - 0.5, 3)
-    s_tilted = model.residual(tilted) + tilted
-    s_mirror = model.residual(mirror(tilted)) + mirror(tilted)
-    assert np.abs(s_mirror - mirror(s_tilted)).max() < 1e-7
-    assert np.abs(s_tilted - mirror(s_tilted)).max() > 1e-3   # the tilted state really is asymmetric
+        assert model.charge.wall_charge(side) == pytest.approx(half["wall_charge"], rel=1e-9)
 
 
-def test_grid_convergence(fipy, reference):
-    """The finest two grids (120 and 240 cells on W/2) agree within 1 % (uncharged)."""
-    case = load_case(MODEL, ["wall.q_eq=0.0", "domain.cells=240"])
-    _, fine = solve(case, guess=guess_from(reference[0.0]))
-    coarse = fipy[0.0]
-    for name in ("pressure_gradient", "alpha_wall", "alpha_center", "theta_wall", "theta_center", "solids_flux",
-                 "U_p_wall", "U_g_max"):
-        assert coarse[name] == pytest.approx(fine[name], rel=0.01), name
-    # and the finer grid is closer to the collocation solution
-    ac = reference[0.0].center["alpha"]
-    assert abs(fine["alpha_center"] - ac) < abs(coarse["alpha_center"] - ac)
+def test_rows_are_fipys_terms():
+    """The riser's momentum and energy rows equal the residuals of FiPy's terms of the same equations
+    (tribopde.equations: axial_momentum_equations, granular_temperature_equation with the JJ wall-cell
+    terms, no-slip constraint) on a non-uniform state, half and full width, to round-off."""
+    from fipy import CellVariable, FaceVariable, Variable
+
+    from tribopde.equations.granular import direct_solver, granular_temperature_equation
+    from tribopde.equations.twofluid import axial_momentum_equations
+    from tribopde.equations.walls import (energy_flux_terms, no_slip, slip_coefficient, slip_face_value,
+                                          wall_dissipation_coefficient)
+    for symmetric in ("true", "false"):
+        m = Riser(load_case(MODEL, ["domain.cells=40", f"domain.symmetric={symmetric}"]))
+        n, mesh, x = len(m.x), m.mesh, m.x / m.length
+        s = {"U_g": 4 * (1 + 0.3 * np.sin(7 * x)), "U_p": 3 * (1 + 0.2 * np.cos(5 * x)), "G": -300.0,
+             "theta": 0.01 * (1 + 0.5 * np.sin(3 * x)), "alpha": 0.02 * (1 + 0.4 * np.cos(4 * x)),
+             "Q": 1e-16 * (1 + 0.1 * x), "phi": 100 * x}
+        c = m.coefficients(s, 1.7)
+        ug, up, th, a = (CellVariable(mesh=mesh, value=s[k]) for k in ("U_g", "U_p", "theta", "alpha"))
+        for faces in ([mesh.facesLeft] if symmetric == "true" else [mesh.facesLeft, mesh.facesRight]):
+            no_slip(ug, faces)
+        beta = CellVariable(mesh=mesh, value=c["beta"])
+        momentum = axial_momentum_equations(ug, up, a, beta, FaceVariable(mesh=mesh, value=c["mu_g"]),
+                                            FaceVariable(mesh=mesh, value=c["mu_p"]), Variable(s["G"]), m.particle,
+                                            m.gas, m.gravity, wall_sink=CellVariable(mesh=mesh, value=c["slip_sink"]))
+        sink, source = np.zeros(n), np.zeros(n)
+        for i, _, _ in m.wall_cells:
+            g0 = c["g0"][i]
+            c_s = slip_coefficient(s["alpha"][i], s["theta"][i], g0, m.particle, m.wall, m.choice.alpha_max)
+            u_w = slip_face_value(s["U_p"][i], c_s, c["mu_p_cells"][i], m.dx[i])
+            a_w = wall_dissipation_coefficient(s["alpha"][i], g0, m.particle, m.wall, m.choice.alpha_max)
+            sink[i], source[i] = energy_flux_terms(s["theta"][i], a_w, c_s, u_w, m.dx[i])
+        energy = granular_temperature_equation(
+            th, a, m.particle, m.choice.g0_of(a), conductivity=FaceVariable(mesh=mesh, value=c["kappa_p"]),
+            production=CellVariable(mesh=mesh, value=c["production"]), drag=beta,
+            extra_sink=CellVariable(mesh=mesh, value=sink), extra_source=CellVariable(mesh=mesh, value=source),
+            transient=False)
+        r_momentum = np.asarray(momentum.justResidualVector(solver=direct_solver()))
+        r_energy = np.asarray(energy.justResidualVector(var=th, solver=direct_solver()))
+        rows, _ = m.flow_rows(s, 1.7)
+        for mine, fipys in ((rows[:, 0], r_momentum[:n]), (rows[:, 1], r_momentum[n:]), (rows[:, 2], r_energy)):
+            assert np.abs(mine - fipys).max() < 1e-11 * np.abs(fipys).max()
+
+
+def test_wall_charge_from_dphi_and_delta_c(fipy):
+    """A riser given wall.dphi and wall.delta_c instead of q_eq runs from the uniform start through the
+    continuations (which once rebuilt the case with a wall.q_eq override and failed), and its state is the
+    solution of the q_eq case with q_eq = pi eps0 d^2 dphi/(2 delta_c) (Wall.equilibrium_charge)."""
+    from tribopde.cases.casefile import case_from_dict
+    case = load_case(MODEL, [f"domain.cells={CELLS}"])
+    raw = case.to_dict()
+    del raw["wall"]["q_eq"]
+    raw["wall"].update(dphi=1.2e-3, delta_c=1e-8)
+    by_potential = case_from_dict(raw)
+    q_eq = Wall(Y=0.5e6, nu=0.42, dphi=1.2e-3, delta_c=1e-8).equilibrium_charge(by_potential.particle)
+    assert q_eq == pytest.approx(pi * EPS0 * (75e-6) ** 2 * 1.2e-3 / (2 * 1e-8), rel=1e-12)
+    _, f = solve(by_potential)
+    model = Riser(case.updated(["wall.q_eq=" + repr(q_eq)]))
+    model.set_guess({name: f[name] for name in PROFILE_NAMES} | {"pressure_gradient": f["pressure_gradient"]})
+    g = model.solve()
+    assert g["newton_iterations"] <= 2
+    for name in ("alpha_wall", "alpha_center", "wall_charge", "pressure_gradient", "solids_flux"):
+        assert g[name] == pytest.approx(f[name], rel=1e-9), name
+    assert 0 < f["alpha_wall"] / fipy[0.0]["alpha_wall"] - 1 < fipy[10.0]["alpha_wall"] / fipy[0.0]["alpha_wall"] - 1
+
+
+def test_refinement_shows_second_order(fipy, reference):
+    """Uncharged, on 60, 120 and 240 cells with every cell halved at each step (wall cell 0.04, 0.02, 0.01
+    mm; mid-plane cell 0.2, 0.1, 0.05 mm): the largest differences to solve_bvp in alpha and Theta and the
+    difference in G fall as h^p, observed p = 1.9-2.1 (bounds 1.7-2.3)."""
+    errors = []
+    for cells, wall_cell in ((60, 4e-5), (CELLS, 2e-5), (240, 1e-5)):
+        if cells == CELLS:
+            f = fipy[0.0]
+        else:
+            case = load_case(MODEL, ["wall.q_eq=0.0", f"domain.cells={cells}", f"domain.wall_cell={wall_cell}",
+                                     f"domain.center_cell={5 * wall_cell}"])
+            _, f = solve(case, guess=guess_from(reference[0.0]))
+        ref = reference[0.0].at(f["x"])
+        errors.append([np.abs(f["alpha"] / ref["alpha"] - 1).max(), np.abs(f["theta"] / ref["theta"] - 1).max(),
+                       abs(f["pressure_gradient"] / reference[0.0].pressure_gradient - 1)])
+    order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all((1.7 < order) & (order < 2.3)), order
 
 
 def test_beyond_existence_limit(fipy, tmp_path):

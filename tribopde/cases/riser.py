@@ -4,34 +4,46 @@
 Solved on a stretched grid, either on the half width 0 <= x <= H = W/2 (wall at x = 0, symmetry plane at
 x = H; ``[domain] symmetric = true``, the default) or on the full width 0 <= x <= W between both walls
 (``symmetric = false``, the mirrored grid: symmetry about the mid-plane is then a result, reported as
-``asymmetry``).  Unknowns alpha, U_g, U_p, Theta, Q, phi and the constant G = dP/dz; L is the solved width:
+``asymmetry``).  Unknowns alpha, U_g, U_p, Theta, Q, phi and the constant G = dP/dz; L is the solved width.
+The finite-volume equations, each integrated over a cell (FiPy's discretisation of the same terms: a
+diffusion term is the difference of face fluxes c_f (v_i+1 - v_i)/(x_i+1 - x_i), a source is its value
+times the cell width; tests/test_twofluid_riser.py checks the rows against FiPy's terms):
 
-* axial momentum (2), (3) with Wen-Yu drag implicit in both phases, no-slip gas and Johnson-Jackson
-  partial slip (:func:`tribopde.equations.twofluid.axial_momentum_equations`); G is fixed by the
-  prescribed gas superficial velocity U_gs = (1/L) int alpha_g U_g dx: the momentum pair is linear in G
-  for frozen coefficients, so each sweep solves it for G = 0 and G = 1 and superposes;
-* granular energy (4) with the JJ energy flux (:mod:`tribopde.equations.granular`, :mod:`.walls`);
-* lateral momentum (1) dP_p/dx = nQE discretely, with the constant fixed by the prescribed mean
-  abar = (1/L) int alpha dx (:func:`tribopde.equations.twofluid.mean_constrained_volume_fraction`);
-* steady charge (5) and Poisson (6), coupled: d/dx(kappa_eff dQ/dx + sigma_q dphi/dx) = 0,
-  eps0 d2phi/dx2 = -nQ: :class:`tribopde.equations.charge.ChargeTransport` in its steady mode, with the
-  Robin condition of closures.md 3.5 at the grounded walls; with J = 0 it is the reduced wall condition
+* axial momentum (2), (3) with Wen-Yu drag, face viscosities the arithmetic means of the cells, no-slip
+  gas (face value 0 at the wall) and Johnson-Jackson partial slip as the wall-cell sink of
+  :func:`tribopde.equations.walls.slip_sink`; G is fixed by the prescribed gas superficial velocity
+  U_gs = (1/L) sum alpha_g U_g dx;
+* granular energy (4): conduction, the shear work mu_p (dU_p/dx)^2 (face values averaged to the cells, the
+  wall face's from the slip condition), the dissipation gamma, the drag sink 3 beta Theta and the JJ energy
+  flux a_w Theta^(3/2) - c_s U_w^2 into the wall (:mod:`tribopde.equations.walls`);
+* lateral momentum (1): P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i) between neighbouring cells, and the
+  prescribed mean abar = (1/L) sum alpha dx;
+* steady charge (5) and Poisson (6): the rows of :class:`tribopde.equations.charge.ChargeTransport` in its
+  steady mode (:meth:`~tribopde.equations.charge.ChargeTransport.assemble`), with the Robin condition of
+  closures.md 3.5 at the grounded walls; with J = 0 it is the reduced wall condition
   Q(0) = q_eq + (pi eps0 d^2/2) E(0) of two-fluid.md 3.
 
-One sweep S updates the coefficients, solves the momentum pair, the energy equation, the charge pair and
-alpha in turn.  Plain Picard iteration of S is unstable (alpha ~ P_p/Theta feeds back on the drag and
-dissipation sinks), so the fixed point z = S(z) is found by Jacobian-free Newton-Krylov after a few
-under-relaxed sweeps, with a continuation in the gas viscosity ratio mu~_g (``[solver]
-continuation_start``, ``continuation_stages``), until max |S(z) - z| < ``[solver] tolerance``.
-Convergence is checked explicitly; a run that does not converge, or whose Theta falls below the declared
-``[solver] theta_floor`` (the fold near q_eq = 17.5 fC is Theta(H) -> 0), raises
-:class:`~tribopde.errors.DivergenceError` after writing its last state (``last_state.npz``).  Nothing is
-clipped.
+The whole discrete system (6 unknowns per cell and G; 4 per cell uncharged, where Q = phi = 0) is solved by
+Newton's method with a sparse Jacobian: the riser's own rows by finite differences over 3 x 6 + 1 column
+groups (every row couples a cell to its neighbours only, the two mean constraints are differentiated
+exactly), the charge rows by ChargeTransport's matrix in Q, phi and finite differences of its assembly in
+alpha, Theta.  Steps are damped by the natural monotonicity test (Deuflhard): a step lambda dz is taken
+when the simplified Newton correction at the new point is below (1 - lambda/4) |dz|.  Continuation only
+where a direct solve fails: the uncharged state is tried at [flow] gas_viscosity_ratio from the uniform
+start, else reached from mu~_g = [solver] continuation_start in adaptive steps; the charge is then switched
+on in one step, halved while it fails.  The charge system is linear and homogeneous in q_eq, so the state
+at q = t q_eq is the target's charge system with the force nQE scaled by t^2: no case is rebuilt.
+Convergence: the largest Newton correction of the scaled unknowns (ln Theta, ln alpha, U/U_gs, Q/Q_s,
+phi/phi_s, G/G_s) below [solver] tolerance.  A run that does not converge, or whose Theta falls below the
+declared [solver] theta_floor (the fold near q_eq = 17.5 fC is Theta(H) -> 0), raises
+:class:`~tribopde.errors.DivergenceError` after writing its last converged state (``last_state.npz``).
+Nothing is clipped.
 
 summary.json results: ``alpha_wall``, ``alpha_center``, ``wall_charge``, ``center_charge``,
 ``solids_flux`` (G_s = (1/L) int rho_p alpha U_p dx), ``pressure_gradient`` (G), ``wall_field``,
 ``center_potential``, ``theta_wall``, ``theta_center``, the velocities, ``maxwell_defect`` (spread of
-P_p - eps0 E^2/2 over the domain, relative to P_p at the wall), ``wall_condition_defect``, ``sweeps``;
+P_p - eps0 E^2/2 over the domain, relative to P_p at the wall), ``wall_condition_defect``,
+``newton_iterations``, ``sweeps`` (residual evaluations, Jacobian columns included);
 ``wall_shear`` is the stress on the wall, mu_g,eff U_g'(0) + c_s U_p(0) [Pa]; with the full width also
 ``asymmetry``, the largest max |f(x) - f(W - x)| / range(f) over alpha, U_g, U_p, Theta, Q, phi.
 Wall values (x = 0) are quadratic extrapolations of the first three cells, except U_g(0) = 0, U_p(0) from
@@ -58,6 +70,7 @@ from ..io import prepare_output_dir, run_model, write_summary
 from ..materials import EPS0
 from .casefile import Key
 
+_IGNORED = "ignored by the Newton solver; accepted so that older case files load"
 SCHEMA = {
     "domain": {"length": Key(0.05, lo=0, lo_open=True, unit="m", doc="plate separation W"),
                "cells": Key(120, int, lo=8, doc="cells on the half width (the full width has twice as many)"),
@@ -69,16 +82,26 @@ SCHEMA = {
              "gravity": Key(9.81, lo=0, unit="m/s2", doc="magnitude of g (pointing to -z)"),
              "gas_viscosity_ratio": Key(1.0, lo=1, doc="mu~_g: mu_g,eff = mu~_g mu_g (KOS Eq. 2.80)")},
     "solver": {"tolerance": Key(1e-8, lo=0, lo_open=True, hi=1e-2,
-                                doc="max |S(z) - z| of one sweep S at convergence (z scaled, see Riser.solve)"),
-               "max_sweeps": Key(3000, int, lo=10, doc="sweep evaluations per continuation stage"),
-               "relaxed_sweeps": Key(20, int, lo=0, doc="under-relaxed Picard sweeps before Newton-Krylov"),
-               "relaxation": Key(0.05, lo=0, lo_open=True, hi=1, doc="under-relaxation of ln Theta in those sweeps"),
-               "continuation_start": Key(10.0, lo=1, doc="mu~_g of the first continuation stage"),
-               "continuation_stages": Key(6, int, lo=1, doc="stages, geometric from continuation_start to mu~_g"),
+                                doc="largest Newton correction of the scaled unknowns at convergence (see Riser.solve)"),
+               "newton_iterations": Key(25, int, lo=5, doc="Newton iterations per solve of one continuation step"),
+               "max_sweeps": Key(3000, int, lo=10, doc=_IGNORED),
+               "relaxed_sweeps": Key(20, int, lo=0, doc=_IGNORED),
+               "relaxation": Key(0.05, lo=0, lo_open=True, hi=1, doc=_IGNORED),
+               "continuation_start": Key(10.0, lo=1, doc=_IGNORED),
+               "continuation_stages": Key(6, int, lo=1, doc=_IGNORED),
                "theta_floor": Key(1e-7, lo=0, lo_open=True, unit="m2/s2",
                                   doc="a Theta below this is reported as the existence limit, not solved on"),
                "theta_guess": Key(0.01, lo=0, lo_open=True, unit="m2/s2", doc="initial uniform Theta")},
 }
+FD_STEP = 1e-7
+"""Forward-difference step in the scaled unknowns (values of order 1); the drag's slip regularisation
+(s^2 + 1e-12)^(1/2) keeps the rows smooth on this scale (1e-7 U_gs = 4e-7 m/s)."""
+SMALLEST_DAMPING = 1e-4
+SMALLEST_CONTINUATION_STEP = 1 / 32
+
+
+class _NoConvergence(Exception):
+    """One Newton solve (one continuation step) failed; the continuation may retry a shorter step."""
 
 
 def stretched_widths(length, cells, wall_cell, center_cell):
@@ -98,11 +121,19 @@ def stretched_widths(length, cells, wall_cell, center_cell):
     return dx * length / dx.sum(), r
 
 
+def _faces(cell_values):
+    """Arithmetic face means, the boundary faces taking their cell's value."""
+    v = np.asarray(cell_values)
+    return np.concatenate([[v[0]], 0.5 * (v[1:] + v[:-1]), [v[-1]]])
+
+
 class Riser:
-    """The FiPy riser model of a validated case: mesh, variables, equations and the steady solve.
+    """The riser model of a validated case: mesh, FiPy variables, the discrete system and its Newton solve.
 
     ``Riser(case).solve()`` returns the profiles as a dict of arrays (cell centres ``x``) and the scalar
-    results; :func:`run` wraps it with output files.
+    results; :func:`run` wraps it with output files.  The unknown vector ``z`` (:meth:`unknowns`) holds per
+    cell [U_g/U_gs, U_p/U_gs, ln Theta, ln alpha, Q/Q_s, phi/phi_s] (the last two only when q_eq != 0) and
+    then G/G_s; :meth:`residual` is the discrete system in the same order.
     """
 
     @classmethod
@@ -112,12 +143,9 @@ class Riser:
         return cls(load_case(path, overrides))
 
     def __init__(self, case):
-        from fipy import CellVariable, FaceVariable, Grid1D, Variable
+        from fipy import CellVariable, Grid1D
 
         from ..equations.charge import ChargeTransport
-        from ..equations.granular import granular_temperature_equation
-        from ..equations.twofluid import axial_momentum_equations
-        from ..equations.walls import no_slip
         from ..monitor import FieldAdapter
 
         self.case = case
@@ -134,253 +162,382 @@ class Riser:
         self.length = float(self.dx.sum())
         mesh = self.mesh = Grid1D(dx=self.dx)
         self.x = np.asarray(mesh.cellCenters[0])
+        self.distances = np.diff(self.x)
         sides = ["left"] if self.symmetric else ["left", "right"]
-        # (cell, face) of each wall: the left wall is face 0, the right one face N
-        self.wall_cells = [(0, 0)] if self.symmetric else [(0, 0), (len(self.dx) - 1, len(self.dx))]
+        # (cell, face, sign of the wall normal k along +x) of each wall: the left wall is face 0, the right face N
+        n = len(self.dx)
+        self.wall_cells = [(0, 0, 1.0)] if self.symmetric else [(0, 0, 1.0), (n - 1, n, -1.0)]
         self.q_eq = case.q_eq
         self.gravity = flow["gravity"]
+        self.U = flow["gas_superficial_velocity"]
         p = self.particle
-        theta0 = case["solver"]["theta_guess"]
         self.alpha = CellVariable(mesh=mesh, name="alpha", value=flow["mean_alpha"])
-        self.theta = CellVariable(mesh=mesh, name="Theta", value=theta0)
-        self.ug = CellVariable(mesh=mesh, name="U_g", value=flow["gas_superficial_velocity"])
-        for side in sides:
-            no_slip(self.ug, getattr(mesh, "faces" + side.capitalize()))
-        self.up = CellVariable(mesh=mesh, name="U_p", value=flow["gas_superficial_velocity"])
+        self.theta = CellVariable(mesh=mesh, name="Theta", value=case["solver"]["theta_guess"])
+        self.ug = CellVariable(mesh=mesh, name="U_g", value=self.U)
+        self.up = CellVariable(mesh=mesh, name="U_p", value=self.U)
+        self.G = -(flow["mean_alpha"] * p.rho + (1 - flow["mean_alpha"]) * self.gas.rho) * self.gravity
+        self.G_scale = abs(self.G) or 1.0
         self.g0 = self.choice.g0_of(self.alpha)
-        self.G = Variable(value=0.0)
-        # frozen coefficients, refreshed by each sweep
-        self.beta = CellVariable(mesh=mesh, value=0.0)
-        self.mu_p = FaceVariable(mesh=mesh, value=0.0)
-        self.mu_g = FaceVariable(mesh=mesh, value=case.gas.mu)
-        self.kappa_p = FaceVariable(mesh=mesh, value=0.0)
-        self.slip_sink = CellVariable(mesh=mesh, value=0.0)
-        self.production = CellVariable(mesh=mesh, value=0.0)
-        self.theta_wall_sink = CellVariable(mesh=mesh, value=0.0)
-        self.theta_wall_source = CellVariable(mesh=mesh, value=0.0)
-
-        self.momentum = axial_momentum_equations(self.ug, self.up, self.alpha, self.beta, self.mu_g, self.mu_p,
-                                                 self.G, p, self.gas, self.gravity, wall_sink=self.slip_sink)
-        self.energy = granular_temperature_equation(
-            self.theta, self.alpha, p, self.g0, conductivity=self.kappa_p, production=self.production,
-            drag=self.beta, extra_sink=self.theta_wall_sink, extra_source=self.theta_wall_source, transient=False)
         self.charge = ChargeTransport(mesh, p, self.alpha, self.theta, self.choice, g0=self.g0,
                                       walls=[(side, self.wall) for side in sides], scheme="steady")
         self.Q, self.phi = self.charge.Q, self.charge.phi
-        self.Q.setValue(self.q_eq / (1 + 1.5 * flow["mean_alpha"] * dom["length"] / p.d))
+        spread = 1 + 1.5 * flow["mean_alpha"] * dom["length"] / p.d
+        self.Q_scale = abs(self.q_eq) / spread or 1.0           # two-fluid.md 5: Qbar ~ q_eq/(1 + 3 abar W/(2d))
+        self.phi_scale = charging.number_density(flow["mean_alpha"], p.d) * self.Q_scale * self.H ** 2 / EPS0
+        self.Q.setValue(self.q_eq / spread)
+        self.per_cell = 6 if self.q_eq else 4         # unknowns per cell; 4 while the charge is off
+        self._patterns = {}
+        tau_p = p.rho * p.d ** 2 / (18 * self.gas.mu)                  # Stokes relaxation time of a particle
+        self.relaxation_rate = 3 * flow["mean_alpha"] * p.rho / tau_p  # 3 beta_ref [kg/(m3 s)]
+        self.iterations = self.sweeps = 0
+        self._guessed = False
         # py-pde sees the stretched grid through its cell index; the centres x make the stored file self-describing
         self.watched = FieldAdapter({"x": CellVariable(mesh=mesh, value=self.x), "alpha": self.alpha, "U_g": self.ug,
                                      "U_p": self.up, "theta": self.theta, "Q": self.Q, "phi": self.phi},
                                     coordinate="index")
 
-    # --- coefficients -------------------------------------------------------------------------------
-    def _faces(self, cell_values):
-        """Arithmetic face means, the boundary faces taking their cell's value."""
-        v = np.asarray(cell_values)
-        return np.concatenate([[v[0]], 0.5 * (v[1:] + v[:-1]), [v[-1]]])
+    # --- unknowns -------------------------------------------------------------------------------------
+    def unknowns(self):
+        """The scaled unknown vector z of the current state (see the class docstring)."""
+        cols = [self.ug.value / self.U, self.up.value / self.U, np.log(self.theta.value), np.log(self.alpha.value)]
+        if self.per_cell == 6:
+            cols += [self.Q.value / self.Q_scale, self.phi.value / self.phi_scale]
+        return np.concatenate([np.column_stack(cols).ravel(), [self.G / self.G_scale]])
 
-    def _wall_slip(self, i, a, th, g0, mu_p):
-        """(c_s, U_p at the wall face) of the wall next to cell i."""
-        from ..equations.walls import slip_coefficient, slip_face_value
-        c_s = slip_coefficient(a[i], th[i], g0[i], self.particle, self.wall, self.choice.alpha_max)
-        return c_s, slip_face_value(self.up.value[i], c_s, mu_p[i], self.dx[i])
+    def _state(self, z):
+        cells = z[:-1].reshape(len(self.x), self.per_cell)
+        s = {"U_g": cells[:, 0] * self.U, "U_p": cells[:, 1] * self.U, "theta": np.exp(cells[:, 2]),
+             "alpha": np.exp(cells[:, 3]), "G": z[-1] * self.G_scale}
+        if self.per_cell == 6:
+            s["Q"], s["phi"] = cells[:, 4] * self.Q_scale, cells[:, 5] * self.phi_scale
+        else:
+            s["Q"] = s["phi"] = np.zeros(len(self.x))
+        return s
 
-    def _update_coefficients(self, mu_ratio):
-        """Drag, viscosities, conductivity, shear work and the Johnson-Jackson wall-cell terms of the
-        current state (the charge coefficients are FiPy expressions of alpha and Theta and follow alone)."""
+    def _set(self, z):
+        """Put the state z into the FiPy variables (watched, stored and used by the charge rows)."""
+        s = self._state(z)
+        for var, name in ((self.ug, "U_g"), (self.up, "U_p"), (self.theta, "theta"), (self.alpha, "alpha"),
+                          (self.Q, "Q"), (self.phi, "phi")):
+            var.setValue(s[name])
+        self.G = float(s["G"])
+
+    # --- the discrete system ------------------------------------------------------------------------------
+    def coefficients(self, s, mu_ratio):
+        """Closure coefficients of the state ``s`` (dict of cell arrays): ``beta`` (cells), ``mu_p``,
+        ``kappa_p``, ``mu_g`` (faces, arithmetic means), ``slip_sink`` [kg/(m3 s)] and ``wall_energy``
+        [W/m3] (the JJ energy flux into the wall per wall-cell volume, zero elsewhere), ``production``
+        [W/m3], ``dissipation`` gamma [W/m3], ``g0``, ``mu_p_cells``."""
         from ..equations.twofluid import drag_coefficient_beta
-        from ..equations.walls import energy_flux_terms, slip_sink, wall_dissipation_coefficient
-        p, dilute = self.particle, self.choice.dilute
-        a, th = self.alpha.value, self.theta.value
+        from ..equations.walls import (slip_coefficient, slip_face_value, slip_sink, wall_dissipation_coefficient)
+        p, dilute, amax = self.particle, self.choice.dilute, self.choice.alpha_max
+        a, th, up = s["alpha"], s["theta"], s["U_p"]
         g0 = self.choice.g0_of(a)
-        self.beta.setValue(drag_coefficient_beta(a, self.ug.value - self.up.value, p, self.gas, self.choice))
         mu_p = kinetic.shear_viscosity(a, p.rho, p.d, th, p.e, g0, dilute)
-        kap = kinetic.granular_conductivity(a, p.rho, p.d, th, p.e, g0, dilute)
-        mu_p_f = self._faces(mu_p)
-        self.mu_p.setValue(mu_p_f)
-        self.kappa_p.setValue(self._faces(kap))
-        self.mu_g.setValue(mu_ratio * self.gas.mu)
-        # shear work mu_p (dU_p/dx)^2 at faces, averaged to cells; wall faces from the slip condition
-        grad = np.concatenate([[0.0], np.diff(self.up.value) / np.diff(self.x), [0.0]])
-        for var in (self.slip_sink, self.theta_wall_sink, self.theta_wall_source):
-            var.setValue(0.0)
-        for i, face in self.wall_cells:
-            c_s, u_wall = self._wall_slip(i, a, th, g0, mu_p)
-            self.slip_sink[i] = slip_sink(c_s, mu_p[i], self.dx[i])
+        mu_p_f = _faces(mu_p)
+        c = {"beta": drag_coefficient_beta(a, s["U_g"] - up, p, self.gas, self.choice), "mu_p": mu_p_f,
+             "kappa_p": _faces(kinetic.granular_conductivity(a, p.rho, p.d, th, p.e, g0, dilute)),
+             "mu_g": np.full(len(self.x) + 1, mu_ratio * self.gas.mu), "g0": g0, "mu_p_cells": mu_p,
+             "dissipation": kinetic.collisional_dissipation(a, p.rho, p.d, th, p.e, g0)}
+        grad = np.concatenate([[0.0], np.diff(up) / self.distances, [0.0]])
+        c["slip_sink"], c["wall_energy"] = np.zeros(len(self.x)), np.zeros(len(self.x))
+        for i, face, _ in self.wall_cells:
+            c_s = slip_coefficient(a[i], th[i], g0[i], p, self.wall, amax)
+            u_wall = slip_face_value(up[i], c_s, mu_p[i], self.dx[i])
+            c["slip_sink"][i] = slip_sink(c_s, mu_p[i], self.dx[i])
             grad[face] = c_s * u_wall / mu_p[i]
-            a_w = wall_dissipation_coefficient(a[i], g0[i], p, self.wall, self.choice.alpha_max)
-            self.theta_wall_sink[i], self.theta_wall_source[i] = energy_flux_terms(th[i], a_w, c_s, u_wall, self.dx[i])
+            a_w = wall_dissipation_coefficient(a[i], g0[i], p, self.wall, amax)
+            c["wall_energy"][i] = (a_w * th[i] ** 1.5 - c_s * u_wall ** 2) / self.dx[i]
         work = mu_p_f * grad ** 2
-        self.production.setValue(0.5 * (work[1:] + work[:-1]))
+        c["production"] = 0.5 * (work[1:] + work[:-1])
+        return c
 
-    # --- sweeps ---------------------------------------------------------------------------------------
-    def _solve_momentum(self, solver):
-        """Solve (2)-(3) for G = 0 and G = 1, superpose to meet U_gs; return G."""
-        flow = self.case["flow"]
-        states = []
-        for g in (0.0, 1.0):
-            self.G.setValue(g)
-            self.momentum.solve(solver=solver)
-            states.append((self.ug.value.copy(), self.up.value.copy()))
-        (ug0, up0), (ug1, up1) = states
-        ag_dx = (1 - self.alpha.value) * self.dx
-        G = (flow["gas_superficial_velocity"] * self.length - ag_dx @ ug0) / (ag_dx @ (ug1 - ug0))
-        self.ug.setValue(ug0 + G * (ug1 - ug0))
-        self.up.setValue(up0 + G * (up1 - up0))
-        self.G.setValue(G)
-        return G
+    def _divergence(self, face_coeff, v, wall_value=None):
+        """Cell-integrated d/dx(c dv/dx): face fluxes c_f (v_i+1 - v_i)/(x_i+1 - x_i); the boundary faces carry
+        no flux, except a Dirichlet wall value (flux c_f (v_w - v_0)/(dx_0/2) k)."""
+        flux = np.zeros(len(v) + 1)
+        flux[1:-1] = face_coeff[1:-1] * np.diff(v) / self.distances
+        if wall_value is not None:
+            for i, face, k in self.wall_cells:
+                flux[face] = -k * face_coeff[face] * (wall_value - v[i]) / (self.dx[i] / 2)
+        return np.diff(flux)
 
-    def _update_alpha(self):
-        from ..equations.twofluid import lateral_pressure, mean_constrained_volume_fraction
-        rel = lateral_pressure(charging.number_density(self.alpha.value, self.particle.d) * self.Q.value,
-                               self.phi.value)
-        alpha, pc = mean_constrained_volume_fraction(rel, self.theta.value, self.dx, self.case["flow"]["mean_alpha"],
-                                                     self.particle, self.choice.g0_of, self.choice.alpha_max)
-        if alpha is None:
-            raise DivergenceError("no granular pressure at the mid-plane reaches the prescribed mean solids "
-                                  "fraction: the charge is beyond the existence limit of the steady riser")
-        self.alpha.setValue(alpha)
+    def flow_rows(self, s, mu_ratio, force=1.0, relaxation=0.0):
+        """The riser's own rows at the state ``s``, each integrated over its cell: gas momentum (3), solids
+        momentum (2), granular energy (4), lateral balance (1) (``force`` scales nQE; the last cell's row is
+        the mean-alpha constraint), as an (N, 4) array; and the U_gs constraint (a number).  ``relaxation``
+        adds relaxation x 3 beta_ref (theta_guess - Theta) to the energy rows (the continuation of
+        :meth:`_uncharged`; zero in the model's equations)."""
+        c = self.coefficients(s, mu_ratio)
+        p, dx = self.particle, self.dx
+        a, th, ug, up, G = s["alpha"], s["theta"], s["U_g"], s["U_p"], s["G"]
+        beta = c["beta"]
+        rows = np.empty((len(self.x), 4))
+        rows[:, 0] = (self._divergence(c["mu_g"], ug, wall_value=0.0)
+                      + (beta * (up - ug) - (1 - a) * (G + self.gas.rho * self.gravity)) * dx)
+        rows[:, 1] = (self._divergence(c["mu_p"], up)
+                      - ((beta + c["slip_sink"]) * up - beta * ug + a * (G + p.rho * self.gravity)) * dx)
+        rows[:, 2] = (self._divergence(c["kappa_p"], th)
+                      + (c["production"] - c["dissipation"] - 3 * beta * th - c["wall_energy"]) * dx)
+        if relaxation:                   # the homotopy of _uncharged: relax Theta to [solver] theta_guess
+            rows[:, 2] += relaxation * self.relaxation_rate * (self.case["solver"]["theta_guess"] - th) * dx
+        pp = kinetic.granular_pressure(a, p.rho, th, p.e, c["g0"])
+        nq = charging.number_density(a, p.d) * s["Q"]
+        rows[:-1, 3] = np.diff(pp) + force * 0.5 * (nq[1:] + nq[:-1]) * np.diff(s["phi"])
+        rows[-1, 3] = a @ dx / self.length - self.case["flow"]["mean_alpha"]
+        return rows, ((1 - a) * ug) @ dx / self.length - self.U
 
-    def _charge_and_alpha(self, mu_ratio, tolerance=1e-13, iterations=100):
-        """Solve the charge pair and the lateral balance for alpha together, at the current Theta and
-        velocities, by alternating them until alpha changes by less than ``tolerance`` (relative)."""
-        self._update_alpha()
-        if self.q_eq == 0.0:
-            return
-        for _ in range(iterations):
-            old = self.alpha.value.copy()
-            self.charge.solve_steady()
-            self._update_alpha()
-            if np.abs(self.alpha.value / old - 1).max() < tolerance:
-                return
-        raise DivergenceError(f"charge and solids fraction did not settle in {iterations} alternations at "
-                              f"mu~_g = {mu_ratio:g}: the charge is near or beyond the existence limit")
+    def charge_rows(self, s):
+        """ChargeTransport's steady matrix M at alpha, Theta of ``s`` and its rows M [Q, phi] - b."""
+        self.alpha.setValue(s["alpha"])
+        self.theta.setValue(s["theta"])
+        M, b = self.charge.assemble()
+        return M, M @ np.concatenate([s["Q"], s["phi"]]) - b
 
-    def sweep(self, mu_ratio, relax, solver):
-        """One Picard sweep; returns the largest relative change of alpha, Theta, U_p, U_g, Q."""
-        from ..equations.granular import check_positive
-        before = [v.value.copy() for v in (self.alpha, self.theta, self.up, self.ug, self.Q)]
-        self._update_coefficients(mu_ratio)
-        self._solve_momentum(solver)
-        self._update_coefficients(mu_ratio)
-        old_theta = self.theta.value.copy()
-        self.energy.solve(var=self.theta, solver=solver)
-        check_positive(self.theta.value, "riser granular temperature")
-        self.theta.setValue(old_theta * (self.theta.value / old_theta) ** relax)
-        self._charge_and_alpha(mu_ratio)
-        after = [v.value for v in (self.alpha, self.theta, self.up, self.ug, self.Q)]
-        scale = [np.abs(b).max() or 1.0 for b in after]
-        return max(np.abs(a - b).max() / s for a, b, s in zip(after, before, scale))
+    def residual(self, z, force=1.0):
+        """The discrete system at z (rows ordered like z), with the electric force scaled by ``force``."""
+        return self._residual(z, (self.case["flow"]["gas_viscosity_ratio"], force, 0.0))[0]
 
-    def set_guess(self, profiles):
-        """Start from given profiles {alpha, theta, U_p, U_g, Q, phi: arrays on :attr:`x`} (e.g. a coarser
-        FiPy solution or :meth:`tribopde.riser_bvp.RiserSolution.at`), skipping the viscosity continuation.
-        Only the starting point changes: the converged state is the fixed point of the FiPy sweep."""
-        for var, name in ((self.theta, "theta"), (self.up, "U_p"), (self.ug, "U_g"), (self.Q, "Q"), (self.phi, "phi"),
-                          (self.alpha, "alpha")):
-            values = np.asarray(profiles[name], dtype=float)
-            if values.shape != self.x.shape:
-                raise InputError(f"guess {name!r} has {values.size} values: the riser grid has {self.x.size} cells")
-            var.setValue(values)
-        self._guessed = True
+    def _residual(self, z, params):
+        """(residual, charge matrix) at z; params = (mu_ratio, force, relaxation) of :meth:`flow_rows`."""
+        self.sweeps += 1
+        s = self._state(z)
+        rows, flux_row = self.flow_rows(s, *params)
+        M, charge = self.charge_rows(s) if self.per_cell == 6 else (None, None)
+        out = self._rows_vector(rows, charge)
+        out[-1] = flux_row
+        return out, M
 
-    def stages(self):
-        """The mu~_g continuation stages, geometric from [solver] continuation_start to [flow] gas_viscosity_ratio."""
-        target, start = self.case["flow"]["gas_viscosity_ratio"], self.case["solver"]["continuation_start"]
-        if getattr(self, "_guessed", False):
-            return [target]
-        n = self.case["solver"]["continuation_stages"]
-        if start <= target:
-            return [target]
-        return list(np.geomspace(start, target, n + 1))
+    # --- Jacobian -----------------------------------------------------------------------------------
+    def _jacobian_pattern(self):
+        """(rows, cols, group) of the local entries: row variable r of cell i against column variable v of
+        cells i-1, i, i+1; columns grouped by (cell mod 3, v), so a group's columns never share a row.  Left
+        out: the charge rows against U_g, U_p (no coupling) and against Q, phi (ChargeTransport's matrix),
+        and the mean-alpha row of the last cell (exact, in :meth:`_jacobian`)."""
+        n, m = len(self.x), self.per_cell
+        cell = np.arange(n)
+        rows, cols, groups = [], [], []
+        for offset in (-1, 0, 1):
+            i = cell[(cell + offset >= 0) & (cell + offset < n)]
+            j = i + offset
+            for r in range(m):
+                for v in range(m):
+                    if r >= 4 and v not in (2, 3):
+                        continue
+                    rows.append(i * m + r)
+                    cols.append(j * m + v)
+                    groups.append((j % 3) * m + v)
+        rows, cols, groups = (np.concatenate(a) for a in (rows, cols, groups))
+        keep = rows != (n - 1) * m + 3
+        return rows[keep], cols[keep], groups[keep]
 
-    def iterate(self):
-        """The iterate z = [ln Theta, U_p/U_gs, U_g/U_gs] of the sweep map (Q, phi and alpha follow from it)."""
-        u = self.case["flow"]["gas_superficial_velocity"]
-        return np.concatenate([np.log(self.theta.value), self.up.value / u, self.ug.value / u])
+    def _rows_vector(self, flow, charge=None):
+        """Residual vector in z's order from flow rows (N, 4) and, if given, the charge rows (2N)."""
+        n, m = len(self.x), self.per_cell
+        out = np.zeros(n * m + 1)
+        cells = out[:-1].reshape(n, m)
+        cells[:, :4] = flow
+        if charge is not None:
+            cells[:, 4], cells[:, 5] = np.split(charge, 2)
+        return out
 
-    def _unpack(self, z, mu_ratio):
-        n, u = len(self.x), self.case["flow"]["gas_superficial_velocity"]
-        self.theta.setValue(np.exp(z[:n]))
-        self.up.setValue(z[n:2 * n] * u)
-        self.ug.setValue(z[2 * n:3 * n] * u)
-        self._charge_and_alpha(mu_ratio)
+    def _jacobian(self, z, r0, M0, params):
+        """Sparse dR/dz at z (r0, M0: the residual and the charge matrix there)."""
+        from scipy import sparse
+        n, m = len(self.x), self.per_cell
+        if self.per_cell not in self._patterns:
+            self._patterns[self.per_cell] = self._jacobian_pattern()
+        rows, cols, groups = self._patterns[self.per_cell]
+        values = np.zeros(len(rows))
+        for g in range(3 * m):
+            in_group = groups == g
+            perturbed = z.copy()
+            perturbed[np.unique(cols[in_group])] += FD_STEP
+            s = self._state(perturbed)
+            self.sweeps += 1
+            charge = self.charge_rows(s)[1] if m == 6 and g % m in (2, 3) else None
+            changed = self._rows_vector(self.flow_rows(s, *params)[0], charge)
+            values[in_group] = (changed[rows[in_group]] - r0[rows[in_group]]) / FD_STEP
+        perturbed = z.copy()                              # G's column: the momentum rows
+        perturbed[-1] += FD_STEP
+        self.sweeps += 1
+        changed = self._rows_vector(self.flow_rows(self._state(perturbed), *params)[0])
+        idx = np.arange(n) * m
+        g_rows = np.concatenate([idx, idx + 1])
+        s = self._state(z)
+        a, ug, w = s["alpha"], s["U_g"], self.dx / self.length
+        # exact rows of the means: d/d ln alpha of sum alpha dx/L; d/d(U_g/U_gs, ln alpha) of sum (1 - alpha) U_g dx/L
+        extra_rows = [g_rows, np.full(n, (n - 1) * m + 3), np.full(n, n * m), np.full(n, n * m)]
+        extra_cols = [np.full(g_rows.size, n * m), idx + 3, idx, idx + 3]
+        extra_vals = [(changed[g_rows] - r0[g_rows]) / FD_STEP, a * w, (1 - a) * w * self.U, -a * ug * w]
+        if m == 6:                                        # charge rows against Q, phi: M itself, scaled
+            Mc = M0.tocoo()
+            extra_rows.append((Mc.row % n) * m + 4 + Mc.row // n)
+            extra_cols.append((Mc.col % n) * m + 4 + Mc.col // n)
+            extra_vals.append(Mc.data * np.where(Mc.col < n, self.Q_scale, self.phi_scale))
+        all_rows = np.concatenate([rows] + extra_rows)
+        all_cols = np.concatenate([cols] + extra_cols)
+        return sparse.csc_matrix((np.concatenate([values] + extra_vals), (all_rows, all_cols)), shape=(z.size, z.size))
 
-    def residual(self, z, mu_ratio=None, solver=None):
-        """S(z) - z for one full sweep S (relaxation 1) from the iterate z of :meth:`iterate`, at the gas
-        viscosity ratio ``mu_ratio`` (default [flow] gas_viscosity_ratio); leaves the model in S(z)."""
-        from ..equations.granular import direct_solver
-        mu_ratio = self.case["flow"]["gas_viscosity_ratio"] if mu_ratio is None else mu_ratio
-        self.sweeps = getattr(self, "sweeps", 0) + 1
-        self._unpack(z, mu_ratio)
-        self.sweep(mu_ratio, 1.0, solver or direct_solver())
-        return self.iterate() - z
+    # --- Newton and continuation --------------------------------------------------------------------
+    def _newton(self, z, params, observe):
+        """Damped Newton on the whole system (params: see :meth:`_residual`) from z; returns the converged z,
+        or raises _NoConvergence."""
+        from scipy.sparse import diags
+        from scipy.sparse.linalg import splu
+        sol = self.case["solver"]
+        logs = np.zeros(z.size, bool)
+        logs[:-1].reshape(len(self.x), self.per_cell)[:, 2:4] = True
+        with np.errstate(all="ignore"):
+            r, M = self._residual(z, params)
+            damping = 1.0
+            for _ in range(sol["newton_iterations"]):
+                if not np.all(np.isfinite(r)):
+                    raise _NoConvergence("non-finite residual")
+                J = self._jacobian(z, r, M, params)
+                equilibrate = diags(1 / abs(J).max(axis=1).toarray().ravel())
+                try:
+                    lu = splu((equilibrate @ J).tocsc())
+                except RuntimeError as exc:          # singular Jacobian
+                    raise _NoConvergence(str(exc)) from None
+                step = -lu.solve(equilibrate @ r)
+                size = np.linalg.norm(step)
+                if not np.isfinite(size):
+                    raise _NoConvergence("non-finite Newton step")
+                if np.abs(step).max() < sol["tolerance"]:
+                    z = z + step
+                    self._set(z)
+                    observe()
+                    return z
+                damping = min(1.0, 2 * damping, 1.0 / max(np.abs(step[logs]).max(), 1e-300))
+                while True:           # natural monotonicity test: the simplified correction must shrink
+                    trial = z + damping * step
+                    r_trial, M_trial = self._residual(trial, params)
+                    if np.all(np.isfinite(r_trial)):
+                        simplified = lu.solve(equilibrate @ r_trial)
+                        if np.linalg.norm(simplified) <= (1 - damping / 4) * size:
+                            break
+                    damping /= 2
+                    if damping < SMALLEST_DAMPING:
+                        raise _NoConvergence(f"damping below {SMALLEST_DAMPING:g}")
+                z, r, M = trial, r_trial, M_trial
+                self._set(z)
+                observe()
+        raise _NoConvergence(f"{sol['newton_iterations']} Newton iterations ([solver] newton_iterations)")
+
+    def _march(self, z, parameters, first_step, observe):
+        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``: steps double
+        after a success and halve after a failure.  Returns z at t = 1; raises _NoConvergence with the
+        last t reached (attribute ``reached``) and z restored to that state."""
+        t, step = 0.0, first_step
+        while t < 1:
+            target = min(1.0, t + step)
+            try:
+                z = self._newton(z, parameters(target), observe)
+                t, step = target, 2 * step
+            except _NoConvergence as exc:
+                self._set(z)
+                step /= 2
+                if step < SMALLEST_CONTINUATION_STEP:
+                    exc.reached = t
+                    raise exc
+        return z
 
     def solve(self, out=None, progress=False, monitor=None, t0=0):
         """Solve the steady riser; return :meth:`profiles`.
 
-        A few under-relaxed Picard sweeps ([solver] relaxed_sweeps, relaxation) start the first
-        continuation stage; then each stage solves z = S(z) for the fixed point of one full sweep S by
-        Jacobian-free Newton-Krylov (scipy.optimize.newton_krylov, finite-difference step rdiff = 1e-6:
-        the drag's slip regularisation (s^2 + 1e-12)^(1/2) makes S rough on scales below ~1e-7) until
-        max |S(z) - z| < [solver] tolerance.  Raises DivergenceError (after saving ``last_state.npz`` in ``out``) when a stage does
-        not converge in [solver] max_sweeps sweep evaluations, when Theta drops below [solver]
-        theta_floor, when a sweep fails, or when a tracker ends the solve before convergence.
+        From a guess (:meth:`set_guess`): one Newton solve of the target.  Otherwise the uncharged state by
+        Newton from the uniform start at [flow] gas_viscosity_ratio, or, when that fails, by continuation in
+        mu~_g from [solver] continuation_start; then the charge (force t^2 nQE, t = 0 -> 1, one step if it
+        converges).  Each Newton solve stops when the largest correction of the scaled unknowns is below
+        [solver] tolerance.  Raises DivergenceError (after saving ``last_state.npz`` in ``out``) when a solve
+        does not converge, when the converged Theta is below [solver] theta_floor, or when a tracker ends the
+        solve before convergence.
 
-        ``monitor``: a started :class:`tribopde.monitor.Monitor`, handed :attr:`watched` after every relaxed
-        sweep and every Newton iteration (the state after the latest sweep) at "time" t0 + the iteration
-        count, kept in :attr:`iterations`."""
-        from scipy.optimize import NoConvergence, newton_krylov
-
-        from ..equations.granular import direct_solver
-        sol = self.case["solver"]
-        solver = direct_solver()
+        ``monitor``: a started :class:`tribopde.monitor.Monitor`, handed :attr:`watched` after every Newton
+        iteration at "time" t0 + the iteration count (kept in :attr:`iterations`)."""
+        sol, flow = self.case["solver"], self.case["flow"]
+        target = flow["gas_viscosity_ratio"]
         self.sweeps = self.iterations = 0
-        stages = self.stages()
 
-        def iterated(*_):
+        def observe():
             self.iterations += 1
+            if progress:
+                print(f"riser: Newton iteration {self.iterations}, {self.sweeps} residual evaluations", flush=True)
             if monitor is not None:
                 monitor.observe(self.watched.state, t0 + self.iterations)
 
-        def check_floor(mu_ratio):
-            if self.theta.value.min() < sol["theta_floor"]:
-                self._fail(out, f"Theta = {self.theta.value.min():.3g} m2/s2 fell below solver.theta_floor = "
-                           f"{sol['theta_floor']:g} at x = {self.x[self.theta.value.argmin()]:.4g} m "
-                           f"(mu~_g = {mu_ratio:g}): wall.q_eq = {self.q_eq:.3g} C is beyond the existence "
-                           "limit of the steady riser, where the mid-plane granular temperature vanishes "
-                           f"(estimated q* = {self.existence_limit_estimate():.3g} C, two-fluid.md 5); "
-                           "lower wall.q_eq")
-
+        z = self.unknowns()
+        self._stage_wall_pressure = self.wall_pressure()
         try:
-            for it in range(0 if getattr(self, "_guessed", False) else sol["relaxed_sweeps"]):
+            if self._guessed:
                 try:
-                    self.sweep(stages[0], sol["relaxation"], solver)
-                except DivergenceError as exc:
-                    self._fail(out, f"{exc} (relaxed sweep {it})")
-                self.sweeps += 1
-                iterated()
-            for mu_ratio in stages:
+                    z = self._newton(z, (target, 1.0, 0.0), observe)
+                except _NoConvergence as exc:
+                    self._fail(out, f"the steady riser did not converge from the given guess at mu~_g = {target:g}"
+                               f" ({exc}){self._limit_hint()}")
+            elif self.per_cell == 4:
+                z = self._uncharged(z, target, observe, out)
+            else:                    # the flow rows do not see Q, phi at force 0: solve them without
+                self.per_cell = 4
+                self._uncharged(self.unknowns(), target, observe, out)
+                self.per_cell = 6
+                self.charge.solve_steady()
+                z = self.unknowns()
                 self._stage_wall_pressure = self.wall_pressure()
-                if progress:
-                    print(f"riser: mu~_g = {mu_ratio:.3g}, {self.sweeps} sweeps so far", flush=True)
                 try:
-                    z = newton_krylov(lambda z, mu_ratio=mu_ratio: self.residual(z, mu_ratio, solver), self.iterate(),
-                                      f_tol=sol["tolerance"], maxiter=sol["max_sweeps"] // 10, verbose=progress,
-                                      rdiff=1e-6, callback=iterated)
-                except (NoConvergence, ValueError, FloatingPointError, DivergenceError, np.linalg.LinAlgError) as exc:
-                    check_floor(mu_ratio)
-                    self._fail(out, f"the steady riser did not converge at mu~_g = {mu_ratio:g} "
-                               f"({type(exc).__name__}: {str(exc)[:200]})")
-                self._unpack(z, mu_ratio)
-                check_floor(mu_ratio)
+                    z = self._march(z, lambda t: (target, t * t, 0.0), 1.0, observe)
+                except _NoConvergence as exc:
+                    self._fail(out, f"the continuation in the charge stalled at q = {exc.reached * self.q_eq:.3g} C "
+                               f"({exc}){self._limit_hint()}")
         except StopIteration as stop:
             self._fail(out, f"a tracker ended the solve before convergence ({stop or 'no reason given'})")
-        self.converged_change = float(np.abs(self.residual(self.iterate(), stages[-1], solver)).max())
-        iterated()                   # the monitor's last state is the converged one returned here
-        if self.converged_change > 10 * sol["tolerance"]:
-            self._fail(out, f"the converged riser state changes by {self.converged_change:.3g} in a final sweep")
+        if self.theta.value.min() < sol["theta_floor"]:
+            self._fail(out, f"Theta = {self.theta.value.min():.3g} m2/s2 fell below solver.theta_floor = "
+                       f"{sol['theta_floor']:g} at x = {self.x[self.theta.value.argmin()]:.4g} m{self._limit_hint()}")
         return self.profiles()
+
+    def _uncharged(self, z, target, observe, out):
+        """The uncharged state (force 0) at mu~_g = ``target``: Newton from z; when that fails, a continuation
+        from the energy rows with a relaxation 3 beta_ref (theta_guess - Theta) (Newton from the uniform start
+        converges there) to the model's rows, its strength (1 - t)^3 for t = 0 -> 1.  The relaxation keeps
+        Theta off zero where shear production vanishes (two-fluid.md 7, the zero-Theta problem)."""
+        start = z.copy()
+        try:
+            return self._newton(z, (target, 0.0, 0.0), observe)
+        except _NoConvergence:
+            self._set(start)
+        try:
+            z = self._newton(start, (target, 0.0, 1.0), observe)
+            return self._march(z, lambda t: (target, 0.0, (1 - t) ** 3), 0.25, observe)
+        except _NoConvergence as exc:
+            self._fail(out, f"the uncharged riser did not converge at mu~_g = {target:g} ({exc})")
+
+    def _limit_hint(self):
+        if not self.q_eq:
+            return ""
+        return (f": wall.q_eq = {self.q_eq:.3g} C is near or beyond the existence limit of the steady riser, where "
+                f"the mid-plane granular temperature vanishes (estimated q* = {self.existence_limit_estimate():.3g} C, "
+                "two-fluid.md 5); lower wall.q_eq")
+
+    def set_guess(self, profiles):
+        """Start from given profiles {alpha, theta, U_p, U_g, Q, phi: arrays on :attr:`x`} (e.g. a coarser
+        solution or :meth:`tribopde.riser_bvp.RiserSolution.at`), and optionally ``pressure_gradient``,
+        skipping the continuations.  Only the starting point changes: the converged state is the root of
+        the discrete system.  Uncharged, Q = phi = 0 whatever the guess."""
+        names = ("theta", "U_p", "U_g", "alpha") + (("Q", "phi") if self.per_cell == 6 else ())
+        for var, name in ((self.theta, "theta"), (self.up, "U_p"), (self.ug, "U_g"), (self.alpha, "alpha"),
+                          (self.Q, "Q"), (self.phi, "phi")):
+            if name not in names:
+                var.setValue(0.0)
+                continue
+            values = np.asarray(profiles[name], dtype=float)
+            if values.shape != self.x.shape:
+                raise InputError(f"guess {name!r} has {values.size} values: the riser grid has {self.x.size} cells")
+            var.setValue(values)
+        if "pressure_gradient" in profiles:
+            self.G = float(profiles["pressure_gradient"])
+        self._guessed = True
 
     def wall_pressure(self):
         """P_p in the wall cell [Pa] of the current state."""
@@ -389,17 +546,22 @@ class Riser:
 
     def existence_limit_estimate(self):
         """q* = (1 + 3 abar W/(2d)) sqrt(2 eps0 P_p,w)/(nbar H) [C] (two-fluid.md 5), with P_p,w of the
-        starting state of the last stage (the failing state's own P_p,w is meaningless)."""
+        uncharged state (or of the guess); the failing state's own P_p,w is meaningless."""
         p, abar = self.particle, self.case["flow"]["mean_alpha"]
-        pw = getattr(self, "_stage_wall_pressure", None) or self.wall_pressure()
         nbar = charging.number_density(abar, p.d)
-        return (1 + 3 * abar * 2 * self.H / (2 * p.d)) * (2 * EPS0 * pw) ** 0.5 / (nbar * self.H)
+        return (1 + 3 * abar * 2 * self.H / (2 * p.d)) * (2 * EPS0 * self._stage_wall_pressure) ** 0.5 / (nbar * self.H)
 
     def _fail(self, out, message):
         if out is not None:
             np.savez(out / "last_state.npz", **{k: v for k, v in self.profiles().items() if isinstance(v, np.ndarray)})
             message += f"; last state written to {out / 'last_state.npz'}"
         raise DivergenceError(message)
+
+    def _wall_slip(self, i, a, th, g0, mu_p):
+        """(c_s, U_p at the wall face) of the wall next to cell i."""
+        from ..equations.walls import slip_coefficient, slip_face_value
+        c_s = slip_coefficient(a[i], th[i], g0[i], self.particle, self.wall, self.choice.alpha_max)
+        return c_s, slip_face_value(self.up.value[i], c_s, mu_p[i], self.dx[i])
 
     def profiles(self):
         """Profiles on the cell centres (arrays) and the scalar results of the current state."""
@@ -429,7 +591,7 @@ class Riser:
         res = {
             "x": x, "alpha": a, "U_g": ug, "U_p": up, "theta": th, "Q": q, "phi": phi, "E": e_cells,
             "granular_pressure": pp,
-            "pressure_gradient": float(self.G.value), "alpha_wall": wall(a), "alpha_center": center(a),
+            "pressure_gradient": float(self.G), "alpha_wall": wall(a), "alpha_center": center(a),
             "theta_wall": wall(th), "theta_center": center(th),
             "U_p_wall": u_wall, "U_p_center": center(up),
             "wall_shear": gas_shear + c_s * u_wall, "wall_shear_gas_fraction": gas_shear / (gas_shear + c_s * u_wall),
@@ -445,12 +607,14 @@ class Riser:
                                       if self.q_eq else 0.0),
             "grid_growth_ratio": self.growth, "first_cell": dx[0],
             "last_cell": dx[len(dx) - 1 if self.symmetric else len(dx) // 2 - 1],      # at the mid-plane
-            "sweeps": getattr(self, "sweeps", 0),
+            "newton_iterations": self.iterations, "sweeps": self.sweeps,
         }
         if not self.symmetric:
             res["asymmetry"] = max(float(np.abs(v - v[::-1]).max() / (np.ptp(v) or 1.0))
                                    for v in (a, ug, up, th, q, phi))
         return res
+
+
 
 
 def _lagrange(nodes, values, at):
@@ -466,47 +630,30 @@ def _lagrange(nodes, values, at):
 PROFILE_NAMES = ("alpha", "U_g", "U_p", "theta", "Q", "phi")
 
 
-def solve(case, out=None, guess=None, progress=False, charge_steps=2, tracker=(), storage=None):
+def solve(case, out=None, guess=None, progress=False, tracker=(), storage=None):
     """Build and solve a riser case; returns (Riser, profiles).
 
     ``guess``: profiles {name: array on the cells, or callable of x on the half width 0 <= x <= W/2, which
-    the full width mirrors} to start from (see :meth:`Riser.set_guess`).  Without a guess a charged case is
-    reached by continuation: the uncharged state from a uniform start (viscosity continuation), then
-    ``charge_steps`` equal steps in q_eq, each started from the previous state with
-    Q = q_eq/(1 + 3 abar W/(2d)) (two-fluid.md 7).
+    the full width mirrors} to start from (see :meth:`Riser.set_guess`); without one the solve starts
+    uniform and continues as :meth:`Riser.solve` describes.
 
-    ``tracker`` (py-pde tracker data) and ``storage`` (an HDF5 path or a py-pde storage) watch the iterations
-    of all continuation steps through a :class:`tribopde.monitor.Monitor`: the fields x, alpha, U_g, U_p,
-    theta, Q, phi on py-pde's grid of the cell index, the "time" being the iteration count; the last stored
-    state is the converged one."""
+    ``tracker`` (py-pde tracker data) and ``storage`` (an HDF5 path or a py-pde storage) watch the Newton
+    iterations through a :class:`tribopde.monitor.Monitor`: the fields x, alpha, U_g, U_p, theta, Q, phi on
+    py-pde's grid of the cell index, the "time" being the iteration count; the last stored state is the
+    converged one."""
     from ..monitor import Monitor
-    if guess is None and case.q_eq != 0.0:
-        charges = list(np.linspace(0, case.q_eq, charge_steps + 1)[:-1])
-    else:
-        charges = []
-    steps = [case.updated([f"wall.q_eq={float(q)!r}"]) for q in charges] + [case]
-    sol = case["solver"]
-    budget = len(steps) * (sol["relaxed_sweeps"] + (sol["continuation_stages"] + 1) * (sol["max_sweeps"] // 10))
-    spread = 1 + 1.5 * case["flow"]["mean_alpha"] * case["domain"]["length"] / case.particle.d
+    model = Riser(case)
+    if guess is not None:
+        mirrored = np.minimum(model.x, 2 * model.H - model.x)   # callables are profiles on W/2
+        model.set_guess({k: (v(mirrored) if callable(v) else v) for k, v in guess.items()})
     monitor = Monitor(tracker=tracker, storage=storage, interval=1)
-    model, state, t = None, None, 0
+    monitor.start(model.watched.state, 0, 4 * case["solver"]["newton_iterations"])
     try:
-        for step in steps:
-            model = Riser(step)
-            if state is not None:
-                guess = {k: state[k] for k in PROFILE_NAMES}
-                guess["Q"] = np.full_like(state["Q"], step.q_eq / spread)
-            if guess is not None:
-                mirrored = np.minimum(model.x, 2 * model.H - model.x)   # callables are profiles on W/2
-                model.set_guess({k: (v(mirrored) if callable(v) else v) for k, v in guess.items()})
-            if monitor.collection is None:
-                monitor.start(model.watched.state, 0, budget)
-            state = model.solve(out=out, progress=progress, monitor=monitor, t0=t)
-            t += model.iterations
+        state = model.solve(out=out, progress=progress, monitor=monitor)
     except BaseException:
-        monitor.finish(model.watched.state if model is not None else None, t, successful=False)
+        monitor.finish(model.watched.state, model.iterations, successful=False)
         raise
-    monitor.finish(model.watched.state, t)
+    monitor.finish(model.watched.state, model.iterations)
     return model, state
 
 
