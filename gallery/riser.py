@@ -5,15 +5,14 @@ abar = 0.02, e = e_w = 0.9, specularity 1e-3), solved by the FiPy finite-volume 
 (:mod:`tribopde.cases.riser`, 240 cells on the half width, first cell 0.02 mm at the wall and 0.1 mm
 at the mid-plane):
 
-1. q_eq = 0 from a uniform start through the gas-viscosity continuation (what ``tribopde run
-   models/riser.toml --set wall.q_eq=0`` does);
-2. q_eq = 5 fC, then 10 fC, each started from the previous FiPy state (continuation in q_eq).
+1. q_eq = 0 from a uniform start (what ``tribopde run models/riser.toml --set wall.q_eq=0`` does);
+2. q_eq = 10 fC from a uniform start (the uncharged state, then the charge switched on).
 
 The charge pulls solids toward the walls: alpha at the wall rises by about 3 %, alpha at the mid-plane
 falls by about 9 %, and the mid-plane granular temperature drops; Q(0) = q_eq + (pi eps0 d^2/2) E(0).
 The dots are the independent solve_bvp solution (:mod:`tribopde.riser_bvp`) at every 8th FiPy cell.
 
-    .venv/bin/python gallery/riser.py      # writes gallery/riser.png (about 3 minutes on 2 cores)
+    .venv/bin/python gallery/riser.py      # writes gallery/riser.png (about a minute on 2 cores)
 """
 from pathlib import Path
 
@@ -23,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from tribopde.cases import load_case  # noqa: E402
-from tribopde.cases.riser import PROFILE_NAMES, solve  # noqa: E402
+from tribopde.cases.riser import solve  # noqa: E402
 from tribopde.riser_bvp import base_case, solve_riser_path  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -33,12 +32,8 @@ MODEL = HERE.parent / "models" / "riser.toml"
 def riser_profiles():
     base = load_case(MODEL, ["domain.cells=240"])
     _, uncharged = solve(base.updated(["wall.q_eq=0.0"]))
-    state = uncharged
-    for q in (5e-15, 10e-15):
-        guess = {k: state[k] for k in PROFILE_NAMES}
-        guess["Q"] = guess["Q"] * 0 + q / 21
-        _, state = solve(base.updated([f"wall.q_eq={q}"]), guess=guess)
-    return uncharged, state
+    _, charged = solve(base)
+    return uncharged, charged
 
 
 def main():

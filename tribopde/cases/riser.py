@@ -29,10 +29,11 @@ groups (every row couples a cell to its neighbours only, the two mean constraint
 exactly), the charge rows by ChargeTransport's matrix in Q, phi and finite differences of its assembly in
 alpha, Theta.  Steps are damped by the natural monotonicity test (Deuflhard): a step lambda dz is taken
 when the simplified Newton correction at the new point is below (1 - lambda/4) |dz|.  Continuation only
-where a direct solve fails: the uncharged state is tried at [flow] gas_viscosity_ratio from the uniform
-start, else reached from mu~_g = [solver] continuation_start in adaptive steps; the charge is then switched
-on in one step, halved while it fails.  The charge system is linear and homogeneous in q_eq, so the state
-at q = t q_eq is the target's charge system with the force nQE scaled by t^2: no case is rebuilt.
+where a direct solve fails: the uncharged state is tried by Newton from the uniform start, else reached
+from the energy rows with a relaxation term S 3 beta_ref (theta_guess - Theta), S -> 0 in adaptive steps
+(:meth:`Riser._uncharged`); the charge is then switched on in one step, halved while it fails.  The charge
+system is linear and homogeneous in q_eq, so the state at q = t q_eq is the target's charge system with
+the force nQE scaled by t^2: no case is rebuilt.
 Convergence: the largest Newton correction of the scaled unknowns (ln Theta, ln alpha, U/U_gs, Q/Q_s,
 phi/phi_s, G/G_s) below [solver] tolerance.  A run that does not converge, or whose Theta falls below the
 declared [solver] theta_floor (the fold near q_eq = 17.5 fC is Theta(H) -> 0), raises
@@ -97,6 +98,7 @@ FD_STEP = 1e-7
 """Forward-difference step in the scaled unknowns (values of order 1); the drag's slip regularisation
 (s^2 + 1e-12)^(1/2) keeps the rows smooth on this scale (1e-7 U_gs = 4e-7 m/s)."""
 SMALLEST_DAMPING = 1e-4
+RELAXATION_STRENGTHS = (1.0, 10.0, 100.0, 1000.0)
 SMALLEST_CONTINUATION_STEP = 1 / 32
 
 
@@ -447,9 +449,9 @@ class Riser:
         """Solve the steady riser; return :meth:`profiles`.
 
         From a guess (:meth:`set_guess`): one Newton solve of the target.  Otherwise the uncharged state by
-        Newton from the uniform start at [flow] gas_viscosity_ratio, or, when that fails, by continuation in
-        mu~_g from [solver] continuation_start; then the charge (force t^2 nQE, t = 0 -> 1, one step if it
-        converges).  Each Newton solve stops when the largest correction of the scaled unknowns is below
+        Newton from the uniform start, or, when that fails, by the Theta-relaxation homotopy of
+        :meth:`_uncharged` (on the flow unknowns only: at zero force they do not see Q, phi); then the charge
+        (force t^2 nQE, t = 0 -> 1, one step if it converges) from the steady charge of the uncharged state.  Each Newton solve stops when the largest correction of the scaled unknowns is below
         [solver] tolerance.  Raises DivergenceError (after saving ``last_state.npz`` in ``out``) when a solve
         does not converge, when the converged Theta is below [solver] theta_floor, or when a tracker ends the
         solve before convergence.
@@ -499,19 +501,28 @@ class Riser:
 
     def _uncharged(self, z, target, observe, out):
         """The uncharged state (force 0) at mu~_g = ``target``: Newton from z; when that fails, a continuation
-        from the energy rows with a relaxation 3 beta_ref (theta_guess - Theta) (Newton from the uniform start
-        converges there) to the model's rows, its strength (1 - t)^3 for t = 0 -> 1.  The relaxation keeps
-        Theta off zero where shear production vanishes (two-fluid.md 7, the zero-Theta problem)."""
+        from energy rows with a relaxation S 3 beta_ref (theta_guess - Theta) to the model's rows, its
+        strength S (1 - t)^3 for t = 0 -> 1, with the first S of 1, 10, 100, 1000 for which Newton converges
+        from z.  The relaxation keeps Theta off zero where shear production vanishes (two-fluid.md 7, the
+        zero-Theta problem)."""
         start = z.copy()
         try:
             return self._newton(z, (target, 0.0, 0.0), observe)
         except _NoConvergence:
+            pass
+        for strength in RELAXATION_STRENGTHS:
             self._set(start)
-        try:
-            z = self._newton(start, (target, 0.0, 1.0), observe)
-            return self._march(z, lambda t: (target, 0.0, (1 - t) ** 3), 0.25, observe)
-        except _NoConvergence as exc:
-            self._fail(out, f"the uncharged riser did not converge at mu~_g = {target:g} ({exc})")
+            try:
+                z = self._newton(start, (target, 0.0, strength), observe)
+            except _NoConvergence as exc:
+                failure = exc
+                continue
+            try:
+                return self._march(z, lambda t: (target, 0.0, strength * (1 - t) ** 3), 0.25, observe)
+            except _NoConvergence as exc:
+                failure = exc
+                break
+        self._fail(out, f"the uncharged riser did not converge at mu~_g = {target:g} ({failure})")
 
     def _limit_hint(self):
         if not self.q_eq:
