@@ -4,12 +4,15 @@ timed in the same run.  Writes bench/twofluid_results.md.
 
     .venv/bin/python bench/twofluid.py
 
-Rows: q_eq = 0 and 10 fC on the half width and 10 fC on the full width (``domain.symmetric = false``, twice
+Also times `tribopde run models/riser.toml` end to end in a new process.  Rows: q_eq = 0 and 10 fC on the half width and 10 fC on the full width (``domain.symmetric = false``, twice
 the cells), on 120 and 240 cells per half width, each from the uniform start (the path of `tribopde run
 models/riser.toml`: Theta-relaxation homotopy for the uncharged state, then the charge).  Each row records
 the wall time, the Newton iterations, the residual evaluations (Jacobian columns included) and alpha_center
 against the collocation value; the load is recorded before and after.
 """
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,6 +42,12 @@ def main():
         rows.append((q, cells, symmetric, wall, prof["newton_iterations"], prof["sweeps"],
                      prof["alpha_center"] / refs[q].center["alpha"] - 1))
         print(rows[-1], flush=True)
+    with tempfile.TemporaryDirectory() as folder:      # the README's main job, end to end (a new process)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "tribopde.cli", "run", str(MODEL), "--out", str(Path(folder) / "r")],
+                       check=True, capture_output=True)
+        t_job = time.perf_counter() - t0
+    print(f"tribopde run models/riser.toml {t_job:.1f} s", flush=True)
     after = machine()["uptime"]
     lines = [
         "# Two-fluid riser benchmark (bench/twofluid.py)", "",
@@ -55,7 +64,9 @@ def main():
     for q, cells, symmetric, wall, iterations, evaluations, diff in rows:
         lines.append(f"| {q:g} | {cells} | {'W/2' if symmetric else 'W'} | uniform | {wall:.1f} | {iterations} | "
                      f"{evaluations} | {wall / t_bvp:.2f} | {diff:+.2e} |")
-    lines += ["", "Newton's method on the whole discrete system: the riser's own rows (momentum, energy, lateral "
+    lines += ["", f"`tribopde run models/riser.toml` end to end (a new Python process: imports, solve, fields.h5, "
+              f"profiles.npz, profiles.png, summary.json), in the same run: **{t_job:.1f} s** wall.", "",
+              "Newton's method on the whole discrete system: the riser's own rows (momentum, energy, lateral "
               "balance, the two means) are numpy and cost ~0.2 ms per evaluation, the Jacobian needs 3 x 6 + 1 of "
               "them; the charge rows are ChargeTransport's FiPy assembly (~30-40 ms each, 7 per Newton iteration "
               "of the charged stage: 6 for the Jacobian columns in ln alpha, ln Theta, 1 for the damping test), "

@@ -99,6 +99,9 @@ FD_STEP = 1e-7
 (s^2 + 1e-12)^(1/2) keeps the rows smooth on this scale (1e-7 U_gs = 4e-7 m/s)."""
 SMALLEST_DAMPING = 1e-4
 RELAXATION_STRENGTHS = (1.0, 10.0, 100.0, 1000.0)
+MARCH_ITERATIONS = 12
+"""Newton iterations allowed in one continuation step (converging steps take 4-7): a step that needs more
+is halved rather than iterated on."""
 SMALLEST_CONTINUATION_STEP = 1 / 32
 
 
@@ -192,7 +195,7 @@ class Riser:
         tau_p = p.rho * p.d ** 2 / (18 * self.gas.mu)                  # Stokes relaxation time of a particle
         self.relaxation_rate = 3 * flow["mean_alpha"] * p.rho / tau_p  # 3 beta_ref [kg/(m3 s)]
         self.iterations = self.sweeps = 0
-        self._guessed = False
+        self._guessed = self._progress = False
         # py-pde sees the stretched grid through its cell index; the centres x make the stored file self-describing
         self.watched = FieldAdapter({"x": CellVariable(mesh=mesh, value=self.x), "alpha": self.alpha, "U_g": self.ug,
                                      "U_p": self.up, "theta": self.theta, "Q": self.Q, "phi": self.phi},
@@ -382,9 +385,9 @@ class Riser:
         return sparse.csc_matrix((np.concatenate([values] + extra_vals), (all_rows, all_cols)), shape=(z.size, z.size))
 
     # --- Newton and continuation --------------------------------------------------------------------
-    def _newton(self, z, params, observe):
-        """Damped Newton on the whole system (params: see :meth:`_residual`) from z; returns the converged z,
-        or raises _NoConvergence."""
+    def _newton(self, z, params, observe, iterations=None):
+        """Damped Newton on the whole system (params: see :meth:`_residual`) from z, at most ``iterations``
+        (default [solver] newton_iterations) steps; returns the converged z, or raises _NoConvergence."""
         from scipy.sparse import diags
         from scipy.sparse.linalg import splu
         sol = self.case["solver"]
@@ -393,7 +396,8 @@ class Riser:
         with np.errstate(all="ignore"):
             r, M = self._residual(z, params)
             damping = 1.0
-            for _ in range(sol["newton_iterations"]):
+            iterations = iterations or sol["newton_iterations"]
+            for _ in range(iterations):
                 if not np.all(np.isfinite(r)):
                     raise _NoConvergence("non-finite residual")
                 J = self._jacobian(z, r, M, params)
@@ -410,6 +414,10 @@ class Riser:
                     z = z + step
                     self._set(z)
                     observe()
+                    if self._progress:
+                        print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
+                              f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)",
+                              flush=True)
                     return z
                 damping = min(1.0, 2 * damping, 1.0 / max(np.abs(step[logs]).max(), 1e-300))
                 while True:           # natural monotonicity test: the simplified correction must shrink
@@ -425,17 +433,17 @@ class Riser:
                 z, r, M = trial, r_trial, M_trial
                 self._set(z)
                 observe()
-        raise _NoConvergence(f"{sol['newton_iterations']} Newton iterations ([solver] newton_iterations)")
+        raise _NoConvergence(f"no convergence in {iterations} Newton iterations")
 
     def _march(self, z, parameters, first_step, observe):
         """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``: steps double
-        after a success and halve after a failure.  Returns z at t = 1; raises _NoConvergence with the
+        after a success and halve after a failure (a step's Newton solve fails after MARCH_ITERATIONS).  Returns z at t = 1; raises _NoConvergence with the
         last t reached (attribute ``reached``) and z restored to that state."""
         t, step = 0.0, first_step
         while t < 1:
             target = min(1.0, t + step)
             try:
-                z = self._newton(z, parameters(target), observe)
+                z = self._newton(z, parameters(target), observe, MARCH_ITERATIONS)
                 t, step = target, 2 * step
             except _NoConvergence as exc:
                 self._set(z)
@@ -461,11 +469,10 @@ class Riser:
         sol, flow = self.case["solver"], self.case["flow"]
         target = flow["gas_viscosity_ratio"]
         self.sweeps = self.iterations = 0
+        self._progress = progress
 
         def observe():
             self.iterations += 1
-            if progress:
-                print(f"riser: Newton iteration {self.iterations}, {self.sweeps} residual evaluations", flush=True)
             if monitor is not None:
                 monitor.observe(self.watched.state, t0 + self.iterations)
 
