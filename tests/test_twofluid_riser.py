@@ -316,6 +316,25 @@ def test_refinement_shows_second_order(fipy, reference):
     assert np.all((1.7 < order) & (order < 2.3)), order
 
 
+HEAVY_PARTICLES = ["particle.d=150e-6", "particle.rho=2500.0", "flow.gas_superficial_velocity=6.0"]
+HEAVY_BVP = {"pressure_gradient": (-526.879446, 2e-4), "alpha_wall": (0.00837129158, 6e-4),
+             "alpha_center": (0.0333791753, 2e-4), "theta_wall": (0.0328003899, 2.5e-3),
+             "theta_center": (0.00742509317, 3e-3), "solids_flux": (254.351138, 5e-5),
+             "wall_charge": (1.10051858e-15, 1.2e-4)}
+"""tribopde.riser_bvp.solve_riser_bvp (tol 1e-6, 2026-12-16) for d = 150 um, rho_p = 2500 kg/m3, U_gs = 6 m/s,
+q_eq = 10 fC, the rest as models/riser.toml (solve_bvp takes ~1 min there, too long for the suite); with
+2 x the measured gap of the 120-cell solve (G 8e-5, alpha_w 2.6e-4, alpha_c 1e-4, Theta_w 1.2e-3,
+Theta_c 1.4e-3, G_s 2.3e-5, Q_w 5.8e-5)."""
+
+
+def test_other_particles_from_the_uniform_start():
+    """Heavier, larger particles at a higher gas velocity: the uniform start needs the stronger Theta
+    relaxation (10 x), and the result matches the collocation solution of the same inputs."""
+    _, f = solve(load_case(MODEL, [f"domain.cells={CELLS}"] + HEAVY_PARTICLES))
+    for name, (value, bound) in HEAVY_BVP.items():
+        assert f[name] == pytest.approx(value, rel=bound), name
+
+
 def test_beyond_existence_limit(fipy, tmp_path):
     """q_eq = 20 fC lies beyond the fold (~17.5 fC): a DivergenceError naming the limit, last state on disk."""
     case = load_case(MODEL, [f"domain.cells={CELLS}", "wall.q_eq=20e-15"])
