@@ -67,8 +67,8 @@ autodoc_typehints = "none"
 sphinx_gallery_conf = {
     "examples_dirs": str(ROOT / "gallery"),
     "gallery_dirs": "auto_examples",
-    # every script runs during the build except riser.py: its FiPy continuation takes minutes on 2 cores;
-    # its page shows the stored gallery/riser.png, and riser_reference.py runs the solve_bvp reference
+    # every script runs during the build except riser.py (46 s of CPU, most of it its solve_bvp reference from a
+    # uniform start); its page shows the stored gallery/riser.png, and riser_reference.py runs both solvers
     "filename_pattern": r"/(?!riser\.py$)[^/]+\.py$",
     "ignore_pattern": r"__init__\.py",
     "abort_on_example_error": True,
