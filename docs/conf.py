@@ -43,6 +43,8 @@ nitpick_ignore_regex = [
     ("py:.*", r"(fipy|pde|numpy|np|scipy|h5py|numba|heapq|pathlib|collections)(\..*)?"),
     # relative (unqualified) names inside docstrings, e.g. :class:`Case`, :meth:`solve`, :data:`G0_MODELS`
     ("py:.*", r"[A-Za-z_][A-Za-z0-9_]*"),
+    # private members (a leading underscore) are not documented
+    ("py:.*", r"(.*\.)?_\w+"),
     # module-level constants carry no docstring, so autodoc does not document them
     ("py:data", r"tribopde(\.\w+)*\.[A-Z][A-Z0-9_]*"),
 ]
