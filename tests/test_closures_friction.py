@@ -3,9 +3,8 @@ of the pressure and the Coulomb yield law that the Schaeffer-type viscosity must
 import numpy as np
 import pytest
 
-from tribopde.closures.friction import (Friction, frictional_viscosity, johnson_jackson_pressure,
-                                        johnson_jackson_pressure_derivative, schaeffer_pressure,
-                                        schaeffer_pressure_derivative, strain_rate_invariant)
+from tribopde.closures.friction import (Friction, frictional_viscosity, johnson_jackson_pressure, schaeffer_pressure,
+                                        strain_rate_invariant)
 from tribopde.errors import InputError
 
 
