@@ -19,6 +19,7 @@ KINDS = {
     "homogeneous_cooling": "tribopde.cases.cooling",
     "riser": "tribopde.cases.riser",
     "column": "tribopde.cases.column",
+    "bubbling_bed": "tribopde.cases.bubbling_bed",
 }
 DEM_KINDS = {
     # kind name -> module with the DEM version of that case

@@ -1,0 +1,478 @@
+r"""Transient two-fluid model on a 2-D Cartesian FiPy grid (uniform or stretched), SI units, gravity along -y.
+
+Phases k = g (gas), s (solids), volume fractions alpha_g = 1 - alpha, alpha_s = alpha; both incompressible.
+
+    d alpha/dt + div(alpha U_s) = 0                                                               (C)
+    div(alpha_g U_g + alpha U_s) = 0              (the sum of both continuity equations)          (V)
+    alpha_k rho_k (dU_k/dt + U_k . grad U_k) = -alpha_k grad P + div tau_k + alpha_k rho_k g
+                                               + beta (U_j - U_k) [- grad P_s + f_s on the solids] (M)
+
+with tau_k = mu_k (grad U + grad U^T) + (lambda_k - 2/3 mu_k) div U I (gas: lambda = 0, mu = alpha_g mu_g;
+solids: the kinetic-theory mu_p, lambda_p of :mod:`tribopde.closures.kinetic` plus the frictional viscosity
+of :mod:`tribopde.closures.friction`), P_s = P_p(alpha, Theta) + P_f(alpha), beta of
+:mod:`tribopde.closures.drag` and f_s a solids body force per volume (the hook for n Q E).  The granular
+temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`) through
+:func:`tribopde.equations.vertical.energy_equation`.
+
+**Discretisation** (cell-centred, collocated, as FiPy is).  Component c of (M) is split as
+div tau_c = div(K_c grad U_c) + div E_c: the implicit part with the face coefficient K_c = lambda + 4/3 mu on
+faces normal to c and mu on the others (:func:`implicit_stress_coefficient`, exact for the normal stresses
+of a Cartesian grid), the remainder E_c (:func:`explicit_stress_flux`) lagged.  Advection is upwind and
+non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
+
+**Segregated step** (two-fluid-2d.md section 2), repeated ``outer`` times from the old time level:
+
+1. coefficients (beta, mu, lambda, P_s, dP_s/dalpha, g0) from the latest iterate;
+2. momentum predictor U*_k: both phases of one component solved together (``eq_g & eq_s``), drag implicit
+   in both (exact elimination of the drag coupling), the latest P and P_s gradients explicit;
+3. face velocities by momentum interpolation (Rhie-Chow): with A_k = alpha_k rho_k/dt and the cell
+   remainder H_k = A_k U*_k - [beta (U*_j - U*_k) - alpha_k grad P - delta_ks grad P_s + alpha_k rho_k g + f]
+   interpolated to the faces, the face balance of both phases
+
+       (A_g + beta) u_g - beta u_s = H_g + alpha_g (rho_g g_n - dP/dn)
+       (A_s + beta) u_s - beta u_g = H_s + alpha_s (rho_s g_n - dP/dn) - dP_s/dn + f_n           (F)
+
+   is solved per face (:func:`face_balance`), so the face volume flux is F0 - D_P dP/dn, and (V) becomes one
+   pressure equation div(D_P grad P) = div F0 (:func:`pressure_equation`).  Its face pressure gradient is
+   compact, so there is no checkerboard;
+4. the solids fraction (C) with the face velocity of (F), implicit upwind, plus the phase-pressure
+   correction (OpenFOAM's): the response of u_s to its own P_s, -C_s dP_s/dalpha grad(alpha - alpha*),
+   enters implicitly (:func:`solids_fraction_equation`).  Its solids face flux S is the one the granular
+   energy, the momentum advection and the charge use; the gas flux is the total minus S, so both
+   continuity equations hold discretely;
+5. cell velocities reconstructed from the face velocities (the mean of the two faces normal to each
+   component); granular temperature.
+
+Bounds: alpha is never clipped; :class:`TwoFluid2D` rejects a step that leaves [0, alpha_max] and retries
+it with half the step (DivergenceError when the step falls below its floor).
+"""
+import numpy as np
+
+from ..closures import kinetic
+from ..errors import DivergenceError
+from .twofluid import drag_coefficient_beta
+
+
+# --- term builders (dimension-free: 1-D or 2-D FiPy grids) ---------------------------------------------------
+def normal_component(face_vector, mesh):
+    """u . n at every face [same unit as u] of a rank-1 face quantity (FiPy variable or (dim, F) array)."""
+    return np.sum(np.asarray(face_vector) * np.asarray(mesh.faceNormals), axis=0)
+
+
+def implicit_stress_coefficient(component, mu_face, lam_face, mesh):
+    """K_c at the faces [Pa s]: lambda + 4/3 mu on faces normal to axis ``component``, mu elsewhere (their
+    n_c^2-weighted mix): div(K_c grad U_c) is the part of (div tau)_c that involves U_c's own normal
+    derivatives on a Cartesian grid."""
+    n_c2 = np.asarray(mesh.faceNormals)[component] ** 2
+    return mu_face + n_c2 * (lam_face + mu_face / 3)
+
+
+def explicit_stress_flux(component, velocity, mu_face, lam_face, mesh):
+    """E_c [Pa] as a rank-1 FaceVariable: (div tau)_c - div(K_c grad U_c) = div E_c with
+    E_c,j = mu dU_j/dx_c (j != c) and E_c,c = (lambda - 2/3 mu) sum_{i != c} dU_i/dx_i.
+    ``velocity``: list of the component CellVariables; face gradients from FiPy's faceGrad."""
+    from fipy import FaceVariable
+    dim = len(velocity)
+    grads = [np.asarray(u.faceGrad) for u in velocity]
+    flux = np.zeros((dim, mesh.numberOfFaces))
+    for j in range(dim):
+        if j == component:
+            others = sum(grads[i][i] for i in range(dim) if i != component) if dim > 1 else 0.0
+            flux[j] = (np.asarray(lam_face) - 2 / 3 * np.asarray(mu_face)) * others
+        else:
+            flux[j] = np.asarray(mu_face) * grads[j][component]
+    return FaceVariable(mesh=mesh, rank=1, value=flux)
+
+
+def strain_rate_parts(velocity):
+    """(I_2D, div U) at the cells from the solids cell gradients: I_2D = (1/2) D':D' of
+    :func:`tribopde.closures.friction.strain_rate_invariant` (planar) [1/s2], div U [1/s]."""
+    from ..closures.friction import strain_rate_invariant
+    grads = [np.asarray(u.grad) for u in velocity]
+    if len(velocity) == 1:
+        dudx = grads[0][0]
+        return strain_rate_invariant(0 * dudx, 0 * dudx, 0 * dudx, dudx), dudx
+    return strain_rate_invariant(grads[0][0], grads[0][1], grads[1][0], grads[1][1]), grads[0][0] + grads[1][1]
+
+
+def stress_production(mu, lam, I_2D, div_u):
+    """Shear and bulk work of the kinetic stress, tau':grad U = 4 mu I_2D + lambda (div U)^2 >= 0 [W/m3]
+    (2 mu D':D' + lambda (tr D)^2, the 2-D form of Eq. 2.26's production)."""
+    return 4 * mu * I_2D + lam * div_u ** 2
+
+
+def momentum_component_equations(component, u_gas, u_solids, inertia_gas, inertia_solids, flux_gas, flux_solids,
+                                 stiffness_gas, stiffness_solids, beta, source_gas, source_solids):
+    """The coupled FiPy equations of component ``component`` of (M) for both phases, ``eq_g & eq_s``.
+
+    inertia_k: alpha_k rho_k [kg/m3] (cells); flux_k: the face mass flux m_k [kg/(m2 s)] as a rank-1 face
+    vector (zero where the boundary is not constrained); stiffness_k: the face coefficients K_c [Pa s];
+    beta [kg/(m3 s)] (cells); source_k: the explicit force per volume [N/m3] (pressure gradients, gravity,
+    body force, div E_c)."""
+    from fipy import DiffusionTerm, TransientTerm, UpwindConvectionTerm
+
+    from .boundaries import AlwaysImplicitSourceTerm as Implicit
+
+    def phase(u, other, inertia, flux, stiffness, source):
+        return (TransientTerm(coeff=inertia, var=u) + UpwindConvectionTerm(coeff=flux, var=u)
+                - Implicit(coeff=flux.divergence, var=u) - DiffusionTerm(coeff=stiffness, var=u)
+                + Implicit(coeff=beta, var=u) - Implicit(coeff=beta, var=other) == source)
+
+    return (phase(u_gas[component], u_solids[component], inertia_gas, flux_gas, stiffness_gas, source_gas)
+            & phase(u_solids[component], u_gas[component], inertia_solids, flux_solids, stiffness_solids,
+                    source_solids))
+
+
+def face_balance(A_g, A_s, beta, alpha_g, alpha_s, r_g, r_s):
+    """Solve the face balance (F) for u_k = u0_k - d_k dP/dn.
+
+    A_k: alpha_k rho_k/dt; r_k: the right-hand sides of (F) without the gas-pressure terms; all face arrays.
+    Returns (u0_g, u0_s, d_g, d_s, c_s) with c_s = du_s/d(r_s) (the solids' response to its own forces,
+    used by the phase-pressure correction)."""
+    det = A_g * A_s + beta * (A_g + A_s)
+    m_gg, m_ss, m_gs = (A_s + beta) / det, (A_g + beta) / det, beta / det
+    u0_g, u0_s = m_gg * r_g + m_gs * r_s, m_gs * r_g + m_ss * r_s
+    d_g, d_s = m_gg * alpha_g + m_gs * alpha_s, m_gs * alpha_g + m_ss * alpha_s
+    return u0_g, u0_s, d_g, d_s, m_ss
+
+
+def pressure_equation(pressure, D_P, F0):
+    """div(D_P grad P) = div F0, i.e. (V) with the face flux F = F0 - D_P dP/dn.  D_P: face coefficient
+    [m3 s/kg]; F0: the face volume flux at zero pressure gradient [m/s] as a rank-1 FaceVariable."""
+    from fipy import DiffusionTerm
+    return DiffusionTerm(coeff=D_P, var=pressure) == F0.divergence
+
+
+def solids_fraction_equation(alpha, alpha_iterate, velocity, correction):
+    """(C) for ``alpha`` (hasOld): d alpha/dt + div(alpha_up u_s) - div(K grad(alpha - alpha*)) = 0, implicit
+    Euler, upwind.  velocity: the solids face velocity (rank-1 FaceVariable, zero on every closed face);
+    correction: K = alpha_f c_s dP_s/dalpha [m2/s] at the faces (zero on boundary faces), the phase-pressure
+    correction; alpha_iterate: alpha* (a frozen CellVariable).  All fluxes vanish on the boundary, so
+    int alpha dV is conserved to round-off."""
+    from fipy import DiffusionTerm, TransientTerm, UpwindConvectionTerm
+    return (TransientTerm(var=alpha) + UpwindConvectionTerm(coeff=velocity, var=alpha)
+            - DiffusionTerm(coeff=correction, var=alpha) + (correction * alpha_iterate.faceGrad).divergence == 0)
+
+
+def upwind_face_values(cell_values, normal_velocity, mesh):
+    """The cell value upwind of each face for the normal velocity (FiPy's orientation: faceCellIDs[0] -> [1];
+    boundary faces take the adjacent cell)."""
+    ids = np.asarray(mesh.faceCellIDs.filled(-1))
+    first, second = ids[0], np.where(ids[1] < 0, ids[0], ids[1])
+    return np.where(normal_velocity >= 0, cell_values[first], cell_values[second])
+
+
+def reconstruct_cell_vector(normal_velocity, mesh):
+    """Cell velocity (dim, N) from face normal velocities: each component is the mean of u_n n_c over the faces
+    normal to it (Sum_f u_n n_c / Sum_f |n_c| over the cell's faces)."""
+    normals = np.asarray(mesh.faceNormals)
+    ids = np.asarray(mesh.cellFaceIDs)
+    out = np.empty((normals.shape[0], mesh.numberOfCells))
+    for c in range(normals.shape[0]):
+        out[c] = (np.sum(normal_velocity[ids] * normals[c][ids], axis=0)
+                  / np.sum(np.abs(normals[c][ids]), axis=0))
+    return out
+
+
+# --- the segregated model -------------------------------------------------------------------------------
+class TwoFluid2D:
+    """The 2-D transient two-fluid model on a FiPy grid with the segregated step of the module docstring.
+
+    Boundary layout (the bubbling-bed geometry): walls left and right (no slip for both phases, or periodic
+    left-right with a ``PeriodicGrid2DLeftRight`` mesh), a distributor at the bottom (gas enters at the
+    superficial velocity ``inlet_velocity``, solids kept in), a pressure outlet at the top (P = 0; gas
+    leaves, the solids are kept in by a screen, so no solids leave).
+
+    mesh: FiPy Grid2D (or PeriodicGrid2DLeftRight); particle, gas, choice (ClosureChoice), friction
+    (:class:`tribopde.closures.friction.Friction`); alpha0, theta0: initial cell values; gravity [m/s2];
+    shear_rate_floor [1/s]: the frictional viscosity's strain-rate floor (I_floor = floor^2); theta_min
+    [m2/s2]: background agitation of the drag sink (as in the column); outer: outer iterations per step;
+    body_force: None or a callable ``body_force(model)`` giving the solids body force per volume [N/m3] as a
+    (2, N) cell array (the hook for n Q E).
+    """
+
+    def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
+                 shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True):
+        import fipy as fp
+
+        from .granular import direct_solver
+        from .vertical import energy_equation
+        self.mesh, self.p, self.gas, self.choice, self.friction = mesh, particle, gas, choice, friction
+        self.gravity, self.inlet_velocity = gravity, inlet_velocity
+        self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
+        self.body_force, self.solve_theta = body_force, solve_theta
+        self.solver = direct_solver()
+        self.dim = 2
+        normals = np.asarray(mesh.faceNormals)
+        self.normals = normals
+        self.top = np.asarray(mesh.facesTop.value, dtype=bool)
+        self.bottom = np.asarray(mesh.facesBottom.value, dtype=bool)
+        self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)
+        self.closed = self.exterior & ~self.top          # walls and distributor: the normal velocity is given
+        self.g_n = -gravity * normals[1]                 # g . n, g = (0, -g)
+
+        def cell(value, name, old=False):
+            return fp.CellVariable(mesh=mesh, value=value, name=name, hasOld=old)
+
+        self.alpha = cell(alpha0, "alpha", True)
+        self.alpha_iterate = cell(alpha0, "alpha*")
+        self.theta = cell(theta0, "theta", True)
+        self.g0 = cell(choice.g0_of(np.asarray(alpha0)), "g0")
+        self.P = cell(0.0, "P")
+        self.P_s = cell(0.0, "P_s")
+        self.U_g = [cell(0.0, f"U_g{c}", True) for c in "xy"]
+        self.U_s = [cell(0.0, f"U_s{c}", True) for c in "xy"]
+        self._constrain_velocities()
+        # face normal velocities and the solids face flux S = alpha_up u_s (+ the phase-pressure correction)
+        self.u_gas_n = np.where(self.bottom, -inlet_velocity, 0.0)
+        self.u_solids_n = np.zeros(mesh.numberOfFaces)
+        self.solids_flux_n = np.zeros(mesh.numberOfFaces)
+        self.gas_flux_n = (1 - np.asarray(self.alpha.arithmeticFaceValue)) * self.u_gas_n
+        self.solids_velocity = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
+        self.correction = fp.FaceVariable(mesh=mesh, value=0.0)
+        self.continuity = solids_fraction_equation(self.alpha, self.alpha_iterate, self.solids_velocity,
+                                                   self.correction)
+        self.D_P = fp.FaceVariable(mesh=mesh, value=0.0)
+        self.F0 = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
+        self.P.constrain(0.0, where=mesh.facesTop)
+        self.pressure_eq = pressure_equation(self.P, self.D_P, self.F0)
+        self.beta = cell(0.0, "beta")
+        self.inertia_g, self.inertia_s = cell(1.0, "inertia_g"), cell(1.0, "inertia_s")
+        self.flux_g = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
+        self.flux_s = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
+        self.stiff_g = [fp.FaceVariable(mesh=mesh, value=0.0) for _ in range(2)]
+        self.stiff_s = [fp.FaceVariable(mesh=mesh, value=0.0) for _ in range(2)]
+        self.extra_g = [cell(0.0, "extra_g") for _ in range(2)]
+        self.extra_s = [cell(0.0, "extra_s") for _ in range(2)]
+        self.momentum = [momentum_component_equations(c, self.U_g, self.U_s, self.inertia_g, self.inertia_s,
+                                                      self.flux_g, self.flux_s, self.stiff_g[c], self.stiff_s[c],
+                                                      self.beta, self.extra_g[c], self.extra_s[c])
+                         for c in range(2)]
+        self.production = cell(0.0, "production")
+        self.compression_sink = cell(0.0, "compression_sink")
+        self.compression_source = cell(0.0, "compression_source")
+        self.heat_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
+        kappa = kinetic.granular_conductivity(self.alpha.arithmeticFaceValue, particle.rho, particle.d,
+                                              self.theta.arithmeticFaceValue, particle.e,
+                                              self.g0.arithmeticFaceValue, choice.dilute)
+        self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, kappa, self.heat_flux,
+                                      self.production, self.beta, self.compression_sink, self.compression_source,
+                                      theta_min)
+        self._init_pressure()
+        self._update_coefficients(np.asarray(self.alpha.value))
+        self.t, self.steps, self.rejected = 0.0, 0, 0
+
+    # -- setup ---------------------------------------------------------------------------------------
+    def _constrain_velocities(self):
+        m = self.mesh
+        walls = (m.facesLeft | m.facesRight) & m.exteriorFaces
+        for u in self.U_s:
+            u.constrain(0.0, where=walls | m.facesBottom)
+        self.U_g[0].constrain(0.0, where=walls | m.facesBottom)
+        self.U_g[1].constrain(0.0, where=walls)
+        self.U_g[1].constrain(self.inlet_velocity, where=m.facesBottom)
+
+    def _init_pressure(self):
+        """P from the top down: the gas's hydrostatic pressure, plus the buoyant weight of the solids above when
+        gas flows in (the drag then carries the bed); the outer iterations correct it."""
+        y = np.asarray(self.mesh.cellCenters.value)[1]
+        height = float(np.asarray(self.mesh.faceCenters.value)[1].max())
+        weight = self.gas.rho * self.gravity * (height - y)
+        if self.inlet_velocity > 0:
+            nx = self._columns()
+            dy = self._cell_widths()[1]
+            layer = (np.asarray(self.alpha.value) * (self.p.rho - self.gas.rho) * self.gravity * dy).reshape(-1, nx)
+            above = np.cumsum(layer[::-1], axis=0)[::-1] - layer / 2
+            weight = weight + above.mean(axis=1).repeat(nx)
+        self.P.setValue(weight)
+
+    def _columns(self):
+        x = np.round(np.asarray(self.mesh.cellCenters.value)[0], 12)
+        return len(np.unique(x))
+
+    def _cell_widths(self):
+        """(dx, dy) per cell from the cell's faces."""
+        ids = np.asarray(self.mesh.cellFaceIDs)
+        fc = np.asarray(self.mesh.faceCenters.value)
+        return np.ptp(fc[0][ids], axis=0), np.ptp(fc[1][ids], axis=0)
+
+    # -- coefficients --------------------------------------------------------------------------------
+    def solids_pressure(self, alpha, theta):
+        """P_s = P_p(alpha, Theta) + P_f(alpha) [Pa] (Eq. 2.23 plus the frictional pressure), cell arrays."""
+        return (kinetic.granular_pressure(alpha, self.p.rho, theta, self.p.e, self.choice.g0_of(alpha))
+                + self.friction.pressure(alpha))
+
+    def _update_coefficients(self, alpha):
+        from .vertical import pressure_slope
+        p, ch = self.p, self.choice
+        theta = np.asarray(self.theta.value)
+        self.g0.setValue(ch.g0_of(alpha))
+        g0 = np.asarray(self.g0.value)
+        self.P_s.setValue(self.solids_pressure(alpha, theta))
+        self.slope = pressure_slope(alpha, theta, p, ch) + self.friction.pressure_derivative(alpha)
+        slip = np.sqrt(sum((np.asarray(g.value) - np.asarray(s.value)) ** 2 for g, s in zip(self.U_g, self.U_s)))
+        self.beta.setValue(drag_coefficient_beta(alpha, slip, p, self.gas, ch))
+        self.I_2D, self.div_u = strain_rate_parts(self.U_s)
+        self.mu_kinetic = kinetic.shear_viscosity(alpha, p.rho, p.d, theta, p.e, g0, ch.dilute)
+        self.lam = kinetic.bulk_viscosity(alpha, p.rho, p.d, theta, p.e, g0)
+        self.mu_solids = self.mu_kinetic + self.friction.viscosity(alpha, self.I_2D, self.I_floor)
+
+    def _face(self, cell_values):
+        import fipy as fp
+        return np.asarray(fp.CellVariable(mesh=self.mesh, value=cell_values).arithmeticFaceValue)
+
+    # -- one step ------------------------------------------------------------------------------------
+    def _store(self):
+        names = ["alpha", "theta", "P"] + [f"U_g{c}" for c in "xy"] + [f"U_s{c}" for c in "xy"]
+        vars_ = [self.alpha, self.theta, self.P] + self.U_g + self.U_s
+        return ({n: np.array(v.value) for n, v in zip(names, vars_)},
+                [a.copy() for a in (self.u_gas_n, self.u_solids_n, self.solids_flux_n, self.gas_flux_n)])
+
+    def _restore(self, saved):
+        values, faces = saved
+        for v in [self.alpha, self.theta, self.P] + self.U_g + self.U_s:
+            v.setValue(values[v.name])
+        self.u_gas_n, self.u_solids_n, self.solids_flux_n, self.gas_flux_n = [a.copy() for a in faces]
+        self._update_coefficients(np.asarray(self.alpha.value))
+
+    def step(self, dt, dt_floor=None):
+        """Advance by ``dt`` [s]; a try that leaves alpha in [0, alpha_max] (or fails) is undone and the interval
+        is covered by two half steps, recursively, down to ``dt_floor`` (default dt/1024): below it
+        :class:`DivergenceError` (the state is the one before the step)."""
+        dt_floor = dt / 1024 if dt_floor is None else dt_floor
+        saved = self._store()
+        try:
+            self._try_step(dt)
+        except DivergenceError as exc:
+            self._restore(saved)
+            self.rejected += 1
+            if dt / 2 < dt_floor:
+                raise DivergenceError(f"the step was rejected down to dt = {dt:.3g} s < the floor "
+                                      f"{dt_floor:.3g} s: {exc}") from None
+            self.step(dt / 2, dt_floor)
+            self.step(dt / 2, dt_floor)
+            return
+        self.t += dt
+        self.steps += 1
+
+    def _try_step(self, dt):
+        for v in [self.alpha, self.theta] + self.U_g + self.U_s:
+            v.updateOld()
+        for _ in range(self.outer):
+            self._outer_iteration(dt)
+        self._update_coefficients(np.asarray(self.alpha.value))
+
+    def _outer_iteration(self, dt):
+        import fipy as fp
+        mesh, p, gas = self.mesh, self.p, self.gas
+        alpha = np.array(self.alpha.value)
+        self.alpha_iterate.setValue(alpha)
+        self._update_coefficients(alpha)
+        alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
+        mu_s_f, lam_f = self._face(self.mu_solids), self._face(self.lam)
+        mu_g_f = gas.mu * (1 - alpha_f)
+        beta = np.asarray(self.beta.value)
+        inertia_g, inertia_s = (1 - alpha) * gas.rho, alpha * p.rho
+        self.inertia_g.setValue(inertia_g)
+        self.inertia_s.setValue(inertia_s)
+        self.flux_g.setValue(gas.rho * np.where(self.top, 0.0, self.gas_flux_n) * self.normals)
+        self.flux_s.setValue(p.rho * self.solids_flux_n * self.normals)
+        # 2: momentum predictor, component by component, drag implicit in both phases
+        for c in range(2):
+            self.stiff_g[c].setValue(implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh))
+            self.stiff_s[c].setValue(implicit_stress_coefficient(c, mu_s_f, lam_f, mesh))
+            self.extra_g[c].setValue(explicit_stress_flux(c, self.U_g, mu_g_f, 0 * mu_g_f, mesh).divergence.value)
+            self.extra_s[c].setValue(explicit_stress_flux(c, self.U_s, mu_s_f, lam_f, mesh).divergence.value)
+        for eq in self.momentum:
+            eq.solve(dt=dt, solver=self.solver)
+        U_g = np.array([u.value for u in self.U_g])
+        U_s = np.array([u.value for u in self.U_s])
+        # 3: face balance (F), pressure equation (V)
+        H_g = (inertia_g / dt + beta) * U_g - beta * U_s
+        H_s = (inertia_s / dt + beta) * U_s - beta * U_g
+        H_g_n = normal_component([self._face(h) for h in H_g], mesh)
+        H_s_n = normal_component([self._face(h) for h in H_s], mesh)
+        body_n = 0.0 if self.body_force is None else normal_component([self._face(b) for b in
+                                                                       self.body_force(self)], mesh)
+        grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
+        a_s = np.where(self.top, 0.0, alpha_f)
+        a_g = 1 - a_s
+        beta_f = np.where(self.top, 0.0, self._face(beta))
+        A_g, A_s = a_g * gas.rho / dt, np.maximum(a_s * p.rho / dt, 1e-300)
+        r_g = H_g_n + a_g * gas.rho * self.g_n
+        r_s = H_s_n + a_s * p.rho * self.g_n - grad_Ps_n + body_n
+        u0_g, u0_s, d_g, d_s, c_s = face_balance(A_g, A_s, beta_f, a_g, a_s, r_g, r_s)
+        F0 = a_g * u0_g + a_s * u0_s
+        D_P = a_g * d_g + a_s * d_s
+        F0 = np.where(self.closed, self.u_gas_n * np.where(self.bottom, 1.0, 0.0), F0)
+        self.F0.setValue(F0 * self.normals)
+        self.D_P.setValue(np.where(self.closed, 0.0, D_P))
+        self.pressure_eq.solve(var=self.P, solver=self.solver)
+        dP_n = normal_component(self.P.faceGrad, mesh)
+        u_g_n = np.where(self.closed, self.u_gas_n, u0_g - d_g * dP_n)
+        u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
+        total_n = np.where(self.closed, F0, F0 - np.asarray(self.D_P) * dP_n)
+        # 4: solids fraction with the phase-pressure correction
+        K = np.where(self.exterior, 0.0, alpha_f * c_s * self._face(self.slope))
+        self.correction.setValue(K)
+        self.solids_velocity.setValue(u_s_n * self.normals)
+        self.continuity.solve(var=self.alpha, dt=dt, solver=self.solver)
+        new_alpha = np.asarray(self.alpha.value)
+        self._check_bounds(new_alpha)
+        d_alpha_n = normal_component(fp.CellVariable(mesh=mesh, value=new_alpha - alpha).faceGrad, mesh)
+        self.solids_flux_n = upwind_face_values(new_alpha, u_s_n, mesh) * u_s_n - K * d_alpha_n
+        u_s_n = u_s_n - np.where(self.exterior, 0.0, c_s * self._face(self.slope) * d_alpha_n)
+        self.gas_flux_n = total_n - self.solids_flux_n
+        new_alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
+        self.u_solids_n = u_s_n
+        self.u_gas_n = np.where(self.closed, self.u_gas_n, self.gas_flux_n / (1 - np.where(self.top, 0.0,
+                                                                                             new_alpha_f)))
+        # 5: cell velocities from the faces; granular temperature
+        for u, values in zip(self.U_g, reconstruct_cell_vector(self.u_gas_n, mesh)):
+            u.setValue(values)
+        for u, values in zip(self.U_s, reconstruct_cell_vector(self.u_solids_n, mesh)):
+            u.setValue(values)
+        if self.solve_theta:
+            self._energy(dt, new_alpha)
+
+    def _check_bounds(self, alpha):
+        amax = self.choice.alpha_max
+        if not np.all(np.isfinite(alpha)) or alpha.min() < 0 or alpha.max() >= amax:
+            where = int(np.nanargmax(np.where(np.isfinite(alpha), np.abs(alpha - amax / 2), np.inf)))
+            raise DivergenceError(f"alpha left [0, closures.alpha_max = {amax}) (min {np.nanmin(alpha):.4g}, max "
+                                  f"{np.nanmax(alpha):.4g}, cell {where})")
+
+    def _energy(self, dt, alpha):
+        from .granular import check_positive
+        p = self.p
+        g0 = np.asarray(self.g0.value)
+        self._update_coefficients(alpha)
+        self.heat_flux.setValue(1.5 * p.rho * self.solids_flux_n * self.normals)
+        theta = np.asarray(self.theta.value)
+        per_theta = kinetic.granular_pressure(alpha, p.rho, 1.0, p.e, g0)
+        self.production.setValue(stress_production(self.mu_kinetic, self.lam, self.I_2D, self.div_u))
+        self.compression_sink.setValue(per_theta * np.maximum(self.div_u, 0.0))
+        self.compression_source.setValue(per_theta * theta * np.maximum(-self.div_u, 0.0))
+        self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
+        try:
+            check_positive(self.theta.value)
+        except DivergenceError as exc:
+            raise DivergenceError(str(exc)) from None
+
+    # -- diagnostics ---------------------------------------------------------------------------------
+    def solids_volume(self):
+        """int alpha dV [m3 per m depth]."""
+        return float(np.sum(np.asarray(self.alpha.value) * np.asarray(self.mesh.cellVolumes)))
+
+    def courant_step(self, courant, dt_max):
+        """The step with max over faces of |u_n| dt / h = courant for both phases (h the distance between the
+        face's cells), at most dt_max [s]."""
+        h = np.asarray(self.mesh._cellDistances)  # FiPy offers no public face-to-face distance
+        speed = np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h
+        top = speed.max()
+        return dt_max if top <= 0 else min(dt_max, courant / top)
+
+
+__all__ = ["normal_component", "implicit_stress_coefficient", "explicit_stress_flux", "strain_rate_parts",
+           "stress_production", "momentum_component_equations", "face_balance", "pressure_equation",
+           "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D"]
