@@ -40,8 +40,9 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
    enters implicitly (:func:`solids_fraction_equation`).  Its solids face flux S is the one the granular
    energy, the momentum advection and the charge use; the gas flux is the total minus S, so both
    continuity equations hold discretely;
-5. cell velocities reconstructed from the face velocities (the mean of the two faces normal to each
-   component); granular temperature.
+5. cell velocities reconstructed from the face velocities (gas: the mean volume flux of the two faces normal
+   to each component over alpha_g; solids: the two face velocities weighted by the upwind alpha each
+   carries); granular temperature.
 
 Bounds: alpha is never clipped; :class:`TwoFluid2D` rejects a step that leaves [0, alpha_max] and retries
 it with half the step (DivergenceError when the step falls below its floor).
@@ -51,6 +52,10 @@ import numpy as np
 from ..closures import kinetic
 from ..errors import DivergenceError
 from .twofluid import drag_coefficient_beta
+
+
+DILUTE_ALPHA = 1e-12
+"""Where the upwind alpha of all of a cell's faces is below this, its solids velocity is the plain face mean."""
 
 
 # --- term builders (dimension-free: 1-D or 2-D FiPy grids) ---------------------------------------------------
@@ -162,15 +167,19 @@ def upwind_face_values(cell_values, normal_velocity, mesh):
     return np.where(normal_velocity >= 0, cell_values[first], cell_values[second])
 
 
-def reconstruct_cell_vector(normal_velocity, mesh):
-    """Cell velocity (dim, N) from face normal velocities: each component is the mean of u_n n_c over the faces
-    normal to it (Sum_f u_n n_c / Sum_f |n_c| over the cell's faces)."""
+def reconstruct_cell_vector(normal_velocity, mesh, weights=None):
+    """Cell vector (dim, N) from face normal components: component c is the weighted mean of u_n n_c over the
+    faces normal to it, Sum_f w u_n n_c / Sum_f w |n_c| (w = 1 by default; where the weights of a cell's faces
+    all vanish, the plain mean)."""
     normals = np.asarray(mesh.faceNormals)
     ids = np.asarray(mesh.cellFaceIDs)
+    w = np.ones(mesh.numberOfFaces) if weights is None else np.asarray(weights, dtype=float)
     out = np.empty((normals.shape[0], mesh.numberOfCells))
     for c in range(normals.shape[0]):
-        out[c] = (np.sum(normal_velocity[ids] * normals[c][ids], axis=0)
-                  / np.sum(np.abs(normals[c][ids]), axis=0))
+        total = np.sum(w[ids] * np.abs(normals[c][ids]), axis=0)
+        plain = np.sum(normal_velocity[ids] * normals[c][ids], axis=0) / np.sum(np.abs(normals[c][ids]), axis=0)
+        weighted = np.sum(w[ids] * normal_velocity[ids] * normals[c][ids], axis=0) / np.where(total > 0, total, 1.0)
+        out[c] = np.where(total > DILUTE_ALPHA, weighted, plain)
     return out
 
 
@@ -227,6 +236,7 @@ class TwoFluid2D:
         self.u_gas_n = np.where(self.bottom, -inlet_velocity, 0.0)
         self.u_solids_n = np.zeros(mesh.numberOfFaces)
         self.solids_flux_n = np.zeros(mesh.numberOfFaces)
+        self.solids_upwind_alpha = np.zeros(mesh.numberOfFaces)
         self.gas_flux_n = (1 - np.asarray(self.alpha.arithmeticFaceValue)) * self.u_gas_n
         self.solids_velocity = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
         self.correction = fp.FaceVariable(mesh=mesh, value=0.0)
@@ -420,7 +430,8 @@ class TwoFluid2D:
         new_alpha = np.asarray(self.alpha.value)
         self._check_bounds(new_alpha)
         d_alpha_n = normal_component(fp.CellVariable(mesh=mesh, value=new_alpha - alpha).faceGrad, mesh)
-        self.solids_flux_n = upwind_face_values(new_alpha, u_s_n, mesh) * u_s_n - K * d_alpha_n
+        self.solids_upwind_alpha = upwind_face_values(new_alpha, u_s_n, mesh)
+        self.solids_flux_n = self.solids_upwind_alpha * u_s_n - K * d_alpha_n
         u_s_n = u_s_n - np.where(self.exterior, 0.0, c_s * self._face(self.slope) * d_alpha_n)
         self.gas_flux_n = total_n - self.solids_flux_n
         new_alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
@@ -428,9 +439,12 @@ class TwoFluid2D:
         self.u_gas_n = np.where(self.closed, self.u_gas_n, self.gas_flux_n / (1 - np.where(self.top, 0.0,
                                                                                              new_alpha_f)))
         # 5: cell velocities from the faces; granular temperature
-        for u, values in zip(self.U_g, reconstruct_cell_vector(self.u_gas_n, mesh)):
-            u.setValue(values)
-        for u, values in zip(self.U_s, reconstruct_cell_vector(self.u_solids_n, mesh)):
+        # solids: the face velocities weighted by the upwind alpha that each carries, so that a cell's velocity
+        # is the one that moves its solids (dilute solids falling onto the bed surface, or the surface expanding
+        # into the freeboard, do not lend their speed to the neighbouring cell)
+        solids = reconstruct_cell_vector(self.u_solids_n, mesh, weights=self.solids_upwind_alpha)
+        gas = reconstruct_cell_vector(self.gas_flux_n, mesh) / (1 - new_alpha)
+        for u, values in zip(self.U_g + self.U_s, list(gas) + list(solids)):
             u.setValue(values)
         if self.solve_theta:
             self._energy(dt, new_alpha)

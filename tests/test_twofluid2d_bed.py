@@ -1,0 +1,132 @@
+"""The 2-D two-fluid model as a case (kind bubbling_bed): a bed settling without gas, solids mass
+conservation with gas flowing, step rejection, bad input."""
+import numpy as np
+import pytest
+
+pytest.importorskip("fipy")
+
+from tribopde.cases.bubbling_bed import build  # noqa: E402
+from tribopde.closures import kinetic  # noqa: E402
+from tribopde.closures.friction import johnson_jackson_pressure  # noqa: E402
+from tribopde.errors import DivergenceError, InputError  # noqa: E402
+
+MODEL = "models/bubbling_bed.toml"
+SMALL = ["domain.nx=2", "domain.ny=12", "domain.height=0.06", "domain.width=0.01", "initial.bed_height=0.04",
+         "time.t_end=1", "time.dt=5e-3", "time.average_from=0"]
+
+
+@pytest.fixture(scope="module")
+def settled():
+    """A 4 cm bed at alpha = 0.55 without gas flow, 30 steps of 5 ms (0.15 s)."""
+    bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0"])
+    for _ in range(30):
+        bed.step(5e-3)
+    return bed
+
+
+def test_settled_bed_carried_by_its_solids_pressure(settled):
+    """At rest the solids pressure gradient carries the buoyant weight: P_s(y) - P_s(surface) equals
+    int_y^surface alpha (rho_p - rho_g) g dy' (trapezoid over the cell centres), to 1 % of the bottom value.
+    P_s is evaluated here from the closures (Johnson-Jackson friction, Lun's kinetic pressure) at the final
+    alpha and Theta.  The model's own balance sits on faces with the arithmetic face alpha, the same rule
+    as the trapezoid, so the difference measures how far the bed is from rest (measured 0.1 %)."""
+    bed = settled
+    case = bed.case
+    alpha = bed.rows(bed.model.alpha.value)[:, 0]
+    theta = bed.rows(bed.model.theta.value)[:, 0]
+    p, ch = case.particle, case.closures
+    P_s = (johnson_jackson_pressure(alpha, 0.5, ch.alpha_max, 0.05, 2.0, 5.0, 0.05)
+           + kinetic.granular_pressure(alpha, p.rho, theta, p.e, ch.g0_of(alpha)))
+    y = bed.rows(bed.mesh.cellCenters.value[1])[:, 0]
+    weight = alpha * (p.rho - case.gas.rho) * case["flow"]["gravity"]
+    surface = int(np.nonzero(alpha > 0.3)[0].max())        # the top bed cell
+    integral = np.array([np.trapezoid(weight[j:surface + 1], y[j:surface + 1]) for j in range(surface + 1)])
+    carried = P_s[:surface + 1] - P_s[surface]
+    assert integral[0] > 400                                # Pa: the bed's weight is really there
+    np.testing.assert_allclose(carried, integral, atol=0.01 * integral[0])
+    assert alpha.max() > 0.56                               # compacted beyond the initial 0.55 ...
+    assert alpha.max() < ch.alpha_max                       # ... but never packed past alpha_max
+
+
+def test_settled_bed_comes_to_rest(settled):
+    """Below the surface cell the solids have stopped (measured 4e-6 m/s after 0.15 s, still creeping), and the
+    gas too.  (The surface cell itself still takes in the freeboard's falling solids: 2.5e-4 m/s there.)"""
+    bed = settled
+    dense = np.asarray(bed.model.alpha.value) > 0.5
+    solids = np.abs(np.array([u.value for u in bed.model.U_s]))[:, dense].max()
+    gas = np.abs(np.array([u.value for u in bed.model.U_g]))[:, dense].max()
+    assert solids < 2e-5 and gas < 1e-3, (solids, gas)
+
+
+def test_settled_bed_conserves_solids(settled):
+    assert settled.mass_drift < 1e-10
+    assert settled.results()["solids_mass_drift"] < 1e-10
+
+
+def test_fluidized_run_conserves_solids_and_stays_bounded():
+    """Gas in at 0.25 m/s (3.5 u_mf) through a 4 cm bed: the solids mass stays to 1e-10 relative and alpha
+    in [0, alpha_max) every step, as the step rejection guarantees (rejected steps are retried smaller)."""
+    bed = build(MODEL, ["domain.nx=4", "domain.ny=16", "domain.height=0.08", "domain.width=0.02",
+                        "initial.bed_height=0.04", "time.t_end=0.03", "time.dt=1e-3", "time.average_from=0",
+                        "output.plots=false"])
+    bed.solve()
+    r = bed.results()
+    assert r["solids_mass_drift"] < 1e-10
+    assert 0 <= r["alpha_min"] and r["alpha_max_reached"] < bed.case.closures.alpha_max
+    assert r["t_final"] == pytest.approx(0.03)
+    # the gas let in leaves at the top: the total volume flux through the outlet equals the inlet's
+    m = bed.model
+    outflow = np.sum((m.gas_flux_n + m.solids_flux_n)[m.top] * np.asarray(m.mesh._faceAreas)[m.top])
+    assert outflow == pytest.approx(0.25 * 0.02, rel=1e-9)
+
+
+def test_rejected_step_is_retried_in_halves(monkeypatch):
+    """A try that fails (as one leaving [0, alpha_max) does) is undone and its interval covered by two halves."""
+    bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0"])
+    m = bed.model
+    tried, original = [], m._try_step
+
+    def first_fails(dt):
+        tried.append(dt)
+        original(dt)
+        if len(tried) == 1:
+            raise DivergenceError("alpha left the bounds (injected)")
+    monkeypatch.setattr(m, "_try_step", first_fails)
+    m.step(4e-3)
+    assert tried == [4e-3, 2e-3, 2e-3]
+    assert m.t == pytest.approx(4e-3) and m.steps == 2 and m.rejected == 1
+
+
+def test_packing_without_friction_raises_and_keeps_the_state():
+    """Without a frictional pressure nothing stops the bed at alpha_max: every try down to the floor leaves
+    the bounds, and the model raises DivergenceError with the state of before the step (nothing clipped)."""
+    bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0", "friction.model=\"none\""])
+    m = bed.model
+    before = np.array(m.alpha.value)
+    with pytest.raises(DivergenceError, match="rejected"):
+        m.step(0.5, dt_floor=0.1)
+    np.testing.assert_array_equal(m.alpha.value, before)
+    assert m.t == 0 and m.steps == 0
+
+
+@pytest.mark.parametrize("override, message", [
+    ("initial.bed_height=0.07", "initial.bed_height = 0.07 is out of range: must be <= domain.height"),
+    ("flow.gas_inlet_velocity=-0.1", "flow.gas_inlet_velocity = -0.1 is out of range: must be >= 0"),
+    ("time.courant=1.5", "time.courant = 1.5 is out of range: must be in (0, 1]"),
+    ("time.courant=0", "time.courant = 0 is out of range"),
+    ("initial.bed_alpha=0.63", "initial.bed_alpha = 0.63 is out of range: must be < closures.alpha_max"),
+    ("friction.model=\"coulomb\"", "friction.model = 'coulomb' is unknown"),
+])
+def test_bad_input_refused(override, message):
+    with pytest.raises(InputError) as err:
+        build(MODEL, SMALL + [override])
+    assert message in str(err.value)
+
+
+def test_cli_bad_input_exits_2_before_writing(tmp_path, capsys):
+    from tribopde.cli import main
+    out = tmp_path / "run"
+    assert main(["run", MODEL, "--set", "initial.bed_height=2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "initial.bed_height = 2.0 is out of range" in err[0]
+    assert not out.exists()
