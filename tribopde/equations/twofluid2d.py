@@ -346,14 +346,14 @@ class TwoFluid2D:
         self._update_coefficients(np.asarray(self.alpha.value))
 
     def step(self, dt, dt_floor=None):
-        """Advance by ``dt`` [s]; a try that leaves alpha in [0, alpha_max] (or fails) is undone and the interval
-        is covered by two half steps, recursively, down to ``dt_floor`` (default dt/1024): below it
-        :class:`DivergenceError` (the state is the one before the step)."""
+        """Advance by ``dt`` [s].  A try that takes alpha out of [0, alpha_max) or Theta to <= 0, or whose linear
+        solve fails, is undone and its interval covered by two half steps, recursively, down to ``dt_floor``
+        (default dt/1024); below it :class:`DivergenceError`, with the state of before the step."""
         dt_floor = dt / 1024 if dt_floor is None else dt_floor
         saved = self._store()
         try:
             self._try_step(dt)
-        except DivergenceError as exc:
+        except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:  # DivergenceError is a RuntimeError
             self._restore(saved)
             self.rejected += 1
             if dt / 2 < dt_floor:

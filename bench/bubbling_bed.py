@@ -1,0 +1,64 @@
+"""Benchmark: the bubbling bed (models/bubbling_bed.toml) with tribopde, next to OpenFOAM's twoPhaseEulerFoam
+on its tutorial RAS/fluidisedBed (laminar gas) on the same machine in the same run.
+
+Both run a short simulated time (the cost per step and per simulated second is what is compared, not the
+flow): tribopde for ``--t-end`` seconds on nx x ny cells, OpenFOAM for ``--of-end`` seconds through
+bench/bubbling_bed_openfoam.sh (niced).  Writes bench/bubbling_bed.json.
+
+    .venv/bin/python bench/bubbling_bed.py --t-end 0.05 --of-end 0.2 [--nx 30 --ny 200] [--no-openfoam]
+"""
+import argparse
+import json
+import re
+import subprocess
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def tribopde_cost(nx, ny, t_end):
+    from tribopde.cases.bubbling_bed import build
+    bed = build(HERE.parent / "models" / "bubbling_bed.toml",
+                [f"domain.nx={nx}", f"domain.ny={ny}", f"time.t_end={t_end}", "time.average_from=0"])
+    wall0 = time.perf_counter()
+    bed.solve()
+    wall = time.perf_counter() - wall0
+    r = bed.results()
+    return {"nx": nx, "ny": ny, "t_end": t_end, "wall_s": wall, "steps": r["steps"], "mean_dt": r["mean_dt"],
+            "rejected_steps": r["rejected_steps"], "wall_per_step_s": wall / r["steps"],
+            "wall_per_simulated_s": wall / t_end, "cell_steps_per_second": r["cell_steps_per_second"],
+            "solids_mass_drift": r["solids_mass_drift"], "pressure_drop": r["pressure_drop"],
+            "bed_height": r["bed_height"]}
+
+
+def openfoam_cost(end):
+    out = subprocess.run([str(HERE / "bubbling_bed_openfoam.sh"), str(end)], capture_output=True, text=True,
+                         check=True).stdout
+    m = re.search(r"wall_s ([\d.]+) steps (\d+)", out)
+    wall, steps = float(m.group(1)), int(m.group(2))
+    return {"nx": 30, "ny": 200, "t_end": end, "dt": 2e-4, "wall_s": wall, "steps": steps,
+            "wall_per_step_s": wall / steps, "wall_per_simulated_s": wall / end,
+            "cell_steps_per_second": steps * 6000 / wall}
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--nx", type=int, default=30)
+    parser.add_argument("--ny", type=int, default=200)
+    parser.add_argument("--t-end", type=float, default=0.05)
+    parser.add_argument("--of-end", type=float, default=0.2)
+    parser.add_argument("--no-openfoam", action="store_true")
+    args = parser.parse_args()
+    record = {"machine": "shared, 2 cores, other jobs running (loaded)",
+              "tribopde": tribopde_cost(args.nx, args.ny, args.t_end)}
+    if not args.no_openfoam:
+        record["openfoam"] = openfoam_cost(args.of_end)
+        record["ratio_wall_per_simulated_s"] = (record["tribopde"]["wall_per_simulated_s"]
+                                                / record["openfoam"]["wall_per_simulated_s"])
+    (HERE / "bubbling_bed.json").write_text(json.dumps(record, indent=1) + "\n")
+    print(json.dumps(record, indent=1))
+
+
+if __name__ == "__main__":
+    main()
