@@ -21,11 +21,12 @@ def tribopde_cost(nx, ny, t_end):
     from tribopde.cases.bubbling_bed import build
     bed = build(HERE.parent / "models" / "bubbling_bed.toml",
                 [f"domain.nx={nx}", f"domain.ny={ny}", f"time.t_end={t_end}", "time.average_from=0"])
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     bed.solve()
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     r = bed.results()
-    return {"nx": nx, "ny": ny, "t_end": t_end, "wall_s": wall, "steps": r["steps"], "mean_dt": r["mean_dt"],
+    return {"nx": nx, "ny": ny, "t_end": t_end, "wall_s": wall, "cpu_s": cpu, "cpu_per_step_s": cpu / r["steps"],
+            "cpu_per_simulated_s": cpu / t_end, "steps": r["steps"], "mean_dt": r["mean_dt"],
             "rejected_steps": r["rejected_steps"], "wall_per_step_s": wall / r["steps"],
             "wall_per_simulated_s": wall / t_end, "cell_steps_per_second": r["cell_steps_per_second"],
             "solids_mass_drift": r["solids_mass_drift"], "pressure_drop": r["pressure_drop"],
@@ -35,9 +36,11 @@ def tribopde_cost(nx, ny, t_end):
 def openfoam_cost(end):
     out = subprocess.run([str(HERE / "bubbling_bed_openfoam.sh"), str(end)], capture_output=True, text=True,
                          check=True).stdout
-    m = re.search(r"wall_s ([\d.]+) steps (\d+)", out)
+    m = re.search(r"wall_s ([\d.]+) steps (\d+) end \S+ log (\S+)", out)
     wall, steps = float(m.group(1)), int(m.group(2))
-    return {"nx": 30, "ny": 200, "t_end": end, "dt": 2e-4, "wall_s": wall, "steps": steps,
+    cpu = float(re.findall(r"ExecutionTime = ([\d.]+) s", Path(m.group(3)).read_text())[-1])
+    return {"nx": 30, "ny": 200, "t_end": end, "dt": 2e-4, "wall_s": wall, "cpu_s": cpu, "cpu_per_step_s": cpu / steps,
+            "cpu_per_simulated_s": cpu / end, "steps": steps,
             "wall_per_step_s": wall / steps, "wall_per_simulated_s": wall / end,
             "cell_steps_per_second": steps * 6000 / wall}
 
@@ -49,14 +52,15 @@ def main():
     parser.add_argument("--t-end", type=float, default=0.05)
     parser.add_argument("--of-end", type=float, default=0.2)
     parser.add_argument("--no-openfoam", action="store_true")
+    parser.add_argument("--out", default=str(HERE / "bubbling_bed.json"))
     args = parser.parse_args()
     record = {"machine": "shared, 2 cores, other jobs running (loaded)",
               "tribopde": tribopde_cost(args.nx, args.ny, args.t_end)}
     if not args.no_openfoam:
         record["openfoam"] = openfoam_cost(args.of_end)
-        record["ratio_wall_per_simulated_s"] = (record["tribopde"]["wall_per_simulated_s"]
-                                                / record["openfoam"]["wall_per_simulated_s"])
-    (HERE / "bubbling_bed.json").write_text(json.dumps(record, indent=1) + "\n")
+        for key in ("wall_per_simulated_s", "cpu_per_simulated_s"):
+            record[f"ratio_{key}"] = record["tribopde"][key] / record["openfoam"][key]
+    Path(args.out).write_text(json.dumps(record, indent=1) + "\n")
     print(json.dumps(record, indent=1))
 
 

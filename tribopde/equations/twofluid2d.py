@@ -211,7 +211,6 @@ class TwoFluid2D:
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
         self.solver = direct_solver()
-        self.dim = 2
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
         self.top = np.asarray(mesh.facesTop.value, dtype=bool)
@@ -459,8 +458,8 @@ class TwoFluid2D:
     def _energy(self, dt, alpha):
         from .granular import check_positive
         p = self.p
-        g0 = np.asarray(self.g0.value)
         self._update_coefficients(alpha)
+        g0 = np.asarray(self.g0.value)
         self.heat_flux.setValue(1.5 * p.rho * self.solids_flux_n * self.normals)
         theta = np.asarray(self.theta.value)
         per_theta = kinetic.granular_pressure(alpha, p.rho, 1.0, p.e, g0)
@@ -468,10 +467,7 @@ class TwoFluid2D:
         self.compression_sink.setValue(per_theta * np.maximum(self.div_u, 0.0))
         self.compression_source.setValue(per_theta * theta * np.maximum(-self.div_u, 0.0))
         self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
-        try:
-            check_positive(self.theta.value)
-        except DivergenceError as exc:
-            raise DivergenceError(str(exc)) from None
+        check_positive(self.theta.value)
 
     # -- diagnostics ---------------------------------------------------------------------------------
     def solids_volume(self):
