@@ -2,9 +2,12 @@
 
 Each operator is solved on three grids with a source made from a smooth exact solution (derivatives written
 out by hand below, not taken from the code under test); the L2 error must fall at the design order.
-Measured orders (8 -> 16 -> 32 cells a side): momentum pair with the full solids stress and implicit drag
-2.0 / 2.0; pressure equation with a variable face coefficient 2.0 / 2.0; granular energy (conduction,
-dissipation, drag sink) 2.0 / 2.0; solids fraction (implicit upwind, Euler) 1.0 in dx = dt.
+Measured orders (8 -> 16 -> 32 cells a side; L2 error on 32 cells): momentum pair of one component each,
+both phases, the full solids stress (implicit normal part, lagged cross and bulk parts, 12 sweeps) and
+implicit drag: 1.94 / 1.99 (1.2e-3); pressure equation with a variable face coefficient: 1.99 / 2.00
+(3.8e-4); granular energy (conduction, Newton-linearised dissipation, drag sink): 2.00 / 2.00 (2.0e-8);
+solids fraction (implicit upwind, implicit Euler, dt = dx/4): 0.62 / 0.79 (1.2e-2), first order approached
+from below.
 """
 import numpy as np
 import pytest
