@@ -10,6 +10,7 @@
 """
 import importlib
 import inspect
+import pkgutil
 import re
 import sys
 from pathlib import Path
@@ -24,7 +25,7 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))
 casekeys = importlib.import_module("casekeys")
 
-CLOSURE_MODULES = ("charging", "drag", "hertz", "kinetic", "radial")
+CLOSURE_MODULES = tuple(m.name for m in pkgutil.iter_modules(importlib.import_module("tribopde.closures").__path__))
 THEORY = {p.name: p.read_text() for p in sorted((DOCS / "theory").glob("*.md"))}
 ROW = re.compile(r"^\|\s*`(\w+)\.(\w+)`\s*\|\s*([^|]*?)\s*\|", re.M)
 TABLE = re.compile(r"^## `\[(\w+)\]`", re.M)
