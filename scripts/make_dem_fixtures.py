@@ -125,8 +125,9 @@ def verify(selected):
         with np.load(path) as f:
             arrays = {k: f[k] for k in f.files}
         meta = json.loads(str(arrays["meta"]))
-        # the original runs recorded "+dirty" in git_commit when tribopde/dem had uncommitted changes
+        # runs made before dem_sources_clean existed marked git_commit "+dirty" when tribopde/dem had changes
         meta.setdefault("dem_sources_clean", not meta["git_commit"].endswith("+dirty"))
+        meta.setdefault("dem_sources", ["tribopde/dem"])
         meta["verified"] = {"commit": sha, "dem_sources_clean": clean, "dem_sources": list(DEM_SOURCES),
                             "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "rerun_tstar": VERIFY_RUN,
                             "samples": samples, "match": "bit-for-bit"}
