@@ -225,7 +225,7 @@ def test_channel_solver_against_the_dem(alpha):
     (both from the same cosh fit) and the wall charge (both the mean over the d/4 slab at the wall; the solver's
     walls are the DEM's contact planes).  Each ratio DEM/solver equals the stated value (1.0 or the known
     deviation, SOLVER_*_RATIO) within within_band: 3 sqrt(2) standard errors of the fixture's 5 blocks.  The
-    discretisation error (dx = d/40: 1e-4 in lambda) is far below the SE."""
+    discretisation error (dx = d/40: 4e-5 in lambda and the slab) is far below the SE."""
     s, case, (q_w, lam), (q_err, lam_err), _ = channel_steady(f"channel_{alpha}")
     box, _, _ = load(f"box_{alpha}")
     x, prof = solver_channel(case, s["alpha"], box["g0_eff"])
