@@ -14,23 +14,34 @@ W = Wall(Y=0.5e6, nu=0.42, e=1.0)
 
 
 def test_theta_nine_tenths_scaling():
-    """sigma_q, kappa_q ~ Theta^(9/10) (n^2 collisions x sqrt(Theta) x A ~ Theta^(2/5)); kappa* ~ Theta^(1/2)."""
+    """sigma_q, sigma_qw ~ Theta^(9/10) (n^2 collisions x sqrt(Theta) x A ~ Theta^(2/5)); kappa* ~ Theta^(1/2).
+    (kappa_q and sigma_kin are sigma_q times Theta-free factors in the code: their forms are checked below.)"""
     ratio = 7.3
-    for fn in (charging.sigma_collisional, charging.kappa_q, charging.sigma_kinetic):
-        assert fn(P, 0.3, 0.01 * ratio, 2.0) / fn(P, 0.3, 0.01, 2.0) == pytest.approx(ratio ** 0.9, rel=1e-12)
+    assert charging.sigma_collisional(P, 0.3, 0.01 * ratio, 2.0) / charging.sigma_collisional(P, 0.3, 0.01, 2.0) == \
+        pytest.approx(ratio ** 0.9, rel=1e-12)
     assert charging.kappa_star(P, 0.3, 0.01 * ratio, 2.0) / charging.kappa_star(P, 0.3, 0.01, 2.0) == \
         pytest.approx(ratio ** 0.5, rel=1e-12)
     assert charging.sigma_qw(P, W, 0.3, 0.01 * ratio, 2.0) / charging.sigma_qw(P, W, 0.3, 0.01, 2.0) == \
         pytest.approx(ratio ** 0.9, rel=1e-12)
 
 
-@pytest.mark.parametrize("alpha,g0", [(0.15, 1.6), (0.35, 2.5)])
-def test_kappa_over_sigma_is_one_over_pi_eps0_d(alpha, g0):
-    """The E term and the equalisation term share one collision integral: kappa_q/sigma_q = 1/(pi eps0 d)."""
-    for d in (75e-6, 250e-6):
-        p = Particle(d=d, rho=1500.0, Y=0.5e6, nu=0.42)
-        ratio = charging.kappa_q(p, alpha, 0.01, g0) / charging.sigma_collisional(p, alpha, 0.01, g0)
-        assert ratio == pytest.approx(1 / (pi * EPS0 * d), rel=1e-12)
+def hertz_pp(p):
+    """r*, K of two identical spheres written here from closures.md 0: r* = d/4, m* = m/2, 1/Y* = 2(1-nu^2)/Y,
+    K = 15 m*/(16 Y* sqrt(r*))."""
+    r_star, m_star, y_star = p.d / 4, p.rho * pi * p.d ** 3 / 12, p.Y / (2 * (1 - p.nu ** 2))
+    return r_star, 15 * m_star / (16 * y_star * sqrt(r_star))
+
+
+@pytest.mark.parametrize("alpha,g0,d", [(0.15, 1.6, 75e-6), (0.35, 2.5, 250e-6)])
+def test_kappa_q_is_the_printed_eq_2_51(alpha, g0, d):
+    """kappa_q = 2^(14/5) (5 sqrt(pi)/21) Gamma(12/5) g0 d^2 n^2 r* K^(2/5) Theta^(9/10) (closures.md 0, the
+    printed Eq. 2.51), with r*, K and n written here: an independent form of what the code builds as
+    sigma_q/(pi eps0 d)."""
+    p, theta = Particle(d=d, rho=1500.0, Y=0.5e6, nu=0.42), 0.01
+    r_star, K = hertz_pp(p)
+    n = 6 * alpha / (pi * d ** 3)
+    printed = 2 ** 2.8 * 5 * sqrt(pi) / 21 * gamma(2.4) * g0 * d ** 2 * n ** 2 * r_star * K ** 0.4 * theta ** 0.9
+    assert charging.kappa_q(p, alpha, theta, g0) == pytest.approx(printed, rel=1e-12)
 
 
 def test_explicit_equal_sphere_form():
@@ -43,9 +54,14 @@ def test_explicit_equal_sphere_form():
         pytest.approx(c_s * g0 * alpha ** 2 * delta_t * sqrt(theta) / P.d, rel=1e-12)
 
 
-def test_kinetic_to_collisional_ratio():
-    """sigma_kin/sigma_coll = sqrt(pi) Gamma(19/10)/(8 Gamma(7/5) alpha g0) = 0.2402/(alpha g0) (closures.md 8)."""
-    assert charging.KINETIC_TO_COLLISIONAL == pytest.approx(0.2402, abs=5e-5)
+def test_kinetic_conductivity_is_the_first_sonine_form():
+    """sigma_kin = eps0 n <A v_n>_coll / 4 with <A v_n>_coll = a0 (4 Theta)^(9/10) Gamma(19/10) (closures.md 8),
+    a0 = 2 pi r* K^(2/5) written here; its ratio to sigma_coll against the DEM of closures.md 8 (<= 1.3 %)."""
+    alpha, theta, g0 = 0.25, 0.01, 2.0
+    r_star, K = hertz_pp(P)
+    n = 6 * alpha / (pi * P.d ** 3)
+    first_sonine = EPS0 * n * 2 * pi * r_star * K ** 0.4 * (4 * theta) ** 0.9 * gamma(1.9) / 4
+    assert charging.sigma_kinetic(P, alpha, theta, g0) == pytest.approx(first_sonine, rel=1e-12)
     for alpha, g0, dem in ((0.15, 1.5068, 1.0598), (0.25, 2.0799, 0.4630), (0.35, 3.0137, 0.2306)):
         ratio = charging.sigma_kinetic(P, alpha, 0.01, g0) / charging.sigma_collisional(P, alpha, 0.01, g0)
         assert ratio == pytest.approx(dem, rel=0.015)   # the DEM of closures.md 8 agrees to <= 1.3 %
@@ -54,13 +70,15 @@ def test_kinetic_to_collisional_ratio():
 
 
 def test_self_diffusion_variants():
-    """Enskog/mean-free-path = 9 pi/16; kappa*_n = n D_mfp with D_mfp = l c_bar/3 (mean free path x mean speed)."""
+    """kappa*_n = n D: D_mfp = l c_bar/3 (mean free path l = 1/(sqrt(2) pi n d^2 g0) x mean speed sqrt(8 Theta/pi)),
+    D_E = 3 sqrt(Theta/pi)/(8 n d^2 g0) (Chapman-Enskog, first Sonine), 9 pi/16 times larger."""
     alpha, theta, g0 = 0.25, 0.01, 1.8
-    mfp = charging.kappa_star(P, alpha, theta, g0, "mean-free-path")
-    assert charging.kappa_star(P, alpha, theta, g0, "enskog") / mfp == pytest.approx(9 * pi / 16, rel=1e-12)
-    n = charging.number_density(alpha, P.d)
+    n = 6 * alpha / (pi * P.d ** 3)
     free_path, mean_speed = 1 / (sqrt(2) * pi * n * P.d ** 2 * g0), sqrt(8 * theta / pi)
-    assert mfp == pytest.approx(n * free_path * mean_speed / 3, rel=1e-12)
+    assert charging.kappa_star(P, alpha, theta, g0, "mean-free-path") == \
+        pytest.approx(n * free_path * mean_speed / 3, rel=1e-12)
+    assert charging.kappa_star(P, alpha, theta, g0, "enskog") == \
+        pytest.approx(n * 3 * sqrt(theta / pi) / (8 * n * P.d ** 2 * g0), rel=1e-12)
 
 
 def test_dilute_limits():
@@ -107,9 +125,9 @@ def test_kinetic_theory_dilute_parts_are_the_chapman_enskog_values():
     assert mu == pytest.approx(5 / (16 * P.d ** 2) * m * sqrt(theta / pi), rel=1e-9)
     assert kappa == pytest.approx(75 / (64 * P.d ** 2) * m * sqrt(theta / pi), rel=1e-9)
     assert kinetic.shear_viscosity(alpha, P.rho, P.d, theta, 1.0, 1.0) < 1e-20   # paper's form: collisional only
-    # ideal-gas pressure in the dilute limit, and P_p = n m Theta chi in general (contact theorem)
+    # P_p = alpha rho_p Theta (1 + 2 (1 + e) alpha g0) (Eq. 2.23, the contact theorem)
     assert kinetic.granular_pressure(0.3, P.rho, theta, 0.9, 2.0) == \
-        pytest.approx(charging.number_density(0.3, P.d) * m * theta * charging.chi(0.3, 2.0, 0.9), rel=1e-12)
+        pytest.approx(0.3 * P.rho * theta * (1 + 2 * (1 + 0.9) * 0.3 * 2.0), rel=1e-12)   # Eq. 2.23
 
 
 def test_haff_time_solves_the_cooling_ode():

@@ -155,18 +155,32 @@ def test_gamma_q_from_the_mean_versus_incident_charge_relation():
     assert gq == pytest.approx(0.0130, abs=1e-4)
 
 
-@pytest.mark.parametrize("contact", [hertz.particle_particle(BOX), hertz.particle_wall(CHANNEL, WALL)],
-                         ids=["particle-particle", "particle-wall"])
+def impact_parameters(kind):
+    """(r*, m*, Y*) of an impact written here from closures.md 0, not from tribopde.closures.hertz: two
+    identical spheres r* = d/4, m* = m/2, 1/Y* = 2(1-nu^2)/Y; a sphere on a wall r* = d/2, m* = m,
+    1/Y* = (1-nu^2)/Y + (1-nu_w^2)/Y_w."""
+    p = BOX if kind == "particle-particle" else CHANNEL
+    m = p.rho * pi * p.d ** 3 / 6
+    if kind == "particle-particle":
+        return p.d / 4, m / 2, p.Y / (2 * (1 - p.nu ** 2))
+    return p.d / 2, m, 1 / ((1 - p.nu ** 2) / p.Y + (1 - WALL.nu ** 2) / WALL.Y)
+
+
+@pytest.mark.parametrize("kind", ["particle-particle", "particle-wall"])
 @pytest.mark.parametrize("v", [0.05, 0.2, 1.0])
-def test_hertz_overlap_against_impact_ode(contact, v):
-    """m* delta'' = -(4/3) Y* sqrt(r*) delta^(3/2), delta(0) = 0, delta'(0) = v, integrated to delta' = 0."""
+def test_hertz_overlap_against_impact_ode(kind, v):
+    """m* delta'' = -(4/3) Y* sqrt(r*) delta^(3/2), delta(0) = 0, delta'(0) = v, integrated to delta' = 0 with the
+    force written here; the code's delta_max and its transfer area A_max = 2 pi r* delta_max (closures.md 0)."""
+    contact = hertz.particle_particle(BOX) if kind == "particle-particle" else hertz.particle_wall(CHANNEL, WALL)
+    r_star, m_star, y_star = impact_parameters(kind)
+
     def rhs(t, y):
-        return [y[1], -contact.contact_force(max(y[0], 0.0)) / contact.m_star]
+        return [y[1], -(4 / 3) * y_star * sqrt(r_star) * max(y[0], 0.0) ** 1.5 / m_star]
     turn = lambda t, y: y[1]
     turn.terminal, turn.direction = True, -1
-    t_scale = contact.max_overlap(v) / v
+    t_scale = (m_star * v ** 2 / (y_star * sqrt(r_star))) ** 0.4 / v   # delta_max/v up to an O(1) factor
     sol = integrate.solve_ivp(rhs, [0, 10 * t_scale], [0.0, v], events=turn, rtol=1e-12, atol=1e-14 * t_scale * v,
                               method="DOP853")
     delta_ode = sol.y_events[0][0][0]
     assert contact.max_overlap(v) == pytest.approx(delta_ode, rel=1e-8)
-    assert contact.contact_area(v) == pytest.approx(2 * pi * contact.r_star * delta_ode, rel=1e-8)
+    assert contact.contact_area(v) == pytest.approx(2 * pi * r_star * delta_ode, rel=1e-8)
