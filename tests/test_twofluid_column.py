@@ -8,14 +8,15 @@ during sedimentation.  Bad input and a diverging run.
 import json
 import subprocess
 import sys
-from math import sqrt
+from math import pi, sqrt
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
+from scipy.optimize import brentq, fsolve
 
+from tribopde import EPS0
 from tribopde.cases.column import build, run
 from tribopde.errors import DivergenceError, InputError
 from tribopde.monitor import read_storage
@@ -40,19 +41,22 @@ def base(**tables):
     return raw
 
 
-def wen_yu_u0(alpha, slip_floor=0.0):
-    """Root of (3/4) C_D(Re) rho_g alpha_g^-2.65 |s| U_0 ... written from two-fluid.md 8(i):
-    beta(alpha, s) U_0 = alpha alpha_g^2 (rho_p - rho_g) g with s = U_0/alpha_g the slip; beta of Wen & Yu with
-    the slip speed |s| -> (s^2 + slip_floor)^(1/2) (two-fluid.md 4: the code regularises with 1e-12)."""
+def wen_yu_beta(alpha, slip, d=D):
+    """Wen & Yu's beta [kg/(m3 s)] written from two-fluid.md 4: (3/4) C_D rho_g alpha alpha_g |s| alpha_g^-2.65/d,
+    C_D = 24 (1 + 0.15 Re^0.687)/Re, Re = alpha_g rho_g |s| d/mu_g."""
     ag = 1 - alpha
+    re = ag * RHO_G * slip * d / MU_G
+    cd = 24 * (1 + 0.15 * re ** 0.687) / re
+    return 0.75 * cd * RHO_G * alpha * ag * slip * ag ** -2.65 / d
 
-    def residual(u0):
-        s = sqrt((u0 / ag) ** 2 + slip_floor)
-        re = ag * RHO_G * s * D / MU_G
-        cd = 24 * (1 + 0.15 * re ** 0.687) / re
-        beta = 0.75 * cd * RHO_G * alpha * ag * s * ag ** -2.65 / D
-        return beta * u0 - alpha * ag ** 2 * (RHO_P - RHO_G) * G
-    return brentq(residual, 1e-6, 1.0, xtol=1e-16, rtol=1e-15)
+
+def wen_yu_u0(alpha, slip_floor=0.0):
+    """Root of beta(alpha, s) U_0 = alpha alpha_g^2 (rho_p - rho_g) g with s = U_0/alpha_g the slip
+    (two-fluid.md 8(i)); the slip speed |s| -> (s^2 + slip_floor)^(1/2) (two-fluid.md 4: the code regularises
+    with 1e-12)."""
+    ag = 1 - alpha
+    return brentq(lambda u0: wen_yu_beta(alpha, sqrt((u0 / ag) ** 2 + slip_floor)) * u0
+                  - alpha * ag ** 2 * (RHO_P - RHO_G) * G, 1e-6, 1.0, xtol=1e-16, rtol=1e-15)
 
 
 @pytest.mark.parametrize("alpha, u0_table", [(0.05, 0.176744), (0.2, 0.0835582), (0.4, 0.0229569)])
@@ -98,12 +102,28 @@ def test_sedimentation_conserves_solids_and_charge(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "ok"
 
 
-def atmosphere(cells, theta=0.05, length=0.01):
-    col = build(base(state={"alpha": 1e-4, "theta": theta}, particle={"d": D, "rho": RHO_P, "e": 1.0},
-                     closures={"stresses": "collisional"}, domain={"length": length, "cells": cells},
-                     granular={"solve": False}, charge={"enabled": False}, time={"t_end": 0.75, "dt": 0.01}))
+ATMOSPHERE = dict(theta=0.05, e=1.0, length=0.01, alpha=1e-4)
+
+
+def atmosphere(cells, Q0=None, dt=0.01):
+    """Theta held at 0.05 m2/s2, no gas flow, alpha = 1e-4 at the start, e = 1, collisional stresses; charge off,
+    or a uniform charge Q0 with no exchange at the grounded end plates."""
+    a = ATMOSPHERE
+    charge = {"enabled": False} if Q0 is None else {"enabled": True, "wall_charging": False}
+    col = build(base(state={"alpha": a["alpha"], "theta": a["theta"]}, particle={"d": D, "rho": RHO_P, "e": a["e"]},
+                     closures={"stresses": "collisional"}, domain={"length": a["length"], "cells": cells},
+                     granular={"solve": False}, charge=charge, initial={"Q0": Q0 or 0.0},
+                     time={"t_end": 0.75, "dt": dt}))
     col.solve()
     return col
+
+
+def pressure_slope(alpha):
+    """dP_p/dalpha at the held Theta of Eq. 2.23 with Carnahan-Starling g0, written here."""
+    theta, e = ATMOSPHERE["theta"], ATMOSPHERE["e"]
+    g0 = (1 - alpha / 2) / (1 - alpha) ** 3
+    dg0 = (2.5 - alpha) / (1 - alpha) ** 4
+    return RHO_P * theta * (1 + 4 * (1 + e) * alpha * g0 + 2 * (1 + e) * alpha ** 2 * dg0)
 
 
 def test_granular_atmosphere():
@@ -113,18 +133,13 @@ def test_granular_atmosphere():
     viscosity at alpha = 1e-4, a Knudsen gas with a mean free path of 9 cm, would slow the approach tenfold;
     it does not change the state at rest).  Against an independent ODE integral of the full P_p (CS g0),
     second order in dz."""
-    theta, e = 0.05, 1.0
+    theta = ATMOSPHERE["theta"]
     errors = []
     for cells in (20, 40):
-        col = atmosphere(cells, theta)
+        col = atmosphere(cells)
         a = np.asarray(col.alpha.value)
         assert np.max(np.abs(col.u_faces)) < 1e-9  # at rest
-
-        def slope(z, y):
-            g0 = (1 - y[0] / 2) / (1 - y[0]) ** 3
-            dg0 = (2.5 - y[0]) / (1 - y[0]) ** 4
-            dp_dalpha = RHO_P * theta * (1 + 4 * (1 + e) * y[0] * g0 + 2 * (1 + e) * y[0] ** 2 * dg0)
-            return [-y[0] * (RHO_P - RHO_G) * G / dp_dalpha]
+        slope = lambda z, y: [-y[0] * (RHO_P - RHO_G) * G / pressure_slope(y[0])]
         exact = solve_ivp(slope, (col.z[0], col.z[-1]), [a[0]], t_eval=col.z, rtol=1e-12, atol=0).y[0]
         errors.append(np.max(np.abs(a / exact - 1)))
         k = (1 - RHO_G / RHO_P) * G / theta
@@ -132,6 +147,86 @@ def test_granular_atmosphere():
         assert a[0] / a[-1] > 5  # stratified
     assert errors[0] < 3e-3
     assert errors[1] < 0.3 * errors[0]
+
+
+def charged_atmosphere(z, Q0, force_factor=1.0):
+    """Steady alpha(z) of a charged granular atmosphere between grounded plates at z = 0 and L, integrated here:
+
+        dP_p/dz = -alpha (rho_p - rho_g) g + n Q0 E,   eps0 dE/dz = n Q0,   dphi/dz = -E,   n = 6 alpha/(pi d^3),
+
+    (the buoyancy -alpha dP/dz with dP/dz = -rho_g g as in the column; Q stays Q0 everywhere: the total charge
+    is conserved and conduction moves it by sigma_q E L/(kappa_eff Q0) ~ 1e-8), with phi(0) = phi(L) = 0 and
+    int alpha dz = alpha_0 L fixing the two unknown starting values alpha(0) and E(0) (shooting with
+    solve_ivp and fsolve).  ``force_factor`` scales n Q E (for the test that the force matters)."""
+    a0, L = ATMOSPHERE["alpha"], ATMOSPHERE["length"]
+    n_per_alpha = 6 / (pi * D ** 3)
+    E_scale = n_per_alpha * a0 * Q0 * L / EPS0
+
+    def rhs(s, y):   # s = z/L; y = alpha/a0, E/E_scale, phi/(E_scale L), int_0^z alpha dz/(a0 L)
+        alpha = y[0] * a0
+        force = -alpha * (RHO_P - RHO_G) * G + force_factor * n_per_alpha * alpha * Q0 * y[1] * E_scale
+        return [force / pressure_slope(alpha) * L / a0, y[0], -y[1], y[0]]
+
+    def shoot(start, s_eval=None):
+        return solve_ivp(rhs, (0, 1), [start[0], start[1], 0.0, 0.0], t_eval=s_eval, rtol=1e-11, atol=1e-13,
+                         method="DOP853")
+    start = fsolve(lambda u: [shoot(u).y[3, -1] - 1, shoot(u).y[2, -1]], [1.5, -0.5], xtol=1e-13)
+    return shoot(start, np.asarray(z) / L).y[0] * a0
+
+
+def test_charged_granular_atmosphere():
+    """The atmosphere above with a uniform charge Q0 = 0.12 pC per particle (no charge exchange at the grounded
+    plates): the particles' own field, n Q E in the solids momentum and Gauss's law, reshapes the profile by
+    up to 24 % (the image attraction of both plates; the force is 1.4 times the weight at the bottom).  Against
+    the independent shooting integral of charged_atmosphere; second order in dz (measured max |alpha/exact - 1|
+    = 3.1e-3 at 20 cells, 8.3e-4 at 40; bound 1.5e-3 at 40).  A 10 % error in n Q E moves the exact profile by
+    2.5 %, a flipped sign by 47 %."""
+    Q0 = 1.2e-13
+    errors = []
+    for cells in (20, 40):
+        col = atmosphere(cells, Q0=Q0, dt=0.025)
+        a = np.asarray(col.alpha.value)
+        assert np.max(np.abs(col.u_faces)) < 1e-9   # at rest
+        assert np.ptp(col.Q.value) < 1e-6 * Q0      # the charge stayed uniform
+        exact = charged_atmosphere(col.z, Q0)
+        errors.append(np.max(np.abs(a / exact - 1)))
+    assert errors[1] < 1.5e-3
+    assert errors[1] < 0.3 * errors[0]
+    weaker = charged_atmosphere(col.z, Q0, force_factor=0.9)
+    assert np.max(np.abs(weaker / exact - 1)) > 10 * errors[1]   # the check resolves a 10 % error in n Q E
+
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "column.toml"
+
+
+@pytest.mark.parametrize("overrides", [[], ["particle.d=100e-6", "state.alpha=0.4"]])
+def test_default_step_follows_the_drag_time(overrides):
+    """Without time.dt the step is time.dt_per_tau x tau, tau = alpha rho_p alpha_g^2/beta(alpha, U_gs/alpha_g) of
+    the initial bed (beta of Wen & Yu written here), so it follows the particles; time.dt [s] still fixes it."""
+    col = build(MODEL, overrides)
+    alpha, u_gs = col.case.state.alpha, col.u_gs
+    tau = alpha * RHO_P * (1 - alpha) ** 2 / wen_yu_beta(alpha, u_gs / (1 - alpha), col.p.d)
+    assert col.drag_time == pytest.approx(tau, rel=1e-6)
+    assert col.dt == pytest.approx(col.case["time"]["dt_per_tau"] * tau, rel=1e-6)
+    assert build(MODEL, overrides + ["time.dt=3e-4"]).dt == 3e-4
+    with pytest.raises(InputError, match=r"time\.dt_per_tau"):
+        build(MODEL, overrides + ["time.t_end=1e-4"])
+
+
+def test_shipped_bed_settles_at_its_uniform_height():
+    """models/column.toml: the bed (alpha = 0.3 in the lower 4 cm) expands under the uniform fluidization velocity
+    of alpha = 0.2 and settles at 0.3 x 0.04/0.2 = 6 cm (the file's statement; bed_height_uniform).  It reaches
+    it at about 0.65 s and then fluctuates by +-0.5 % (voidage waves, measured to 2 s); at 0.8 s the bed height
+    is within 1 % of 6 cm and the bed's alpha within 0.02 of 0.2.  Step tau/2 (dt_per_tau = 0.5, 2.3 ms): the
+    bed height at 0.6 s differs from the step of 1 ms by 8e-4 (bench/column_dt_results.md)."""
+    col = build(MODEL, ["time.t_end=0.8", "time.dt_per_tau=0.5", "output.progress=false"])
+    col.solve()
+    r = col.results()
+    assert r["uniform_alpha"] == pytest.approx(0.2, abs=1e-6)
+    assert r["bed_height_uniform"] == pytest.approx(0.06, rel=1e-5)
+    assert r["bed_height"] == pytest.approx(0.06, rel=0.01)
+    bed = np.asarray(col.alpha.value)[col.z < 0.9 * r["bed_height"]]
+    assert np.mean(bed) == pytest.approx(0.2, abs=0.02)
 
 
 @pytest.mark.parametrize("key, value, message", [

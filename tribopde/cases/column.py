@@ -36,7 +36,8 @@ absolute, in C/m2, for a neutral start; a conservation measure only with ``wall_
 the last cell centre), ``weight_per_area`` [Pa] (int alpha (rho_p - rho_g) g dz + rho_g g L: the pressure drop
 over L of a fully supported bed), ``uniform_alpha`` (the alpha fluidized uniformly at U_gs by the drag law,
 None when none in (0, alpha_max)), ``bed_height_uniform`` (solids volume per area / uniform_alpha),
-``lowest_theta``, ``highest_theta`` [m2/s2], ``t_final``, ``steps``.
+``lowest_theta``, ``highest_theta`` [m2/s2], ``t_final``, ``steps``, ``dt`` [s] (the step used by default),
+``drag_time`` [s] (tau of :func:`drag_relaxation_time`).
 """
 from pathlib import Path
 
@@ -56,7 +57,10 @@ POS = dict(lo=0, lo_open=True)
 SCHEMA = {
     "domain": {"length": Key(0.1, **POS, unit="m", doc="column height L"),
                "cells": Key(100, int, lo=3, doc="cells along z")},
-    "time": {"t_end": Key(REQUIRED, **POS, unit="s"), "dt": Key(REQUIRED, **POS, unit="s")},
+    "time": {"t_end": Key(REQUIRED, **POS, unit="s"),
+             "dt": Key(None, **POS, unit="s", doc="time step (default: time.dt_per_tau x the drag time tau)"),
+             "dt_per_tau": Key(0.2, **POS, hi=1, doc="default step as a fraction of the drag relaxation time tau = "
+                               "alpha rho_p alpha_g^2/beta of the initial bed (accuracy: models/column.toml)")},
     "flow": {"gas_superficial_velocity": Key(0.0, lo=0, unit="m/s", doc="U_gs let in by the bottom distributor"),
              "gravity": Key(9.81, lo=0, unit="m/s2", doc="magnitude of g (pointing to -z)")},
     "initial": {"bed_height": Key(None, **POS, unit="m", doc="alpha = state.alpha below, freeboard_alpha "
@@ -72,6 +76,14 @@ SCHEMA = {
                                     "charge exchange at the ends)")},
     "numerics": {"sweeps": Key(2, int, lo=1, hi=20, doc="sweeps of the granular energy equation per step")},
 }
+
+
+def drag_relaxation_time(alpha, u_gs, particle, gas, choice):
+    """tau = alpha rho_p / K(alpha, U_gs) [s]: the time in which drag relaxes U_p in (M) of
+    :mod:`tribopde.equations.vertical` (K = beta/alpha_g^2 at the slip U_gs/alpha_g of solids at rest), the
+    shortest time scale of the column's momentum balance; the default step is a fraction of it."""
+    from ..equations.vertical import drag_factor
+    return float(alpha * particle.rho / drag_factor(alpha, 0.0, u_gs, particle, gas, choice))
 
 
 def uniform_fluidization_alpha(u_gs, particle, gas, choice, gravity):
@@ -97,7 +109,8 @@ class Column:
     (CellVariables; Q/phi None when ``[charge] enabled = false``), ``u_faces`` (U_p at the N+1 faces),
     ``U_p`` (its cell average, a CellVariable for monitoring), ``pressure`` (gas pressure relative to the top,
     cells), ``pressure_gradient`` (dP/dz at the interior faces), ``transport``
-    (:class:`~tribopde.equations.charge.ChargeTransport` or None), ``t``, ``steps``.
+    (:class:`~tribopde.equations.charge.ChargeTransport` or None), ``drag_time`` (tau [s]), ``dt`` (the default
+    step [s]), ``t``, ``steps``.
     """
 
     def __init__(self, case):
@@ -108,9 +121,6 @@ class Column:
         if case.gas.rho >= case.particle.rho:
             raise InputError(f"gas.rho = {case.gas.rho} is out of range: must be < particle.rho = "
                              f"{case.particle.rho} [kg/m3] (the solids must sink)")
-        if case["time"]["dt"] > case["time"]["t_end"]:
-            raise InputError(f"time.dt = {case['time']['dt']} is out of range: must be <= time.t_end = "
-                             f"{case['time']['t_end']} [s]")
         ini = case["initial"]
         if ini["bed_height"] is not None and ini["bed_height"] > case["domain"]["length"]:
             raise InputError(f"initial.bed_height = {ini['bed_height']} is out of range: must be <= domain.length "
@@ -126,6 +136,13 @@ class Column:
         self.z = np.asarray(self.mesh.cellCenters.value)[0]
         self.u_gs, self.gravity = case["flow"]["gas_superficial_velocity"], case["flow"]["gravity"]
         self.theta_min = case["granular"]["theta_min"]
+        self.drag_time = drag_relaxation_time(case.state.alpha, self.u_gs, self.p, self.gas, self.choice)
+        self.dt = case["time"]["dt"] or case["time"]["dt_per_tau"] * self.drag_time
+        if self.dt > case["time"]["t_end"]:
+            source = "time.dt" if case["time"]["dt"] else (f"time.dt_per_tau x tau = {case['time']['dt_per_tau']} x "
+                                                           f"{self.drag_time:.4g} s")
+            raise InputError(f"{source} = {self.dt:.4g} s is out of range: must be <= time.t_end = "
+                             f"{case['time']['t_end']} [s]")
 
         bed = L if ini["bed_height"] is None else ini["bed_height"]
         alpha0 = np.where(self.z < bed, case.state.alpha, ini["freeboard_alpha"])
@@ -250,11 +267,12 @@ class Column:
         return float(np.sum(self.alpha.value) * self.dz)
 
     def solve(self, t_end=None, dt=None, tracker=(), storage=None, interval=None, progress=False):
-        """Run to ``t_end`` (default [time] t_end) with steps ``dt`` through :class:`tribopde.monitor.TimeLoop`
+        """Run to ``t_end`` (default [time] t_end) with steps ``dt`` (default ``self.dt``: [time] dt, or
+        [time] dt_per_tau x ``self.drag_time``) through :class:`tribopde.monitor.TimeLoop`
         (py-pde trackers, HDF5 ``storage`` every ``interval``, default [output] interval or t_end/50).  The solids
         volume and total charge are tracked every step.  Returns the RunResult."""
         t_end = self.case["time"]["t_end"] if t_end is None else t_end
-        dt = self.case["time"]["dt"] if dt is None else dt
+        dt = self.dt if dt is None else dt
         if interval is None:
             interval = self.case["output"]["interval"] or (t_end - self.t) / 50
         user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
@@ -285,7 +303,7 @@ class Column:
         p, g = self.p, self.gravity
         volume = self.solids_volume()
         alpha_u = uniform_fluidization_alpha(self.u_gs, p, self.gas, self.choice, g)
-        out = {"t_final": self.t, "steps": self.steps,
+        out = {"t_final": self.t, "steps": self.steps, "dt": self.dt, "drag_time": self.drag_time,
                "bed_height": self.bed_height(), "mean_alpha": volume / self.L,
                "solids_mass_drift": self.mass_tracker.drift if self.mass_tracker else None,
                "max_solids_speed": float(np.abs(self.u_faces).max()),
@@ -336,4 +354,4 @@ def run(case, out=None, trackers=(), progress=True):
     return run_model(case, Column(case), out, trackers, progress, plot=_plot, flatten_results=True)
 
 
-__all__ = ["SCHEMA", "Column", "build", "run", "uniform_fluidization_alpha"]
+__all__ = ["SCHEMA", "Column", "build", "run", "drag_relaxation_time", "uniform_fluidization_alpha"]
