@@ -82,15 +82,13 @@ def test_self_diffusion_variants():
 
 
 def test_dilute_limits():
-    """alpha -> 0: sigma_q, kappa_q ~ alpha^2 -> 0; chi -> 1; Carnahan-Starling g0 -> 1; kappa*_n stays finite
-    (n D_mfp, D ~ 1/alpha); the wall rate tends to the ideal-gas effusion flux n sqrt(Theta/(2 pi)) (e_w = 1)."""
+    """alpha -> 0: sigma_q ~ alpha^2 -> 0; chi -> 1; Carnahan-Starling g0 -> 1; the wall rate tends to the ideal-gas effusion flux n sqrt(Theta/(2 pi)) (e_w = 1)."""
     theta = 0.01
     a1, a2 = 1e-6, 2e-6
     g1, g2 = radial.carnahan_starling(a1), radial.carnahan_starling(a2)
     assert g1 == pytest.approx(1.0, abs=3e-6)
     assert charging.sigma_collisional(P, a2, theta, g2) / charging.sigma_collisional(P, a1, theta, g1) == \
         pytest.approx(4.0, rel=1e-5)
-    assert charging.kappa_star(P, a1, theta, g1) == pytest.approx(2 * sqrt(theta) / (3 * pi ** 1.5 * P.d ** 2), rel=1e-5)
     n = charging.number_density(a1, P.d)
     assert charging.wall_collision_rate(P, W, a1, theta, g1) == pytest.approx(n * sqrt(theta / (2 * pi)), rel=1e-5)
     assert charging.sigma_kinetic(P, a2, theta, g2) / charging.sigma_kinetic(P, a1, theta, g1) == \

@@ -129,7 +129,7 @@ def test_wall_collision_rate_against_effusion_integral():
     n = charging.number_density(alpha, p.d)
     flux = integrate.quad(lambda c: c * np.exp(-c * c / (2 * theta)) / sqrt(2 * pi * theta), 0, np.inf,
                           epsabs=0, epsrel=1e-12)[0]
-    expected = charging.chi(alpha, g0, p.e) * n * flux
+    expected = (1 + 2 * (1 + p.e) * alpha * g0) * n * flux   # chi of Eq. 2.23, written here
     assert charging.wall_collision_rate(p, WALL, alpha, theta, g0) == pytest.approx(expected, rel=1e-10)
 
 
