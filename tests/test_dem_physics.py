@@ -3,7 +3,7 @@
 Small systems (a few thousand particles, a few tens of t*); every tolerance is the statistical error of the
 run (stated in each test) or round-off.
 """
-from math import exp, pi, sqrt
+from math import exp, gamma, pi, sqrt
 
 import numpy as np
 import pytest
@@ -31,27 +31,43 @@ def box_case(*overrides, length=10, width=10):
 @pytest.fixture(scope="module")
 def dense_box():
     """alpha = 0.35, N = 2674 (40 d x 10 d x 10 d), 20 t* at dt = 0.005 t*: about 3.9e5 collisions."""
-    return simulate(box_case("state.alpha=0.35", "dem.run=20", "initial.Q0=1e-15", length=40))["summary"]
+    res = simulate(box_case("state.alpha=0.35", "dem.run=20", "initial.Q0=1e-15", length=40))
+    return {**res["summary"], "series": res["series"]}
+
+
+def collision_frequency_error(s, blocks=10):
+    """Standard error of nu_c from the spread of its value over ``blocks`` blocks of the run (cumulative
+    collision counts at the samples)."""
+    t, count = np.asarray(s["series"]["t"]), np.asarray(s["series"]["ncoll"], float)
+    idx = np.linspace(0, len(t) - 1, blocks + 1).round().astype(int)
+    per_block = [2 * (count[b] - count[a]) / (s["N"] * (t[b] - t[a])) for a, b in zip(idx[:-1], idx[1:])]
+    return np.std(per_block, ddof=1) / sqrt(blocks)
 
 
 def test_collision_frequency_is_enskog_with_kolafa_g0(dense_box):
-    """nu_c = 24 alpha g0 sqrt(Theta)/(sqrt(pi) d) with Kolafa's g0 (what an exact elastic code must give):
-    3.9e5 collisions give a relative standard error of about 1/sqrt(N_coll) = 0.16 %; tolerance 0.5 %."""
+    """nu_c = 24 alpha g0 sqrt(Theta)/(sqrt(pi) d) with Kolafa's g0 (what an exact elastic code must give);
+    tolerance: 4 block standard errors of nu_c (10 blocks of 2 t*; about 0.1 %)."""
     s = dense_box
     enskog = collision_frequency(s["alpha"], s["theta"], s["d"], kolafa(s["alpha"]))
     assert s["collisions"] > 3e5
-    assert s["collision_frequency"] / enskog == pytest.approx(1.0, abs=5e-3)
+    assert s["collision_frequency"] == pytest.approx(enskog, abs=4 * collision_frequency_error(s))
+
+
+# per-collision moments of the Rayleigh impact speed v_n (scale sqrt(2 Theta)): E[v^k] = (4 Theta)^(k/2) Gamma(1 + k/2)
+RAYLEIGH_REL_SD = {k: sqrt(gamma(1 + k) / gamma(1 + k / 2) ** 2 - 1) for k in (1, 2, 0.8)}
 
 
 def test_impact_speeds_are_rayleigh(dense_box):
     """Per collision <v_n> = sqrt(pi Theta), <v_n^2> = 4 Theta and <A_max> = a0 (4 Theta)^(2/5) Gamma(7/5)
-    (molecular chaos, closures.md 2.4, Hertz a0 with r* = d/4, m* = m/2); the spread of v_n over 3.9e5
-    collisions gives standard errors of 0.08 %, 0.16 % and 0.07 %; tolerance 0.5 %."""
+    (molecular chaos, closures.md 2.4, Hertz a0 with r* = d/4, m* = m/2).  Tolerance: 4 standard errors of a mean
+    over the N_coll collisions, each moment's relative spread from the Rayleigh law (0.52, 1 and 0.43 per
+    collision: 0.08 %, 0.16 %, 0.07 % at 3.9e5 collisions)."""
     s = dense_box
-    assert s["mean_vn_over_sqrt_pi_theta"] == pytest.approx(1.0, abs=5e-3)
-    assert s["mean_vn2_over_4theta"] == pytest.approx(1.0, abs=5e-3)
+    se = {k: RAYLEIGH_REL_SD[k] / sqrt(s["collisions"]) for k in RAYLEIGH_REL_SD}
+    assert s["mean_vn_over_sqrt_pi_theta"] == pytest.approx(1.0, abs=4 * se[1])
+    assert s["mean_vn2_over_4theta"] == pytest.approx(1.0, abs=4 * se[2])
     particle = load_case(BOX).particle
-    assert s["mean_contact_area"] == pytest.approx(mean_contact_area(particle, s["theta"]), rel=5e-3)
+    assert s["mean_contact_area"] == pytest.approx(mean_contact_area(particle, s["theta"]), rel=4 * se[0.8])
 
 
 def test_energy_and_charge_conserved_and_no_overlap(dense_box):
@@ -72,11 +88,12 @@ def test_contact_value_of_g_agrees_with_collision_frequency(dense_box):
 
 def test_collision_frequency_does_not_depend_on_dt():
     """The scheme is exact: at dt = 0.01 t* (several collisions per particle per step are common) nu_c is
-    still Enskog's with Kolafa's g0 (1.8e5 collisions: standard error 0.24 %; tolerance 0.75 %)."""
-    s = simulate(box_case("state.alpha=0.35", "dem.run=20", "dem.dt=0.01", "dem.poisson_feedback=false",
-                          "initial.Q0=0", length=20))["summary"]
+    still Enskog's with Kolafa's g0 (1.8e5 collisions); tolerance: 4 block standard errors of nu_c."""
+    res = simulate(box_case("state.alpha=0.35", "dem.run=20", "dem.dt=0.01", "dem.poisson_feedback=false",
+                            "initial.Q0=0", length=20))
+    s = {**res["summary"], "series": res["series"]}
     enskog = collision_frequency(s["alpha"], s["theta"], s["d"], kolafa(s["alpha"]))
-    assert s["collision_frequency"] / enskog == pytest.approx(1.0, abs=7.5e-3)
+    assert s["collision_frequency"] == pytest.approx(enskog, abs=4 * collision_frequency_error(s))
     assert abs(s["energy_drift"]) < 1e-12
 
 
