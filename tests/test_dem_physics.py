@@ -46,7 +46,7 @@ def collision_frequency_error(s, blocks=10):
 
 def test_collision_frequency_is_enskog_with_kolafa_g0(dense_box):
     """nu_c = 24 alpha g0 sqrt(Theta)/(sqrt(pi) d) with Kolafa's g0 (what an exact elastic code must give);
-    tolerance: 4 block standard errors of nu_c (10 blocks of 2 t*; about 0.1 %)."""
+    tolerance: 4 block standard errors of nu_c (10 blocks of 2 t*; measured: 0.15 %, nu_c/Enskog - 1 = -0.16 %)."""
     s = dense_box
     enskog = collision_frequency(s["alpha"], s["theta"], s["d"], kolafa(s["alpha"]))
     assert s["collisions"] > 3e5
