@@ -5,10 +5,14 @@ scripts/make_dem_fixtures.py), comparing like with like (closures.md section 8):
 * the kinetic current against the first-Sonine estimate 0.2402/(alpha g0) of it;
 * the box's first-mode relaxation against the ``collisional+kinetic`` conductivity with the self-diffusion
   the DEM measures (the Eulerian solver run at g0_eff, and the exact mode rate);
-* the channel: that the fixture is steady, and the wall condition of the Eulerian model
-  (Q_w = q_eq/(1 + 3 alpha lambda/d), closures.md 3.6) with the screening length lambda of the DEM's own
-  interior profile; the bulk closures' lambda and Q_w against the DEM are reported as ratios;
-* the paper's closure (its g0 and mean-free-path diffusion) against the DEM as a reported ratio.
+* the channel: that the fixture is steady; the package's own steady channel solve (its walls, the corrected
+  closure at g0_eff) against the DEM's screening length and wall-slab charge, agreement or the known deviation
+  asserted within a band of standard errors; the wall condition of the Eulerian model
+  (Q_w = q_eq/(1 + 3 alpha lambda/d), closures.md 3.6) with the DEM's own lambda; the known deviation of the
+  closed-form corrected closure with the DEM's measured D (0.94 / 0.90 / 0.88) in a band;
+* the paper's closure (its g0 and mean-free-path diffusion) against the DEM as a reported ratio;
+* provenance: every fixture was made (or rerun bit for bit) from committed DEM sources, load() refuses any
+  other, and a seeded rerun with today's DEM reproduces the start of a fixture bit for bit.
 Every tolerance is built from the fixture's statistical error (stated in each test) and the stated
 accuracy of the model that is compared.
 """
