@@ -217,10 +217,10 @@ def test_shipped_bed_settles_at_its_uniform_height():
     """models/column.toml: the bed (alpha = 0.3 in the lower 4 cm) expands under the uniform fluidization velocity
     of alpha = 0.2 and settles at 0.3 x 0.04/0.2 = 6 cm (the file's statement; bed_height_uniform).  It reaches
     it at about 0.65 s and then fluctuates by +-0.5 % (voidage waves, measured to 2 s); at 0.8 s the bed height
-    is within 1 % of 6 cm and the bed's alpha within 0.02 of 0.2.  Step tau/2 (dt_per_tau = 0.5, 2.3 ms): the
-    bed height at 0.6 s differs from the step of 1 ms by 8e-4 (measured; bench/column_dt_results.md has the
-    step study at 0.3 s)."""
-    col = build(MODEL, ["time.t_end=0.8", "time.dt_per_tau=0.5", "output.progress=false"])
+    is within 1 % of 6 cm and the bed's alpha within 0.02 of 0.2.  Step tau (dt_per_tau = 1, 4.6 ms; 175 steps,
+    14 s): the settled bed does not depend on the step (bed height at 0.8 s: 0.05999 m at tau, 0.05995 m at 2 ms,
+    0.05996 m at 1 ms; bench/column_dt_results.md has the step study of the expansion)."""
+    col = build(MODEL, ["time.t_end=0.8", "time.dt_per_tau=1.0", "output.progress=false"])
     col.solve()
     r = col.results()
     assert r["uniform_alpha"] == pytest.approx(0.2, abs=1e-6)
