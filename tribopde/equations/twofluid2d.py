@@ -485,4 +485,5 @@ class TwoFluid2D:
 
 __all__ = ["normal_component", "implicit_stress_coefficient", "explicit_stress_flux", "strain_rate_parts",
            "stress_production", "momentum_component_equations", "face_balance", "pressure_equation",
-           "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D"]
+           "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D",
+           "DILUTE_ALPHA"]
