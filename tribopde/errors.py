@@ -14,6 +14,16 @@ class DivergenceError(RuntimeError):
     """A solve produced a non-finite or unphysical state; the last good state is already on disk."""
 
 
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal (SIGINT: Ctrl-C, or SIGTERM); ``signum`` says which.  The command line
+    exits with 128 + signum (130, 143) after writing summary.json with status "interrupted"."""
+
+    def __init__(self, signum):
+        import signal
+        self.signum = int(signum)
+        super().__init__(signal.Signals(self.signum).name)
+
+
 def check_range(name, value, lo=None, hi=None, lo_open=False, hi_open=False, unit=""):
     """Return ``float(value)`` if it lies in the interval, else raise :class:`InputError`.
 
@@ -24,7 +34,11 @@ def check_range(name, value, lo=None, hi=None, lo_open=False, hi_open=False, uni
     except (TypeError, ValueError):
         raise InputError(f"{name} = {value!r} is not a number") from None
     if x != x:
-        raise InputError(f"{name} is NaN")
+        raise InputError(f"{name} is NaN: must be a finite number")
+    if x in (float("inf"), float("-inf")):
+        bounded = "" if lo is None and hi is None else " " + describe_range(lo, hi, lo_open, hi_open)
+        raise InputError(f"{name} = {value!r} is not finite: must be a finite number{bounded}"
+                         + (f" [{unit}]" if unit else ""))
     ok = True
     if lo is not None:
         ok &= x > lo if lo_open else x >= lo

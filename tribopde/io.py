@@ -1,14 +1,95 @@
-"""Run folders and summary.json."""
+"""Run folders and summary.json.
+
+A run folder is checked and made before anything is solved (:func:`prepare_output_dir`): an existing file,
+a path below a file or a folder that cannot be written is refused (InputError), and so is a non-empty folder
+unless overwriting was asked for (:class:`OutputFolder`); then only the files of the previous run are removed
+(those its summary.json lists, or that a run writes, :data:`RUN_FILES`), and a folder holding anything else
+is refused naming those entries.  summary.json is written first with status "running" (so a killed run's
+folder is still recognised), at the end with "ok", "diverged" or "interrupted"; if it cannot be written, it
+goes to a fallback file (:func:`write_summary`) and the fields stay where they are.
+"""
 import json
 import math
+import os
+import sys
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .errors import DivergenceError, InputError, Interrupted
 
-def prepare_output_dir(out=None, kind="run"):
-    """Create and return the run folder: ``out`` if given, else a fresh ``runs/<kind>-<timestamp>``."""
+RUN_FILES = ("summary.json", "fields.h5", "series.npz", "profiles.npz", "last_state.npz", "profiles.png",
+             "mode_decay.png", "theta.png", "dem.png")
+"""Every file name a tribopde run writes into its folder."""
+
+RESULT_UNITS = {
+    # charge kinds
+    "t_final": "s", "steps": "-", "stop_reason": "-", "total_charge_drift": "-", "decay_rate_mode1": "1/s",
+    "decay_rate_mode": "1/s", "decay_rate_exact": "1/s", "decay_rate_rel_error": "-", "profile_error": "-",
+    "total_charge": "C/m2", "wall_charge": "C", "mean_charge": "C", "steady": "-", "t_steady": "s",
+    "wall_charge_exact": "C", "wall_charge_rel_error": "-", "wall_charge_per_q_eq": "-",
+    "last_relative_change": "-",
+    # homogeneous_cooling
+    "theta": "m2/s2", "theta_exact": "m2/s2", "relative_error": "-", "max_relative_error": "-", "tau": "s",
+    "g0": "-", "theta_spread": "m2/s2", "solids_mass_change": "-",
+    # column
+    "bed_height": "m", "mean_alpha": "-", "solids_mass_drift": "-", "charge_drift": "-", "max_solids_speed": "m/s",
+    "pressure_drop": "Pa", "weight_per_area": "Pa", "uniform_alpha": "-", "bed_height_uniform": "m",
+    "lowest_theta": "m2/s2", "highest_theta": "m2/s2",
+    # riser
+    "pressure_gradient": "Pa/m", "alpha_wall": "-", "alpha_center": "-", "theta_wall": "m2/s2",
+    "theta_center": "m2/s2", "U_p_wall": "m/s", "U_p_center": "m/s", "wall_shear": "Pa",
+    "wall_shear_gas_fraction": "-", "U_g_center": "m/s", "U_g_max": "m/s", "solids_flux": "kg/(m2 s)",
+    "gas_superficial_velocity": "m/s", "center_charge": "C", "wall_field": "V/m", "center_potential": "V",
+    "granular_pressure_wall": "Pa", "granular_pressure_center": "Pa", "maxwell_defect": "-",
+    "wall_condition_defect": "-", "grid_growth_ratio": "-", "first_cell": "m", "last_cell": "m", "sweeps": "-",
+    "asymmetry": "-", "iterations": "-",
+    # DEM
+    "N": "-", "box": "m", "d": "m", "alpha": "-", "t_star": "s", "dt": "s", "run_time": "s", "wall_time": "s",
+    "particle_steps_per_second": "1/s", "collisions": "-", "collisions_per_second": "1/s",
+    "collision_frequency": "1/s", "g0_eff": "-", "energy_drift": "-", "total_charge_change": "C",
+    "mean_vn_over_sqrt_pi_theta": "-", "mean_vn2_over_4theta": "-", "mean_contact_area": "m2", "max_overlap": "m",
+    "skin_violations": "-", "verlet_rebuilds": "-", "self_diffusion": "m2/s", "self_diffusion_over_enskog": "-",
+    "sigma_collisional": "S/m", "sigma_collisional_error": "S/m", "sigma_kinetic": "S/m",
+    "sigma_kinetic_error": "S/m", "wall_collisions": "-", "wall_collision_rate": "1/(m2 s)",
+    "mean_wall_contact_area": "m2", "q_eq": "C", "wall_charge_over_q_eq": "-", "g0_contact": "-",
+    "decay_rate_mode1_error": "1/s", "mode1_amplitude": "C", "decay_rate_mode1_tstar": "-",
+}
+"""Unit of every result key of every kind (summary.json ``units``; "-" dimensionless)."""
+
+
+def result_units(results):
+    """``{key: unit}`` for the keys of ``results`` (None for a key without a declared unit)."""
+    return {k: RESULT_UNITS.get(k) for k in results}
+
+
+@dataclass(frozen=True)
+class OutputFolder:
+    """An ``--out`` folder with the permission to replace a previous run in it (``--overwrite``)."""
+    path: object = None
+    overwrite: bool = False
+
+    def __fspath__(self):
+        return os.fspath(self.path)
+
+
+_PREPARED = set()  # folders this process prepared: preparing one again (the riser, then run_model) is a no-op
+
+
+def prepare_output_dir(out=None, kind="run", overwrite=None):
+    """Check, clear (with ``overwrite``) and create the run folder; return its Path.
+
+    ``out``: a path, an :class:`OutputFolder` or None (a fresh ``runs/<kind>-<timestamp>``).  Refused with
+    InputError before anything is written: an existing file, a path below a file, a folder that cannot be made
+    or written, a non-empty folder without ``overwrite``, and with it a folder holding files that are not a
+    previous run's.  Writes summary.json with status "running".
+    """
+    if isinstance(out, OutputFolder):
+        overwrite = out.overwrite if overwrite is None else overwrite
+        out = out.path
     if out is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         base = Path("runs") / f"{kind}-{stamp}"
@@ -16,8 +97,62 @@ def prepare_output_dir(out=None, kind="run"):
         while out.exists():
             out, i = Path(f"{base}-{i}"), i + 1
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.resolve() in _PREPARED:
+        return out
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file, not a folder")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(f"--out {out}: {parent} is a file, not a folder")
+            break
+    if out.is_dir() and any(out.iterdir()):
+        _clear_previous_run(out, overwrite)
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_json(out / "summary.json", {"kind": kind, "status": "running", "out": str(out)})
+    except OSError as exc:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise InputError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+    _PREPARED.add(out.resolve())
     return out
+
+
+def _clear_previous_run(out, overwrite):
+    names = sorted(p.name for p in out.iterdir())
+    if not overwrite:
+        raise InputError(f"--out {out}: the folder is not empty ({_listing(names)}); give --overwrite to replace "
+                         "the previous run there, or choose another folder")
+    written = set(RUN_FILES)
+    try:
+        files = json.loads((out / "summary.json").read_text()).get("files", {})
+        written |= {str(v) for v in _flat(files)}
+    except (OSError, ValueError, AttributeError):
+        raise InputError(f"--out {out}: holds no tribopde run (no readable summary.json) but {_listing(names)}; "
+                         "remove them or choose another folder") from None
+    foreign = [n for n in names if n not in written or not (out / n).is_file()]
+    if foreign:
+        raise InputError(f"--out {out}: besides a previous run it holds {_listing(foreign)}, which no tribopde run "
+                         "wrote; remove them or choose another folder")
+    for n in names:
+        (out / n).unlink()
+
+
+def _listing(names, most=5):
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def _flat(x):
+    if isinstance(x, dict):
+        for v in x.values():
+            yield from _flat(v)
+    elif isinstance(x, (list, tuple)):
+        for v in x:
+            yield from _flat(v)
+    else:
+        yield x
 
 
 def _plain(x):
@@ -39,11 +174,100 @@ def _plain(x):
     return x
 
 
+def _write_json(path, data):
+    """Write ``path`` whole or not at all (a temporary file renamed over it)."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(json.dumps(_plain(data), indent=2, sort_keys=False) + "\n")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def fallback_dir():
+    """Where a summary goes that its run folder cannot take: $XDG_CACHE_HOME/tribopde/summaries, else the
+    temporary folder."""
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "tribopde" / "summaries"
+
+
 def write_summary(out, summary):
-    """Write ``out/summary.json`` (numpy values made plain; non-finite numbers become null); return the path."""
+    """Write ``out/summary.json`` (numpy values made plain; non-finite numbers become null); return the path.
+
+    If it cannot be written (OSError), the summary goes to a fallback file (:func:`fallback_dir`, else the
+    temporary folder), a one-line warning says where, and that path is returned: computed results are not lost
+    to an output error.
+    """
     path = Path(out) / "summary.json"
-    path.write_text(json.dumps(_plain(summary), indent=2, sort_keys=False) + "\n")
-    return path
+    try:
+        _write_json(path, summary)
+        return path
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+    name = f"summary-{summary.get('kind', 'run')}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.json"
+    for folder in (fallback_dir(), Path(tempfile.gettempdir())):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            _write_json(folder / name, {**summary, "summary_fallback": f"{path} could not be written: {reason}"})
+        except OSError:
+            continue
+        print(f"tribopde: warning: cannot write {path} ({reason}); the summary is in {folder / name}, the other "
+              f"files stay in {out}", file=sys.stderr)
+        return folder / name
+    raise OSError(f"cannot write {path} ({reason}) nor a fallback summary; the other files stay in {out}")
+
+
+def deferred_storage(path):
+    """A py-pde FileStorage at ``path`` (truncated) whose writes a signal cannot cut in the middle
+    (:func:`tribopde.interrupts.deferred`), so an interrupted run leaves a readable fields.h5."""
+    import pde
+
+    from .interrupts import deferred
+
+    class DeferredFileStorage(pde.FileStorage):
+        def _append_data(self, data, time):
+            with deferred():
+                super()._append_data(data, time)
+
+        def start_writing(self, *args, **kwargs):
+            with deferred():
+                super().start_writing(*args, **kwargs)
+
+        def end_writing(self):
+            with deferred():
+                super().end_writing()
+
+    return DeferredFileStorage(path, write_mode="truncate")
+
+
+def last_stored_time(path):
+    """Time of the last state in a py-pde storage file, or None (no file, no state, unreadable)."""
+    try:
+        import pde
+        storage = pde.FileStorage(path, write_mode="readonly")
+        times = np.asarray(storage.times)
+        storage.close()
+        return float(times[-1]) if len(times) else None
+    except Exception:   # an unreadable file is reported as "no state", never raised over the real error
+        return None
+
+
+def base_summary(case, out):
+    """The part of summary.json every kind shares: kind, inputs, closures (of the [state]), out, warnings."""
+    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out)}
+    if case.warnings:
+        summary["warnings"] = list(case.warnings)
+    return summary
+
+
+def finish_summary(summary, results, status, wall0, flatten_results=False):
+    """Add results (with their ``units``), status and wall-clock time to a summary."""
+    summary.update(results=results, units=result_units(results), status=status,
+                   wall_clock_s=time.perf_counter() - wall0)
+    if flatten_results:
+        summary.update(results)
+    return summary
 
 
 def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flatten_results=False):
@@ -52,28 +276,48 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
     ``model.solve(tracker=, storage=, progress=)`` runs with py-pde storage in ``out/fields.h5``;
     ``model.results()`` gives the results; ``plot(model, out)`` writes PNGs and returns their names.
     A :class:`~tribopde.errors.DivergenceError` is recorded in summary.json (status "diverged") and re-raised;
-    the last good state is already in fields.h5.  ``flatten_results`` also puts the results at the top level.
+    the last good state is already in fields.h5.  SIGINT/SIGTERM (:class:`~tribopde.errors.Interrupted`, or a
+    KeyboardInterrupt) is recorded as status "interrupted" with the time of the last stored state, and
+    re-raised.  ``flatten_results`` also puts the results at the top level.
     """
-    from .errors import DivergenceError
     wall0 = time.perf_counter()
     out = prepare_output_dir(out, case.kind)
-    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out),
-               "files": {"fields": "fields.h5"}}
+    summary = {**base_summary(case, out), "files": {"fields": "fields.h5"}}
     try:
-        model.solve(tracker=trackers, storage=out / "fields.h5", progress=progress and case["output"]["progress"])
+        model.solve(tracker=trackers, storage=deferred_storage(out / "fields.h5"),
+                    progress=progress and case["output"]["progress"])
     except DivergenceError as exc:
         summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
         write_summary(out, summary)
         raise
+    except KeyboardInterrupt as exc:
+        record_interrupt(summary, exc, out / "fields.h5", wall0)
+        write_summary(out, summary)
+        raise
     results = model.results()
-    summary.update(results=results, status="ok")
-    if flatten_results:
-        summary.update(results)
-    if plot is not None and case["output"]["plots"]:
-        summary["files"]["plots"] = plot(model, out)
+    finish_summary(summary, results, "ok", wall0, flatten_results)
+    reason = results.get("stop_reason", getattr(getattr(model, "result", None), "reason", None))
+    if reason not in (None, "t_end"):
+        summary["stop_reason"] = reason
+    try:
+        if plot is not None and case["output"]["plots"]:
+            summary["files"]["plots"] = plot(model, out)
+    except KeyboardInterrupt as exc:
+        record_interrupt(summary, exc, out / "fields.h5", wall0)
+        write_summary(out, summary)
+        raise
     summary["wall_clock_s"] = time.perf_counter() - wall0
-    write_summary(out, summary)
+    summary["summary_path"] = str(write_summary(out, summary))
     return summary
+
+
+def record_interrupt(summary, exc, fields, wall0):
+    """Mark a summary "interrupted" by ``exc`` (Interrupted or KeyboardInterrupt), with the last stored time."""
+    name = exc.args[0] if isinstance(exc, Interrupted) else "SIGINT"
+    summary.update(status="interrupted", message=f"stopped by {name}",
+                   last_stored_time=last_stored_time(fields) if fields is not None else None,
+                   wall_clock_s=time.perf_counter() - wall0)
+    exc.out = summary.get("out")
 
 
 def closure_summary(case):

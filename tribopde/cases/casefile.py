@@ -7,12 +7,16 @@ override with an unknown table or key, a missing required value or an out-of-ran
 ``"table.key=value"`` strings, the value read as a TOML value (``1e-4``, ``true``, ``"enskog"``).
 """
 import copy
+import difflib
+import math
+import os
 import tomllib
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..closures import ClosureChoice, State
-from ..errors import InputError, check_range
+from ..errors import InputError, check_range, describe_range
 from ..materials import Gas, Particle, Wall
 
 REQUIRED = object()
@@ -31,6 +35,22 @@ class Key:
     choices: tuple = ()
     unit: str = ""
     doc: str = ""
+    range_note: str = ""
+
+    def describe(self):
+        """The allowed values in words: ``> 0``, ``in (-1, 0.5)``, ``one of a, b``, ``true or false``."""
+        if self.range_note:
+            return self.range_note
+        if self.type is bool:
+            return "true or false"
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        if self.type is str:
+            return "a name"
+        text = describe_range(self.lo, self.hi, self.lo_open, self.hi_open)
+        text = "any finite number" if text == "any number" else text
+        return ("a whole number " + text) if self.type is int else text + (" or a name" if self.type == "number|str"
+                                                                              else "")
 
     def check(self, name, value):
         if value is None:
@@ -43,10 +63,13 @@ class Key:
             if not isinstance(value, str):
                 raise InputError(f"{name} = {value!r} must be a string")
             if self.choices and value not in self.choices:
-                raise InputError(f"{name} = {value!r} is unknown: allowed are {', '.join(self.choices)}")
+                raise InputError(f"{name} = {value!r} is unknown: {did_you_mean(value, self.choices)}allowed are "
+                                 f"{', '.join(self.choices)}")
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"{name} = {value!r} must be a number")
+        if not math.isfinite(value):
+            check_range(name, value, self.lo, self.hi, self.lo_open, self.hi_open, self.unit)  # refuses it
         if self.type is int:
             if value != int(value):
                 raise InputError(f"{name} = {value!r} must be a whole number")
@@ -73,7 +96,7 @@ BASE_SCHEMA = {
              "specularity": Key(1e-3, lo=0, hi=1, doc="Johnson-Jackson specularity coefficient"),
              "potential": Key(0.0, unit="V", doc="wall potential")},
     "gas": {"rho": Key(1.2, lo=0, unit="kg/m3"), "mu": Key(1.8e-5, **POS, unit="Pa s")},
-    "state": {"alpha": Key(0.35, lo=0, hi=1, hi_open=True, doc="solids volume fraction"),
+    "state": {"alpha": Key(0.35, doc="solids volume fraction", range_note="in (0, closures.alpha_max)"),
               "theta": Key(0.01, **POS, unit="m2/s2", doc="granular temperature"),
               "g0": Key(None, lo=1, doc="overrides the g0 model (e.g. a DEM-measured value)")},
     "closures": {"g0": Key("carnahan-starling", "number|str", lo=1), "alpha_max": Key(0.64, **POS, hi=1, hi_open=True),
@@ -112,6 +135,7 @@ class Case:
     closures: ClosureChoice
     tables: dict
     source: str | None = None
+    warnings: list = field(default_factory=list)
 
     def __getitem__(self, table):
         return self.tables[table]
@@ -170,13 +194,14 @@ def case_from_dict(raw, overrides=(), source=None):
     tables = {}
     for table, keys in raw.items():
         if table not in schema:
-            raise InputError(f"[{table}] is not a table of a {kind} case: allowed are {', '.join(schema)}")
+            raise InputError(f"[{table}] is not a table of a {kind} case: {did_you_mean(table, schema)}allowed are "
+                             f"{', '.join(schema)}")
         if not isinstance(keys, dict):
             raise InputError(f"{table} must be a table, got {keys!r}")
         for key in keys:
             if key not in schema[table]:
-                raise InputError(f"{table}.{key} is not a key of a {kind} case: allowed in [{table}] are "
-                                 f"{', '.join(schema[table])}")
+                raise InputError(f"{table}.{key} is not a key of a {kind} case: {did_you_mean(key, schema[table])}"
+                                 f"allowed in [{table}] are {', '.join(schema[table])}")
     for table, keys in schema.items():
         tables[table] = {}
         for key, spec in keys.items():
@@ -186,19 +211,128 @@ def case_from_dict(raw, overrides=(), source=None):
                                  + (f" ({spec.doc}, {spec.unit})" if spec.doc else ""))
             tables[table][key] = spec.check(f"{table}.{key}", value)
     choice = ClosureChoice(**tables["closures"])
-    state = State(**tables["state"]).validated(choice)
-    return Case(kind=kind, particle=Particle(**tables["particle"]), wall=Wall(**tables["wall"]),
-                gas=Gas(**tables["gas"]), state=state, closures=choice, tables=tables,
-                source=None if source is None else str(source))
+    check_range("state.alpha", tables["state"]["alpha"], 0, choice.alpha_max, True, True)
+    state = State(**tables["state"])
+    particle, wall = Particle(**tables["particle"]), Wall(**tables["wall"])
+    notes = check_rules(kind, tables, particle, wall, state, choice)
+    for note in notes:
+        warnings.warn(note, InputWarning, stacklevel=2)
+    return Case(kind=kind, particle=particle, wall=wall, gas=Gas(**tables["gas"]), state=state, closures=choice,
+                tables=tables, source=None if source is None else str(source), warnings=notes)
+
+
+class InputWarning(UserWarning):
+    """A valid input that is likely to give an inaccurate result (e.g. an unresolved screening length)."""
+
+
+def did_you_mean(word, allowed):
+    """``"did you mean t_end? "`` for the allowed name nearest to ``word`` (difflib), or ``""``."""
+    close = difflib.get_close_matches(str(word), [str(a) for a in allowed], n=1, cutoff=0.6)
+    return f"did you mean {close[0]}? " if close else ""
+
+
+# Peak memory of a 1-D run per cell [bytes]: the growth of the peak resident size between runs at 5e4 and 2e5
+# cells (riser: 1e3 cells, its largest grid is small), solver fill included.  A 2-D grid needs more per cell.
+BYTES_PER_CELL = {"periodic_box": 35e3, "channel": 3.5e3, "homogeneous_cooling": 1.5e3, "column": 5.2e3,
+                  "riser": 68e3}
+RESOLVED_SCREENING = 1.0
+"""Cells per screening length below which a channel warns: the steady wall charge is off by 8 % at 0.36,
+1.2 % at 0.71, 0.1 % at 1.43 cells per screening length (models/channel.toml, alpha = 0.35)."""
+
+
+def check_rules(kind, tables, particle, wall, state, choice):
+    """The cross-field rules of a case (after every key passed its own range): time.dt <= time.t_end,
+    particle.d below the domain's extents, dem.dt <= dem.run, a run that fits in the available memory.
+    Raises InputError; returns the warnings (a channel grid coarser than the screening length)."""
+    t = tables.get("time", {})
+    if _number(t.get("dt")) and _number(t.get("t_end")) and t["dt"] > t["t_end"]:
+        raise InputError(f"time.dt = {t['dt']:g} is out of range: must be <= time.t_end = {t['t_end']:g} [s]")
+    dom = tables.get("domain", {})
+    for extent in ("length", "width"):
+        if _number(dom.get(extent)) and particle.d >= dom[extent]:
+            raise InputError(f"particle.d = {particle.d:g} is out of range: must be < domain.{extent} = "
+                             f"{dom[extent]:g} [m] (the particles must fit in the domain)")
+    dem = tables.get("dem", {})
+    if _number(dem.get("dt")) and _number(dem.get("run")) and dem["dt"] > dem["run"]:
+        raise InputError(f"dem.dt = {dem['dt']:g} is out of range: must be <= dem.run = {dem['run']:g} [t*]")
+    cells = cell_count(kind, tables)
+    if cells and kind in BYTES_PER_CELL:
+        check_memory("domain.cells", cells, cells * BYTES_PER_CELL[kind], f"{BYTES_PER_CELL[kind] / 1e3:.3g} kB per cell "
+                     f"of a {kind} run")
+    notes = []
+    if kind == "channel" and cells:
+        from ..closures import evaluate
+        screening = evaluate(particle, wall, state, choice)["screening_length"][0]
+        per = screening / (dom["length"] / dom["cells"])
+        if per < RESOLVED_SCREENING:
+            notes.append(f"domain.cells = {dom['cells']} resolves the screening length ({screening:.3g} m) with "
+                         f"{per:.2g} cells: below {RESOLVED_SCREENING:g} cell per screening length the wall charge "
+                         f"is off by 1 % or more; use domain.cells >= {math.ceil(dom['length'] / screening)}")
+    return notes
+
+
+def _number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def cell_count(kind, tables):
+    """Cells of the kind's grid: domain.cells (times domain.cells_y on a 2-D grid, twice on the riser's full
+    width), 0 without a grid."""
+    dom = tables.get("domain", {})
+    if not _number(dom.get("cells")):
+        return 0
+    n = dom["cells"] * (dom.get("cells_y") or 1)
+    return 2 * n if kind == "riser" and dom.get("symmetric") is False else n
+
+
+def available_memory():
+    """Memory available to a new run [bytes] (Linux MemAvailable; else free physical pages; None if unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(name, value, need, basis):
+    """Refuse ``name = value`` if the run needs more than the available memory (``need`` bytes, from ``basis``)."""
+    have = available_memory()
+    if have is not None and need > have:
+        raise InputError(f"{name} = {value:g} needs about {_bytes(need)} of memory ({basis}); this machine has "
+                         f"{_bytes(have)} available: use a smaller grid")
+
+
+def _bytes(n):
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
 
 
 def load_case(path, overrides=()):
     """Read and validate a case file; ``overrides`` are ``"table.key=value"`` strings (``--set``)."""
+    if str(path) in ("-", "/dev/stdin"):
+        raise InputError("case file: standard input is not read; give the path of a .toml case file")
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise InputError(f"case file {str(path)!r} does not exist")
+    if path.is_dir():
+        raise InputError(f"case file {str(path)!r} is a directory: give the path of a .toml case file")
+    if not path.is_file():
+        raise InputError(f"case file {str(path)!r} is not a regular file (a pipe or a device?): give the path of a "
+                         ".toml case file")
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InputError(f"case file {str(path)!r} is not a text file (not UTF-8): give a TOML case file") from None
+    except OSError as exc:
+        raise InputError(f"case file {str(path)!r} cannot be read: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
     return case_from_dict(raw, overrides, source=path)
