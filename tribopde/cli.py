@@ -63,6 +63,8 @@ def _run(args, registry_name):
     _warn(case)
     registry = getattr(cases, registry_name)
     module = cases.kind_module(case.kind, registry)
+    if registry_name == "DEM_KINDS":
+        module.refuse_time_overrides(case, args.set)
     runner = module.run if registry_name == "KINDS" else module.run_dem
     with interrupts.handled():
         summary = runner(case, out=OutputFolder(args.out, args.overwrite), progress=not args.no_progress)

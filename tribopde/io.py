@@ -76,7 +76,10 @@ class OutputFolder:
         return os.fspath(self.path)
 
 
-_PREPARED = set()  # folders this process prepared: preparing one again (the riser, then run_model) is a no-op
+class RunDir(type(Path())):
+    """The Path of a prepared run folder: preparing it again (the riser, then run_model) is a no-op.
+    ``created``: whether the preparation made the folder."""
+    created = False
 
 
 def prepare_output_dir(out=None, kind="run", overwrite=None):
@@ -96,9 +99,9 @@ def prepare_output_dir(out=None, kind="run", overwrite=None):
         out, i = base, 1
         while out.exists():
             out, i = Path(f"{base}-{i}"), i + 1
-    out = Path(out)
-    if out.resolve() in _PREPARED:
+    if isinstance(out, RunDir):
         return out
+    out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file, not a folder")
     for parent in out.parents:
@@ -116,8 +119,22 @@ def prepare_output_dir(out=None, kind="run", overwrite=None):
         if created and out.is_dir() and not any(out.iterdir()):
             out.rmdir()
         raise InputError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
-    _PREPARED.add(out.resolve())
+    out = RunDir(out)
+    out.created = created
     return out
+
+
+def discard_output_dir(out):
+    """Undo :func:`prepare_output_dir` after an input error found later (e.g. the DEM's time-step check after
+    its melt): remove the "running" summary.json, and the folder if this process made it and it is empty."""
+    summary = Path(out) / "summary.json"
+    try:
+        if json.loads(summary.read_text()).get("status") == "running":
+            summary.unlink()
+        if getattr(out, "created", False) and not any(out.iterdir()):
+            out.rmdir()
+    except (OSError, ValueError):
+        pass
 
 
 def _clear_previous_run(out, overwrite):

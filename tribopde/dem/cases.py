@@ -6,6 +6,15 @@ walls at x = 0 and x = L, periodic across W; the charges start at ``[initial] Q0
 particles toward q_eq.  In both, N = alpha L W^2/V_p spheres start from a melted lattice (``[dem]`` keys, see
 :mod:`tribopde.dem.schema`) and t = 0 is the end of the melt.
 
+Files of ``tribopde dem`` (:func:`run_dem`): ``summary.json`` with the schema of ``tribopde run`` (kind, inputs,
+closures, results, units, status "ok" or "interrupted", files, wall_clock_s; the results also at the top level,
+as before); ``series.npz``, the samples every ``dem.sample_interval``: ``t`` [s], ``mode1`` [C] (first Fourier
+mode of Q(x)), ``profile`` [C] (Q in the slabs between ``profile_edges`` [m], one row per sample), ``msd``
+[m2], ``total_charge`` [C], ``energy`` [m2/s2], ``jcoll``, ``jkin`` [C m/s] (time-integrated currents),
+``ncoll``, ``dq_wall`` [C], and ``vn_hist``/``vn_bin`` (impact-speed histogram), ``rdf_r``/``rdf_g`` (box);
+``dem.png``.  Times in [dem] are in t* = d/sqrt(Theta); [time] t_end is not used (the run lasts ``dem.run``).
+The kernels are compiled once and cached in ``$NUMBA_CACHE_DIR`` (default ~/.cache/tribopde/numba).
+
 Python API::
 
     from tribopde.cases import load_case
@@ -13,17 +22,35 @@ Python API::
     res = simulate(load_case("models/periodic_box.toml", ["dem.run=20"]))   # dict: summary + series
     run_dem(case, out="runs/box")                                           # files, plots, summary.json
 """
+import os
+import sys
 import time
 from math import pi, sqrt
+from pathlib import Path
 
-import numpy as np
 
-from ..closures.charging import kappa_star_enskog, number_density, time_scale
-from ..errors import InputError
-from ..io import prepare_output_dir, write_summary
-from . import diagnostics as dg
-from . import kernels
-from .system import DEMSystem, Physics, check_time_step, lattice_melt
+def _numba_cache_dir():
+    """Compiled kernels go to $NUMBA_CACHE_DIR, by default ~/.cache/tribopde/numba (not the source tree)."""
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        os.environ["NUMBA_CACHE_DIR"] = os.path.join(root, "tribopde", "numba")
+        if "numba" in sys.modules:   # imported already (py-pde uses it): its config is read at import
+            sys.modules["numba"].config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+    return Path(os.environ["NUMBA_CACHE_DIR"])
+
+
+CACHE_DIR = _numba_cache_dir()
+
+import numpy as np  # noqa: E402  (after the cache folder is set, before the kernels are compiled)
+
+from .. import interrupts  # noqa: E402
+from ..closures.charging import kappa_star_enskog, number_density, time_scale  # noqa: E402
+from ..errors import InputError, Interrupted  # noqa: E402
+from ..io import (base_summary, discard_output_dir, finish_summary, prepare_output_dir, record_interrupt,  # noqa: E402
+                  write_summary)
+from . import diagnostics as dg  # noqa: E402
+from . import kernels  # noqa: E402
+from .system import DEMSystem, Physics, check_time_step, lattice_melt  # noqa: E402
 
 
 def _geometry(case):
@@ -67,8 +94,16 @@ def prepare(case):
 
 
 def simulate(case, progress=False):
-    """Run the DEM of a case; returns a dict with "summary" (scalars) and "series" (arrays over time)."""
-    sim, s = prepare(case)
+    """Run the DEM of a case; returns a dict with "summary" (scalars), "series" (arrays over time) and
+    "interrupted" (None, or the KeyboardInterrupt that stopped the run after a completed chunk of steps: the
+    summary then describes the run up to there).  An interrupt during the melt propagates."""
+    with interrupts.handled():
+        return _simulate(case, progress)
+
+
+def _simulate(case, progress):
+    with interrupts.deferred():
+        sim, s = prepare(case)
     d, box, walls, theta, alpha, tstar, n = s["d"], s["box"], s["walls"], s["theta"], s["alpha"], s["tstar"], s["n"]
     volume = float(np.prod(box))
     edges = _profile_edges(box[0], d, case["dem"]["profile_bin"], walls)
@@ -95,31 +130,40 @@ def simulate(case, progress=False):
 
     bar = _progress(s["nsteps"] * sim.dt / tstar, progress)
     rdf = []
-    sim.update_field()
-    sample()
+    stopped = None
     wall0 = time.perf_counter()
     done, every_field, every_sample = 0, s["poisson_interval_steps"], s["sample_interval_steps"]
-    while done < s["nsteps"]:
-        chunk = min(every_field - done % every_field, every_sample - done % every_sample, s["nsteps"] - done)
-        sim.advance(chunk)
-        done += chunk
-        if done % every_field == 0:
+    try:
+        with interrupts.deferred():   # a signal inside the kernels waits for the end of the chunk
             sim.update_field()
-        if done % every_sample == 0 or done == s["nsteps"]:
             sample()
+        while done < s["nsteps"]:
+            chunk = min(every_field - done % every_field, every_sample - done % every_sample, s["nsteps"] - done)
+            with interrupts.deferred():
+                sim.advance(chunk)
+                done += chunk
+                if done % every_field == 0:
+                    sim.update_field()
+                if done % every_sample == 0 or done == s["nsteps"]:
+                    sample()
             if bar is not None:
                 bar.update(min(sim.elapsed / tstar, bar.total) - bar.n)
-    wall_time = time.perf_counter() - wall0
+    except KeyboardInterrupt as exc:
+        stopped = exc
+    wall_time = max(time.perf_counter() - wall0, 1e-12)
     if bar is not None:
         bar.close()
+    if stopped is not None and len(series["t"]) < 3:
+        return {"summary": {"kind": case.kind, "N": n, "steps": done}, "series": _arrays(series),
+                "interrupted": stopped}
     ser = {k: np.array(v, float) for k, v in series.items()}
     T = sim.elapsed
     ncoll = int(sim.cnt[kernels.C_NCOLL])
     nu_c = 2 * ncoll / (n * T)
     summary = {
         "kind": case.kind, "N": n, "box": box, "d": d, "alpha": n * pi * d ** 3 / 6 / volume, "theta": theta,
-        "t_star": tstar, "dt": sim.dt, "run_time": T, "steps": s["nsteps"], "wall_time": wall_time,
-        "particle_steps_per_second": n * s["nsteps"] / wall_time,
+        "t_star": tstar, "dt": sim.dt, "run_time": T, "steps": done, "wall_time": wall_time,
+        "particle_steps_per_second": n * done / wall_time,
         "collisions": ncoll, "collisions_per_second": ncoll / wall_time,
         "collision_frequency": nu_c, "g0_eff": dg.g0_effective(nu_c, alpha, theta, d),
         "energy_drift": (sim.kinetic_energy_per_mass() - energy0) / energy0,
@@ -159,7 +203,11 @@ def simulate(case, progress=False):
     ser["profile_edges"] = edges
     ser["vn_hist"] = sim.hist.astype(float)
     ser["vn_bin"] = np.array(sim.hist_bin)
-    return {"summary": summary, "series": ser}
+    return {"summary": summary, "series": ser, "interrupted": stopped}
+
+
+def _arrays(series):
+    return {k: np.array(v, float) for k, v in series.items() if len(v)}
 
 
 def _profile_edges(L, d, bin_d, walls):
@@ -193,16 +241,80 @@ def _progress(total_tstar, on):
                 "[{elapsed}<{remaining}]")
 
 
+def refuse_time_overrides(case, overrides):
+    """The DEM's length is ``dem.run`` in t*, not [time]: refuse ``--set time.*`` naming the equivalent."""
+    for text in overrides:
+        name = text.split("=", 1)[0].strip()
+        if name.startswith("time."):
+            tstar = time_scale(case.particle.d, case.state.theta)
+            hint = ""
+            if name == "time.t_end":
+                try:
+                    hint = f" (time.t_end = {text.split('=', 1)[1].strip()} s is dem.run = " \
+                           f"{float(text.split('=', 1)[1]) / tstar:.4g})"
+                except ValueError:
+                    pass
+            raise InputError(f"--set {name} is not used by the DEM: set dem.run (and dem.dt) in t* = d/sqrt(Theta) "
+                             f"= {tstar:.4g} s instead{hint}")
+
+
+def kernels_compiled():
+    """True if the numba kernels are in the cache folder already (a first run compiles them, about 30 s)."""
+    return any(CACHE_DIR.rglob("kernels.*.nbi"))
+
+
 def run_dem(case, out=None, progress=True):
-    """Run the DEM of a case; write summary.json, series.npz and PNG plots into ``out``; return the summary."""
-    res = simulate(case, progress=progress)
+    """Run the DEM of a case; write summary.json (the schema of ``tribopde run``), series.npz and dem.png into
+    ``out`` (checked and made before the run); return the summary.  SIGINT/SIGTERM stop it after the current
+    chunk of steps: the files are written for the part that ran (status "interrupted") and the interrupt is
+    re-raised."""
+    wall0 = time.perf_counter()
     out = prepare_output_dir(out, f"dem-{case.kind}")
+    summary = {**base_summary(case, out), "files": {"series": "series.npz"}}
+    if case["dem"]["backend"] == "numba" and not kernels_compiled():
+        print(f"tribopde: compiling DEM kernels (once, about 30 s; cached in {CACHE_DIR})", file=sys.stderr,
+              flush=True)
+    try:
+        res = simulate(case, progress=progress)
+    except InputError:                 # the time-step check after the melt
+        discard_output_dir(out)
+        raise
+    except KeyboardInterrupt as exc:   # during the melt: nothing measured yet
+        record_interrupt(summary, exc, None, wall0)
+        write_summary(out, summary)
+        raise
     np.savez_compressed(out / "series.npz", **res["series"])
-    summary = {**res["summary"], "inputs": case.to_dict(), "out": str(out)}
-    if case["output"]["plots"]:
+    results = {k: v for k, v in res["summary"].items() if k != "kind"}
+    finish_summary(summary, results, "ok", wall0, flatten_results=True)
+    if res["interrupted"] is not None:
+        record_interrupt(summary, res["interrupted"], None, wall0)
+        summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
+    elif case["output"]["plots"]:
         _plot(res, case, out)
-    write_summary(out, summary)
+        summary["files"]["plots"] = ["dem.png"]
+    summary["summary_path"] = str(write_summary(out, summary))
+    if res["interrupted"] is not None:
+        raise res["interrupted"]
     return summary
+
+
+def _eulerian(case, s):
+    """The Eulerian prediction of the case's closures at the DEM's measured g0: the box's first-mode rate
+    sigma_q/eps0 + kappa_eff k1^2/n, the channel's steady cosh profile and mean charge (closures.md 3.6)."""
+    from .. import analytic
+    from ..closures import State, evaluate
+    g0 = s.get("g0_eff") or case.g0
+    c = evaluate(case.particle, case.wall, State(case.state.alpha, case.state.theta, g0), case.closures)
+    sig, keff, n = c["sigma_q"][0], c["kappa_eff"][0], c["number_density"][0]
+    ch = case.closures
+    label = f"{ch.conductivity}, {ch.self_diffusion}, g0 = {g0:.3g}"
+    L = case["domain"]["length"]
+    out = {"label": label, "rate": float(analytic.box_decay_rate(2 * pi / L, sig, keff, n))}
+    if case.kind == "channel":
+        out["profile"] = lambda x: analytic.channel_profile(x, L, case.q_eq, case.state.alpha, case.particle.d, sig,
+                                                            keff, n)
+        out["mean_charge"] = float(np.mean(out["profile"](np.linspace(0, L, 2001))))
+    return out
 
 
 def _plot(res, case, out):
@@ -216,25 +328,33 @@ def _plot(res, case, out):
     centres = 0.5 * (edges[1:] + edges[:-1])
     for k in np.unique(np.linspace(0, len(t) - 1, 6).round().astype(int)):
         ax[0].plot(centres, ser["profile"][k] / 1e-15, label=f"t = {t[k]:.3g} t*")
-    ax[0].set(xlabel="x / d", ylabel="Q [fC]", title="charge profile")
-    ax[0].legend(fontsize=7)
+    eul = _eulerian(case, s)
     if case.kind == "channel":
-        ax[1].plot(t, ser["total_charge"] / s["N"] / 1e-15)
-        ax[1].set(xlabel="t / t*", ylabel="mean charge [fC]", title="charging")
+        x = np.linspace(0, case["domain"]["length"], 200)
+        ax[0].plot(x / s["d"], eul["profile"](x) / 1e-15, "k--", label=f"Eulerian steady cosh ({eul['label']})")
+    ax[0].set(xlabel="x / d [-]", ylabel="Q [fC]", title="charge profile")
+    ax[0].legend(fontsize=6)
+    if case.kind == "channel":
+        ax[1].plot(t, ser["total_charge"] / s["N"] / 1e-15, label="DEM")
+        ax[1].axhline(eul["mean_charge"] / 1e-15, color="k", ls="--", lw=1, label=f"Eulerian steady ({eul['label']})")
+        ax[1].set(xlabel="t / t* [-]", ylabel="mean charge [fC]", title="charging")
     else:
         ax[1].semilogy(t, np.abs(ser["mode1"]) / 1e-15, label="DEM")
         if "decay_rate_mode1" in s:
             ax[1].semilogy(t, s["mode1_amplitude"] * np.exp(-s["decay_rate_mode1"] * ser["t"]) / 1e-15, "--",
-                           label=f"fit {s['decay_rate_mode1_tstar']:.4g}/t*")
-        ax[1].set(xlabel="t / t*", ylabel="|Q1| [fC]", title="first Fourier mode")
-        ax[1].legend(fontsize=7)
+                           label=f"fit: {s['decay_rate_mode1_tstar']:.4g}/t*")
+        a0 = abs(ser["mode1"][0])
+        ax[1].semilogy(t, a0 * np.exp(-eul["rate"] * ser["t"]) / 1e-15, "k:",
+                       label=f"Eulerian: {eul['rate'] * s['t_star']:.4g}/t* ({eul['label']})")
+        ax[1].set(xlabel="t / t* [-]", ylabel="|Q1| [fC]", title="first Fourier mode")
+    ax[1].legend(fontsize=6)
     b = float(ser["vn_bin"])
     v = (np.arange(len(ser["vn_hist"])) + 0.5) * b
     theta = s["theta"]
     total = ser["vn_hist"].sum()
     ax[2].plot(v / sqrt(theta), ser["vn_hist"] / max(total, 1) / b, ".", label="DEM")
     ax[2].plot(v / sqrt(theta), v / (2 * theta) * np.exp(-v ** 2 / (4 * theta)), label="Rayleigh, scale sqrt(2 Theta)")
-    ax[2].set(xlabel="v_n / sqrt(Theta)", ylabel="pdf per collision", title="impact speeds")
+    ax[2].set(xlabel="v_n / sqrt(Theta) [-]", ylabel="pdf per collision [-]", title="impact speeds")
     ax[2].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "dem.png", dpi=110)
