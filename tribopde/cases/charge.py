@@ -269,38 +269,49 @@ def build(case, overrides=()):
 
 
 def _plot(cc, out):
+    """profiles.png (Q over x at up to 8 stored times, with the exact solution; the channel also zoomed onto
+    its wall layer, 8 screening lengths wide) and, for the box, mode_decay.png with the fitted and exact rates."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from ..closures import screening_length
     storage = read_storage(Path(out) / "fields.h5")
     times = np.asarray(storage.times)
     picks = np.unique(np.linspace(0, len(times) - 1, min(8, len(times))).round().astype(int))
     d = cc.case.particle.d
     scale = cc.case.q_eq if cc.kind == "channel" else cc.case["initial"]["Q0"]
     xs = np.asarray(storage.grid.axes_coords[0])
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    channel = cc.kind == "channel"
+    fig, axes = plt.subplots(1, 2 if channel else 1, figsize=(11 if channel else 6.4, 4.2), squeeze=False)
     cmap = plt.get_cmap("viridis")
-    for i, k in enumerate(picks):
-        q = np.asarray(storage[int(k)]["Q"].data)
-        q = q.mean(axis=1) if q.ndim == 2 else q
-        ax.plot(xs / d, q / scale, color=cmap(i / max(len(picks) - 1, 1)), label=f"t = {times[k]:.3g} s")
     exact = cc.exact_profile(cell_average=False)
-    if cc.dim == 1:
-        ax.plot(cc.x / d, exact / scale, "k--", lw=1, label="exact" + (" (steady)" if cc.kind == "channel" else ""))
-    ax.set_xlabel("x / d")
-    ax.set_ylabel("Q / q_eq" if cc.kind == "channel" else "Q / Q0")
-    ax.legend(fontsize=7)
-    ax.set_title(cc.case["case"]["title"] or cc.kind)
+    for ax in axes[0]:
+        for i, k in enumerate(picks):
+            q = np.asarray(storage[int(k)]["Q"].data)
+            q = q.mean(axis=1) if q.ndim == 2 else q
+            ax.plot(xs / d, q / scale, color=cmap(i / max(len(picks) - 1, 1)), label=f"t = {times[k]:.3g} s")
+        if cc.dim == 1 and exact is not None:
+            ax.plot(cc.x / d, exact / scale, "k--", lw=1, label="exact" + (" (steady)" if channel else ""))
+        ax.set_xlabel("x / d [-]")
+        ax.set_ylabel("Q / q_eq [-]" if channel else "Q / Q0 [-]")
+    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].set_title(cc.case["case"]["title"] or cc.kind)
+    if channel:
+        lam = float(screening_length(cc.coefficient("sigma"), cc.coefficient("kappa_eff"), cc.coefficient("n")))
+        axes[0, 1].set_xlim(0, min(8 * lam, cc.L) / d)
+        axes[0, 1].set_title(f"wall layer: screening length {lam / d:.3g} d")
     fig.tight_layout()
     fig.savefig(Path(out) / "profiles.png", dpi=120)
     plt.close(fig)
     if cc.kind == "periodic_box":
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
         t, a = np.asarray(cc.mode_tracker.times), np.abs(np.asarray(cc.mode_tracker.values))
-        ax.semilogy(t, a / a[0], label="computed mode amplitude")
-        ax.semilogy(t, np.exp(-cc.exact_decay_rate() * (t - t[0])), "k--", label="exact exp(-lambda t)")
+        exact_rate = cc.exact_decay_rate()
+        ax.semilogy(t, a / a[0], label=f"computed: fitted rate {cc.fitted_decay_rate():.5g} 1/s")
+        ax.semilogy(t, np.exp(-exact_rate * (t - t[0])), "k--", label=f"exact exp(-lambda t): {exact_rate:.5g} 1/s")
         ax.set_xlabel("t [s]")
-        ax.set_ylabel("a(t) / a(0)")
+        ax.set_ylabel("a(t) / a(0) [-]")
+        ax.set_title("first Fourier mode of Q")
         ax.legend()
         fig.tight_layout()
         fig.savefig(Path(out) / "mode_decay.png", dpi=120)

@@ -313,15 +313,18 @@ def _plot(col, out):
     storage = read_storage(Path(out) / "fields.h5")
     times = np.asarray(storage.times)
     picks = np.unique(np.linspace(0, len(times) - 1, min(8, len(times))).round().astype(int))
-    names = [n for n in ("alpha", "U_p", "theta", "P", "Q", "phi") if n in col.fields()]
+    labels = {"alpha": "alpha [-]", "U_p": "U_p [m/s]", "theta": "Theta [m2/s2]",
+              "P": "gas P - P(top) [Pa]", "Q": "Q [fC]", "phi": "phi [V]"}
+    scales = {"Q": 1e15}
+    names = [n for n in labels if n in col.fields()]
     fig, axes = plt.subplots(1, len(names), figsize=(2.6 * len(names), 4.0), sharey=True)
     cmap = plt.get_cmap("viridis")
     z = np.asarray(storage.grid.axes_coords[0])
     for ax, name in zip(axes, names):
         for i, k in enumerate(picks):
-            ax.plot(np.asarray(storage[int(k)][name].data), z, color=cmap(i / max(len(picks) - 1, 1)),
-                    label=f"t = {times[k]:.3g} s")
-        ax.set_xlabel(name)
+            ax.plot(np.asarray(storage[int(k)][name].data) * scales.get(name, 1), z,
+                    color=cmap(i / max(len(picks) - 1, 1)), label=f"t = {times[k]:.3g} s")
+        ax.set_xlabel(labels[name])
     axes[0].set_ylabel("z [m]")
     axes[-1].legend(fontsize=6)
     fig.suptitle(col.case["case"]["title"] or "column")

@@ -141,8 +141,9 @@ def _plot(model, out):
     ax.loglog(1 + times / tau, values, "o", ms=3, label="FiPy")
     ax.loglog(1 + times / tau, haff_theta(times, model.case.state.theta, tau), "-",
               label="Haff: $\\Theta_0/(1+t/\\tau)^2$")
-    ax.set_xlabel("1 + t/tau")
+    ax.set_xlabel("1 + t/tau [-]")
     ax.set_ylabel("Theta [m2/s2]")
+    ax.set_title(f"Haff time tau = {tau:.4g} s")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "theta.png", dpi=120)

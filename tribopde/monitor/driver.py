@@ -55,6 +55,7 @@ from pde.trackers.base import TrackerCollection
 
 from ..errors import DivergenceError
 from .fields import FieldAdapter
+from .trackers import ProgressTracker
 
 
 @dataclass
@@ -154,7 +155,7 @@ class Monitor:
             trackers.append(self._store)
         if self.progress:
             # simulated-time interrupts: py-pde's real-time ones never fire when driven from an outside loop
-            trackers.append(pde.trackers.ProgressTracker(interrupts=(t_end - t_start) / 100))
+            trackers.append(ProgressTracker(interrupts=(t_end - t_start) / 100))
         self.collection = TrackerCollection(trackers)
         self.info = {"controller": {"t_start": t_start, "t_end": t_end}}
         self.atol = 1e-9 * (t_end - t_start) if atol is None else atol

@@ -4,7 +4,10 @@ They receive the :class:`pde.FieldCollection` that :class:`tribopde.monitor.Fiel
 are addressed by name (``state["Q"]``).  Any py-pde tracker (``"progress"``, ``pde.CallbackTracker``,
 ``pde.DataTracker``, storage trackers, ...) works alongside them.
 """
+import time
+
 import numpy as np
+import pde
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
 
@@ -90,3 +93,21 @@ class TotalChargeTracker(IntegralTracker):
     def __init__(self, interrupts=1, charge="Q", density="n"):
         super().__init__(lambda s: (s[density] * s[charge]).integral, interrupts,
                          scale=lambda s: (s[density] * s[charge].apply(np.abs)).integral)
+
+
+class ProgressTracker(pde.trackers.ProgressTracker):
+    """py-pde's progress bar reading in simulated time: ``t = 0.04/0.15 [00:12<00:33, 0.0033 t/s]`` where the
+    rate is simulated time per wall second (tqdm's own rate would read the inverse, "40.53s/it")."""
+
+    def initialize(self, field, info=None):
+        result = super().initialize(field, info)
+        self._wall0 = time.perf_counter()
+        self._t0 = (info or {}).get("controller", {}).get("t_start", 0) or 0
+        self.progress_bar.bar_format = "{desc}{percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]"
+        return result
+
+    def handle(self, field, t):
+        super().handle(field, t)
+        wall = time.perf_counter() - self._wall0
+        if wall > 0 and t > self._t0:
+            self.progress_bar.set_postfix_str(f"{(t - self._t0) / wall:.3g} t per wall s", refresh=False)
