@@ -85,7 +85,7 @@ def test_range_is_named_in_the_message():
     msg = tribopde("closures", "--set", "particle.nu=0.7").stderr
     assert "(-1, 0.5)" in msg
     msg = tribopde("closures", "--set", "state.alpha=0.9").stderr
-    assert "[0, 0.64)" in msg
+    assert "(0, 0.64)" in msg   # alpha = 0 has no particles: the closures divide by alpha g0
 
 
 @pytest.mark.parametrize("text,fragment", [
