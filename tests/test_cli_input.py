@@ -50,6 +50,7 @@ BAD = [
     ("run", BOX, ["domain.cells=1000000000"], ["domain.cells", "35 TB", "available"]),
     ("run", CHANNEL, ["domain.cells=2000000000"], ["domain.cells", "7 TB", "available"]),
     ("run", COOL, ["domain.cells=100000000000"], ["domain.cells", "150 TB", "available"]),
+    ("dem", BOX, ["domain.width=1"], ["N = alpha L W^2/V_p", "domain.width", "= 2.05e+09", "2.87 TB", "available"]),
     # misspellings suggest the nearest allowed name
     ("run", BOX, ["time.tend=1"], ["time.tend", "did you mean t_end?", "allowed in [time] are t_end, dt"]),
     ("run", BOX, ["partcle.d=1e-4"], ["[partcle]", "did you mean particle?"]),

@@ -304,12 +304,12 @@ def available_memory():
         return None
 
 
-def check_memory(name, value, need, basis):
+def check_memory(name, value, need, basis, remedy="use a smaller grid"):
     """Refuse ``name = value`` if the run needs more than the available memory (``need`` bytes, from ``basis``)."""
     have = available_memory()
     if have is not None and need > have:
-        raise InputError(f"{name} = {value:g} needs about {_bytes(need)} of memory ({basis}); this machine has "
-                         f"{_bytes(have)} available: use a smaller grid")
+        raise InputError(f"{name} = {value:.3g} needs about {_bytes(need)} of memory ({basis}); this machine has "
+                         f"{_bytes(have)} available: {remedy}")
 
 
 def _bytes(n):

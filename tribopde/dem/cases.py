@@ -62,8 +62,25 @@ def _geometry(case):
     return d, np.array([L, W, W], float), case.kind == "channel"
 
 
+BYTES_PER_PARTICLE = 1.1e3
+"""Peak memory per sphere [bytes]: the growth of the peak resident size from N = 2674 to 10695 (box, 10 d
+cross-section, cells_per_d = 1); the field mesh is counted apart at 200 bytes per cell."""
+
+
+def check_memory(case):
+    """Refuse a DEM whose N = alpha L W^2 / V_p spheres (and field mesh) need more than the available memory."""
+    from ..cases.casefile import check_memory as refuse_beyond_memory
+    d, box, _ = _geometry(case)
+    n = case.state.alpha * float(np.prod(box)) / (pi * d ** 3 / 6)
+    mesh = float(np.prod(np.ceil(box / d * case["dem"]["cells_per_d"])))
+    refuse_beyond_memory(f"the DEM's sphere count N = alpha L W^2/V_p (domain.length, domain.width, particle.d)", n,
+                         n * BYTES_PER_PARTICLE + 200 * mesh, f"{BYTES_PER_PARTICLE / 1e3:.2g} kB per sphere",
+                         "use a smaller box")
+
+
 def prepare(case):
     """The melted, charged :class:`DEMSystem` of a case, and the run settings (dict)."""
+    check_memory(case)
     dem = case["dem"]
     import numba
     numba.set_num_threads(min(dem["threads"], numba.config.NUMBA_NUM_THREADS))
@@ -269,6 +286,7 @@ def run_dem(case, out=None, progress=True):
     chunk of steps: the files are written for the part that ran (status "interrupted") and the interrupt is
     re-raised."""
     wall0 = time.perf_counter()
+    check_memory(case)
     out = prepare_output_dir(out, f"dem-{case.kind}")
     summary = {**base_summary(case, out), "files": {"series": "series.npz"}}
     if case["dem"]["backend"] == "numba" and not kernels_compiled():
