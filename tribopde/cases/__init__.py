@@ -3,7 +3,7 @@
 A kind module provides ``SCHEMA`` (the tables and keys it adds to
 :data:`tribopde.cases.casefile.BASE_SCHEMA`), or ``SCHEMAS = {kind: schema}`` when it solves several kinds, and ``run(case, out=None, trackers=(), **options)``, which
 solves the case and returns its summary dict (also written as ``out/summary.json``).  The DEM's extra
-keys (:data:`tribopde.dem.schema.SCHEMA`) are accepted in every case file that the DEM can run.
+keys (:data:`tribopde.cases.dem.SCHEMA`) are accepted in every case file that the DEM can run.
 """
 import importlib
 
@@ -21,9 +21,9 @@ KINDS = {
     "column": "tribopde.cases.column",
 }
 DEM_KINDS = {
-    # kind name -> module with the DEM version of that case
-    "periodic_box": "tribopde.dem.cases",
-    "channel": "tribopde.dem.cases",
+    # kind name -> module with the DEM version of that case (it runs tribopde.dem)
+    "periodic_box": "tribopde.cases.dem",
+    "channel": "tribopde.cases.dem",
 }
 
 
@@ -40,7 +40,7 @@ def kind_schema(kind):
     module = kind_module(kind)
     schemas = [getattr(module, "SCHEMAS", {}).get(kind, getattr(module, "SCHEMA", {}))]
     if kind in DEM_KINDS:
-        schemas.append(importlib.import_module("tribopde.dem.schema").SCHEMA)
+        schemas.append(importlib.import_module(DEM_KINDS[kind]).SCHEMA)
     return merge_schemas(*schemas)
 
 

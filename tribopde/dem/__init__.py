@@ -5,11 +5,20 @@
   :mod:`~tribopde.dem.reference`), :func:`~tribopde.dem.system.lattice_melt` for the seeded start;
 * :class:`~tribopde.dem.poisson.FieldMesh`: spectral Poisson with cloud-in-cell deposition;
 * :mod:`~tribopde.dem.diagnostics`: collision frequency, g0_eff, g(r), currents, modes, profiles, MSD;
-* :func:`~tribopde.dem.cases.simulate` and :func:`~tribopde.dem.cases.run_dem`: the DEM versions of the
-  ``periodic_box`` and ``channel`` cases (``tribopde dem CASE``).
+* :func:`~tribopde.dem.cases.simulate`: the DEM versions of the ``periodic_box`` and ``channel`` cases; the run
+  layer (:func:`tribopde.cases.dem.run_dem`, ``tribopde dem CASE``) calls it and writes the files.
 """
-from .cases import prepare, run_dem, simulate
+from .cases import prepare, simulate
 from .poisson import FieldMesh
 from .system import DEMSystem, Physics, lattice_melt
 
-__all__ = ["DEMSystem", "Physics", "FieldMesh", "lattice_melt", "prepare", "simulate", "run_dem"]
+
+def __getattr__(name):
+    # the old name tribopde.dem.run_dem keeps working; it lives in the run layer, which imports this package
+    if name == "run_dem":
+        from ..cases.dem import run_dem
+        return run_dem
+    raise AttributeError(f"module 'tribopde.dem' has no attribute {name!r}")
+
+
+__all__ = ["DEMSystem", "Physics", "FieldMesh", "lattice_melt", "prepare", "simulate"]

@@ -4,21 +4,17 @@ periodic_box: Lx x W x W (``[domain] length``, ``width``), periodic; the charges
 -Q0 beyond (``[initial] shape = "square"``) or as Q0 sin(2 pi m x/L) (``"mode"``).  channel: grounded conducting
 walls at x = 0 and x = L, periodic across W; the charges start at ``[initial] Q0`` and the walls charge the
 particles toward q_eq.  In both, N = alpha L W^2/V_p spheres start from a melted lattice (``[dem]`` keys, see
-:mod:`tribopde.dem.schema`) and t = 0 is the end of the melt.
+:data:`tribopde.cases.dem.SCHEMA`) and t = 0 is the end of the melt.
 
-Files of ``tribopde dem`` (:func:`run_dem`): ``summary.json`` with the schema of ``tribopde run`` (kind, inputs,
-closures, results, units, status "ok" or "interrupted", files, wall_clock_s; the results also at the top level,
-as before); ``series.npz``, the samples every ``dem.sample_interval``: ``t`` [s], ``mode1`` [C] (first Fourier
-mode of Q(x)), ``profile`` [C] (Q in the slabs between ``profile_edges`` [m], one row per sample), ``msd``
-[m2], ``total_charge`` [C], ``energy`` [m2/s2], ``jcoll``, ``jkin`` [C m/s] (time-integrated currents),
-``ncoll``, ``dq_wall`` [C], and ``vn_hist``/``vn_bin`` (impact-speed histogram), ``rdf_r``/``rdf_g`` (box);
-``dem.png``.  Times in [dem] are in t* = d/sqrt(Theta); [time] t_end is not used (the run lasts ``dem.run``).
-The kernels are compiled once and cached in ``$NUMBA_CACHE_DIR`` (default ~/.cache/tribopde/numba).
+The run layer (:mod:`tribopde.cases.dem`: ``tribopde dem``, ``run_dem``) calls :func:`simulate` and writes the
+files; this module reads a validated Case and uses only materials, closures and errors.  The kernels are
+compiled once and cached in ``$NUMBA_CACHE_DIR`` (default ~/.cache/tribopde/numba).
 
 Python API::
 
     from tribopde.cases import load_case
-    from tribopde.dem import simulate, run_dem
+    from tribopde.dem import simulate
+    from tribopde.cases.dem import run_dem
     res = simulate(load_case("models/periodic_box.toml", ["dem.run=20"]))   # dict: summary + series
     run_dem(case, out="runs/box")                                           # files, plots, summary.json
 """
@@ -45,15 +41,14 @@ import numpy as np  # noqa: E402  (after the cache folder is set, before the ker
 
 from .. import interrupts  # noqa: E402
 from ..closures.charging import kappa_star_enskog, number_density, time_scale  # noqa: E402
-from ..errors import InputError, Interrupted  # noqa: E402
-from ..io import (base_summary, discard_output_dir, finish_summary, prepare_output_dir, record_interrupt,  # noqa: E402
-                  write_summary)
+from ..errors import InputError  # noqa: E402
 from . import diagnostics as dg  # noqa: E402
 from . import kernels  # noqa: E402
 from .system import DEMSystem, Physics, check_time_step, lattice_melt  # noqa: E402
 
 
-def _geometry(case):
+def geometry(case):
+    """(d, box [Lx, W, W], walls) of a DEM case: walls for the channel; domain.width is required."""
     d = case.particle.d
     L = case["domain"]["length"]
     W = case["domain"].get("width")
@@ -62,29 +57,12 @@ def _geometry(case):
     return d, np.array([L, W, W], float), case.kind == "channel"
 
 
-BYTES_PER_PARTICLE = 1.1e3
-"""Peak memory per sphere [bytes]: the growth of the peak resident size from N = 2674 to 10695 (box, 10 d
-cross-section, cells_per_d = 1); the field mesh is counted apart at 200 bytes per cell."""
-
-
-def check_memory(case):
-    """Refuse a DEM whose N = alpha L W^2 / V_p spheres (and field mesh) need more than the available memory."""
-    from ..cases.casefile import check_memory as refuse_beyond_memory
-    d, box, _ = _geometry(case)
-    n = case.state.alpha * float(np.prod(box)) / (pi * d ** 3 / 6)
-    mesh = float(np.prod(np.ceil(box / d * case["dem"]["cells_per_d"])))
-    refuse_beyond_memory(f"the DEM's sphere count N = alpha L W^2/V_p (domain.length, domain.width, particle.d)", n,
-                         n * BYTES_PER_PARTICLE + 200 * mesh, f"{BYTES_PER_PARTICLE / 1e3:.2g} kB per sphere",
-                         "use a smaller box")
-
-
 def prepare(case):
     """The melted, charged :class:`DEMSystem` of a case, and the run settings (dict)."""
-    check_memory(case)
     dem = case["dem"]
     import numba
     numba.set_num_threads(min(dem["threads"], numba.config.NUMBA_NUM_THREADS))
-    d, box, walls = _geometry(case)
+    d, box, walls = geometry(case)
     theta, alpha = case.state.theta, case.state.alpha
     tstar = time_scale(d, theta)
     dt = dem["dt"] * tstar
@@ -256,124 +234,3 @@ def _progress(total_tstar, on):
     from tqdm import tqdm
     return tqdm(total=round(total_tstar, 6), unit="t*", desc="dem", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} t* "
                 "[{elapsed}<{remaining}]")
-
-
-def refuse_time_overrides(case, overrides):
-    """The DEM's length is ``dem.run`` in t*, not [time]: refuse ``--set time.*`` naming the equivalent."""
-    for text in overrides:
-        name = text.split("=", 1)[0].strip()
-        if name.startswith("time."):
-            tstar = time_scale(case.particle.d, case.state.theta)
-            hint = ""
-            if name == "time.t_end":
-                try:
-                    hint = f" (time.t_end = {text.split('=', 1)[1].strip()} s is dem.run = " \
-                           f"{float(text.split('=', 1)[1]) / tstar:.4g})"
-                except ValueError:
-                    pass
-            raise InputError(f"--set {name} is not used by the DEM: set dem.run (and dem.dt) in t* = d/sqrt(Theta) "
-                             f"= {tstar:.4g} s instead{hint}")
-
-
-def kernels_compiled():
-    """True if the numba kernels are in the cache folder already (a first run compiles them, about 30 s)."""
-    return any(CACHE_DIR.rglob("kernels.*.nbi"))
-
-
-def run_dem(case, out=None, progress=True):
-    """Run the DEM of a case; write summary.json (the schema of ``tribopde run``), series.npz and dem.png into
-    ``out`` (checked and made before the run); return the summary.  SIGINT/SIGTERM stop it after the current
-    chunk of steps: the files are written for the part that ran (status "interrupted") and the interrupt is
-    re-raised."""
-    wall0 = time.perf_counter()
-    check_memory(case)
-    out = prepare_output_dir(out, f"dem-{case.kind}")
-    summary = {**base_summary(case, out), "files": {"series": "series.npz"}}
-    if case["dem"]["backend"] == "numba" and not kernels_compiled():
-        print(f"tribopde: compiling DEM kernels (once, about 30 s; cached in {CACHE_DIR})", file=sys.stderr,
-              flush=True)
-    try:
-        res = simulate(case, progress=progress)
-    except InputError:                 # the time-step check after the melt
-        discard_output_dir(out)
-        raise
-    except KeyboardInterrupt as exc:   # during the melt: nothing measured yet
-        record_interrupt(summary, exc, None, wall0)
-        write_summary(out, summary)
-        raise
-    np.savez_compressed(out / "series.npz", **res["series"])
-    results = {k: v for k, v in res["summary"].items() if k != "kind"}
-    finish_summary(summary, results, "ok", wall0, flatten_results=True)
-    if res["interrupted"] is not None:
-        record_interrupt(summary, res["interrupted"], None, wall0)
-        summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
-    elif case["output"]["plots"]:
-        _plot(res, case, out)
-        summary["files"]["plots"] = ["dem.png"]
-    summary["summary_path"] = str(write_summary(out, summary))
-    if res["interrupted"] is not None:
-        raise res["interrupted"]
-    return summary
-
-
-def _eulerian(case, s):
-    """The Eulerian prediction of the case's closures at the DEM's measured g0: the box's first-mode rate
-    sigma_q/eps0 + kappa_eff k1^2/n, the channel's steady cosh profile and mean charge (closures.md 3.6)."""
-    from .. import analytic
-    from ..closures import State, evaluate
-    g0 = s.get("g0_eff") or case.g0
-    c = evaluate(case.particle, case.wall, State(case.state.alpha, case.state.theta, g0), case.closures)
-    sig, keff, n = c["sigma_q"][0], c["kappa_eff"][0], c["number_density"][0]
-    ch = case.closures
-    label = f"{ch.conductivity}, {ch.self_diffusion}, g0 = {g0:.3g}"
-    L = case["domain"]["length"]
-    out = {"label": label, "rate": float(analytic.box_decay_rate(2 * pi / L, sig, keff, n))}
-    if case.kind == "channel":
-        out["profile"] = lambda x: analytic.channel_profile(x, L, case.q_eq, case.state.alpha, case.particle.d, sig,
-                                                            keff, n)
-        out["mean_charge"] = float(np.mean(out["profile"](np.linspace(0, L, 2001))))
-    return out
-
-
-def _plot(res, case, out):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    s, ser = res["summary"], res["series"]
-    t = ser["t"] / s["t_star"]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
-    edges = ser["profile_edges"] / s["d"]
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    for k in np.unique(np.linspace(0, len(t) - 1, 6).round().astype(int)):
-        ax[0].plot(centres, ser["profile"][k] / 1e-15, label=f"t = {t[k]:.3g} t*")
-    eul = _eulerian(case, s)
-    if case.kind == "channel":
-        x = np.linspace(0, case["domain"]["length"], 200)
-        ax[0].plot(x / s["d"], eul["profile"](x) / 1e-15, "k--", label=f"Eulerian steady cosh ({eul['label']})")
-    ax[0].set(xlabel="x / d [-]", ylabel="Q [fC]", title="charge profile")
-    ax[0].legend(fontsize=6)
-    if case.kind == "channel":
-        ax[1].plot(t, ser["total_charge"] / s["N"] / 1e-15, label="DEM")
-        ax[1].axhline(eul["mean_charge"] / 1e-15, color="k", ls="--", lw=1, label=f"Eulerian steady ({eul['label']})")
-        ax[1].set(xlabel="t / t* [-]", ylabel="mean charge [fC]", title="charging")
-    else:
-        ax[1].semilogy(t, np.abs(ser["mode1"]) / 1e-15, label="DEM")
-        if "decay_rate_mode1" in s:
-            ax[1].semilogy(t, s["mode1_amplitude"] * np.exp(-s["decay_rate_mode1"] * ser["t"]) / 1e-15, "--",
-                           label=f"fit: {s['decay_rate_mode1_tstar']:.4g}/t*")
-        a0 = abs(ser["mode1"][0])
-        ax[1].semilogy(t, a0 * np.exp(-eul["rate"] * ser["t"]) / 1e-15, "k:",
-                       label=f"Eulerian: {eul['rate'] * s['t_star']:.4g}/t* ({eul['label']})")
-        ax[1].set(xlabel="t / t* [-]", ylabel="|Q1| [fC]", title="first Fourier mode")
-    ax[1].legend(fontsize=6)
-    b = float(ser["vn_bin"])
-    v = (np.arange(len(ser["vn_hist"])) + 0.5) * b
-    theta = s["theta"]
-    total = ser["vn_hist"].sum()
-    ax[2].plot(v / sqrt(theta), ser["vn_hist"] / max(total, 1) / b, ".", label="DEM")
-    ax[2].plot(v / sqrt(theta), v / (2 * theta) * np.exp(-v ** 2 / (4 * theta)), label="Rayleigh, scale sqrt(2 Theta)")
-    ax[2].set(xlabel="v_n / sqrt(Theta) [-]", ylabel="pdf per collision [-]", title="impact speeds")
-    ax[2].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "dem.png", dpi=110)
-    plt.close(fig)
