@@ -13,12 +13,4 @@ from .poisson import FieldMesh
 from .system import DEMSystem, Physics, lattice_melt
 
 
-def __getattr__(name):
-    # the old name tribopde.dem.run_dem keeps working; it lives in the run layer, which imports this package
-    if name == "run_dem":
-        from ..cases.dem import run_dem
-        return run_dem
-    raise AttributeError(f"module 'tribopde.dem' has no attribute {name!r}")
-
-
 __all__ = ["DEMSystem", "Physics", "FieldMesh", "lattice_melt", "prepare", "simulate"]
