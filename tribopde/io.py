@@ -5,7 +5,7 @@ a path below a file or a folder that cannot be written is refused (InputError), 
 unless overwriting was asked for (:class:`OutputFolder`); then only the files of the previous run are removed
 (those its summary.json lists, or that a run writes, :data:`RUN_FILES`), and a folder holding anything else
 is refused naming those entries.  summary.json is written first with status "running" (so a killed run's
-folder is still recognised), at the end with "ok", "diverged" or "interrupted"; if it cannot be written, it
+folder is still recognised), at the end with "ok", "diverged", "interrupted" or "failed"; if it cannot be written, it
 goes to a fallback file (:func:`write_summary`) and the fields stay where they are.
 """
 import json
@@ -309,6 +309,11 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
         raise
     except KeyboardInterrupt as exc:
         record_interrupt(summary, exc, out / "fields.h5", wall0)
+        write_summary(out, summary)
+        raise
+    except Exception as exc:          # an unforeseen error: the folder says so instead of "running"
+        summary.update(status="failed", message=f"{type(exc).__name__}: {exc}",
+                       wall_clock_s=time.perf_counter() - wall0)
         write_summary(out, summary)
         raise
     results = model.results()

@@ -261,8 +261,8 @@ def check_rules(kind, tables, particle, wall, state, choice):
         raise InputError(f"dem.dt = {dem['dt']:g} is out of range: must be <= dem.run = {dem['run']:g} [t*]")
     cells = cell_count(kind, tables)
     if cells and kind in BYTES_PER_CELL:
-        check_memory("domain.cells", cells, cells * BYTES_PER_CELL[kind], f"{BYTES_PER_CELL[kind] / 1e3:.3g} kB per cell "
-                     f"of a {kind} run")
+        check_memory("domain.cells", cells, cells * BYTES_PER_CELL[kind],
+                     f"{BYTES_PER_CELL[kind] / 1e3:.3g} kB per cell of a {kind} run")
     notes = []
     if kind == "channel" and cells:
         from ..closures import evaluate

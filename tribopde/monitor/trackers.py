@@ -103,7 +103,8 @@ class ProgressTracker(pde.trackers.ProgressTracker):
         result = super().initialize(field, info)
         self._wall0 = time.perf_counter()
         self._t0 = (info or {}).get("controller", {}).get("t_start", 0) or 0
-        self.progress_bar.bar_format = "{desc}{percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]"
+        self.progress_bar.bar_format = ("{desc}{percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} "
+                                        "[{elapsed}<{remaining}{postfix}]")
         return result
 
     def handle(self, field, t):
