@@ -7,6 +7,7 @@ up to the last stored state) with one line and exit status 130 or 143.
 """
 import argparse
 import json
+import os
 import sys
 import warnings
 
@@ -117,6 +118,9 @@ def main(argv=None):
     except DivergenceError as exc:
         print(f"tribopde: diverged: {exc}", file=sys.stderr)
         return 3
+    except BrokenPipeError:            # e.g. `tribopde closures | head`: the reader left, nothing to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         where = getattr(exc, "out", None)

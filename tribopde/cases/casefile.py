@@ -1,4 +1,4 @@
-"""Case files: TOML with the tables [case], [particle], [wall], [gas], [state], [closures], [domain],
+"""Case files and the kind registry: TOML with the tables [case], [particle], [wall], [gas], [state], [closures], [domain],
 [time], [output] (and whatever a case kind or the DEM adds).
 
 Every key is declared in a schema (:class:`Key`: default, type, allowed range, unit); a file or an
@@ -8,6 +8,7 @@ override with an unknown table or key, a missing required value or an out-of-ran
 """
 import copy
 import difflib
+import importlib
 import math
 import os
 import tomllib
@@ -121,6 +122,40 @@ def merge_schemas(*schemas):
     return out
 
 
+KINDS = {
+    # kind name -> module (imported only when a case of that kind is loaded or run)
+    "uniform": "tribopde.cases.uniform",
+    "periodic_box": "tribopde.cases.charge",
+    "channel": "tribopde.cases.charge",
+    "homogeneous_cooling": "tribopde.cases.cooling",
+    "riser": "tribopde.cases.riser",
+    "column": "tribopde.cases.column",
+}
+DEM_KINDS = {
+    # kind name -> module with the DEM version of that case (it runs tribopde.dem)
+    "periodic_box": "tribopde.cases.dem",
+    "channel": "tribopde.cases.dem",
+}
+
+
+def kind_module(kind, registry=None):
+    """The module that solves ``kind`` (from :data:`KINDS`, or ``registry``)."""
+    registry = KINDS if registry is None else registry
+    if kind not in registry:
+        raise InputError(f"case.kind = {kind!r} is unknown: {did_you_mean(kind, registry)}allowed are "
+                         f"{', '.join(registry) or '(none yet)'}")
+    return importlib.import_module(registry[kind])
+
+
+def kind_schema(kind):
+    """Schema additions of a kind: its Eulerian module's SCHEMA, plus the DEM's where the DEM runs it."""
+    module = kind_module(kind)
+    schemas = [getattr(module, "SCHEMAS", {}).get(kind, getattr(module, "SCHEMA", {}))]
+    if kind in DEM_KINDS:
+        schemas.append(importlib.import_module(DEM_KINDS[kind]).SCHEMA)
+    return merge_schemas(*schemas)
+
+
 @dataclass
 class Case:
     """A validated case: material objects, closure choice, state, and every table with defaults filled in.
@@ -162,11 +197,6 @@ class Case:
         return case_from_dict(raw, overrides, source=self.source)
 
 
-def _kind_schema(kind):
-    from . import kind_schema
-    return kind_schema(kind)
-
-
 def parse_override(text):
     """``"table.key=value"`` -> (table, key, value), the value parsed as TOML (a bare word is a string)."""
     if "=" not in text or "." not in text.split("=", 1)[0]:
@@ -189,8 +219,8 @@ def case_from_dict(raw, overrides=(), source=None):
     kind = raw.get("case", {}).get("kind")
     if kind is None:
         raise InputError("case.kind is missing: the case file needs [case] kind = \"...\" "
-                         f"(one of {', '.join(_known_kinds())})")
-    schema = merge_schemas(BASE_SCHEMA, _kind_schema(kind))
+                         f"(one of {', '.join(KINDS)})")
+    schema = merge_schemas(BASE_SCHEMA, kind_schema(kind))
     tables = {}
     for table, keys in raw.items():
         if table not in schema:
@@ -350,8 +380,3 @@ def as_case(case, overrides=()):
     if isinstance(case, dict):
         return case_from_dict(case, overrides)
     return load_case(case, overrides)
-
-
-def _known_kinds():
-    from . import KINDS
-    return list(KINDS)
