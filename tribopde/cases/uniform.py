@@ -5,7 +5,7 @@ particles (d = 250 um, rho_p = 1500 kg/m3, Y = 0.5 MPa, nu = 0.42) at alpha = 0.
 """
 import time
 
-from ..io import closure_summary, prepare_output_dir, write_summary
+from ..io import base_summary, finish_summary, prepare_output_dir, write_summary
 
 SCHEMA = {}
 
@@ -14,7 +14,6 @@ def run(case, out=None, trackers=(), progress=False):
     """Write summary.json with the inputs and the closure values; return the summary."""
     t0 = time.perf_counter()
     out = prepare_output_dir(out, case.kind)
-    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case),
-               "wall_clock_s": time.perf_counter() - t0, "out": str(out)}
+    summary = finish_summary({**base_summary(case, out), "files": {}}, {}, "ok", t0)   # no results: no solve
     write_summary(out, summary)
     return summary
