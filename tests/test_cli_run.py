@@ -216,3 +216,14 @@ def test_version_and_keys(capsys):
     line = next(ln for ln in text.splitlines() if ln.split()[:1] == ["d"])
     assert line.split()[1:4] == ["0.00025", "m", ">"]
     assert main(["keys", "chanel"]) == 2 and "did you mean channel?" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("path, overrides", [
+    (BOX, ["domain.cells=48", "time.t_end=5e-3"]),
+    (str(ROOT / "models/column.toml"), ["time.t_end=3e-3", "domain.cells=20"]),
+])
+def test_every_result_has_its_unit(tmp_path, path, overrides):
+    s = tribopde.run(path, out=tmp_path / "r", overrides=overrides + ["output.plots=false"])
+    assert s["results"] and set(s["units"]) == set(s["results"])
+    missing = [k for k in s["results"] if RESULT_UNITS.get(k) is None]
+    assert not missing and all(s["units"][k] == RESULT_UNITS[k] for k in s["results"])
