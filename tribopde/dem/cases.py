@@ -4,29 +4,51 @@ periodic_box: Lx x W x W (``[domain] length``, ``width``), periodic; the charges
 -Q0 beyond (``[initial] shape = "square"``) or as Q0 sin(2 pi m x/L) (``"mode"``).  channel: grounded conducting
 walls at x = 0 and x = L, periodic across W; the charges start at ``[initial] Q0`` and the walls charge the
 particles toward q_eq.  In both, N = alpha L W^2/V_p spheres start from a melted lattice (``[dem]`` keys, see
-:mod:`tribopde.dem.schema`) and t = 0 is the end of the melt.
+:data:`tribopde.cases.dem.SCHEMA`) and t = 0 is the end of the melt.
+
+The run layer (:mod:`tribopde.cases.dem`: ``tribopde dem``, ``run_dem``) calls :func:`simulate` and writes the
+files; this module reads a validated Case and uses only materials, closures and errors.  The kernels are
+compiled once and cached in ``$NUMBA_CACHE_DIR`` (default ~/.cache/tribopde/numba).
 
 Python API::
 
     from tribopde.cases import load_case
-    from tribopde.dem import simulate, run_dem
+    from tribopde.dem import simulate
+    from tribopde.cases.dem import run_dem
     res = simulate(load_case("models/periodic_box.toml", ["dem.run=20"]))   # dict: summary + series
     run_dem(case, out="runs/box")                                           # files, plots, summary.json
 """
+import os
+import sys
 import time
 from math import pi, sqrt
-
-import numpy as np
-
-from ..closures.charging import kappa_star_enskog, number_density, time_scale
-from ..errors import InputError
-from ..io import prepare_output_dir, write_summary
-from . import diagnostics as dg
-from . import kernels
-from .system import DEMSystem, Physics, check_time_step, lattice_melt
+from pathlib import Path
 
 
-def _geometry(case):
+def _numba_cache_dir():
+    """Compiled kernels go to $NUMBA_CACHE_DIR, by default ~/.cache/tribopde/numba (not the source tree)."""
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        os.environ["NUMBA_CACHE_DIR"] = os.path.join(root, "tribopde", "numba")
+        if "numba" in sys.modules:   # imported already (py-pde uses it): its config is read at import
+            sys.modules["numba"].config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+    return Path(os.environ["NUMBA_CACHE_DIR"])
+
+
+CACHE_DIR = _numba_cache_dir()
+
+import numpy as np  # noqa: E402  (after the cache folder is set, before the kernels are compiled)
+
+from .. import interrupts  # noqa: E402
+from ..closures.charging import kappa_star_enskog, number_density, time_scale  # noqa: E402
+from ..errors import InputError  # noqa: E402
+from . import diagnostics as dg  # noqa: E402
+from . import kernels  # noqa: E402
+from .system import DEMSystem, Physics, check_time_step, lattice_melt  # noqa: E402
+
+
+def geometry(case):
+    """(d, box [Lx, W, W], walls) of a DEM case: walls for the channel; domain.width is required."""
     d = case.particle.d
     L = case["domain"]["length"]
     W = case["domain"].get("width")
@@ -40,7 +62,7 @@ def prepare(case):
     dem = case["dem"]
     import numba
     numba.set_num_threads(min(dem["threads"], numba.config.NUMBA_NUM_THREADS))
-    d, box, walls = _geometry(case)
+    d, box, walls = geometry(case)
     theta, alpha = case.state.theta, case.state.alpha
     tstar = time_scale(d, theta)
     dt = dem["dt"] * tstar
@@ -67,8 +89,16 @@ def prepare(case):
 
 
 def simulate(case, progress=False):
-    """Run the DEM of a case; returns a dict with "summary" (scalars) and "series" (arrays over time)."""
-    sim, s = prepare(case)
+    """Run the DEM of a case; returns a dict with "summary" (scalars), "series" (arrays over time) and
+    "interrupted" (None, or the KeyboardInterrupt that stopped the run after a completed chunk of steps: the
+    summary then describes the run up to there).  An interrupt during the melt propagates."""
+    with interrupts.handled():
+        return _simulate(case, progress)
+
+
+def _simulate(case, progress):
+    with interrupts.deferred():
+        sim, s = prepare(case)
     d, box, walls, theta, alpha, tstar, n = s["d"], s["box"], s["walls"], s["theta"], s["alpha"], s["tstar"], s["n"]
     volume = float(np.prod(box))
     edges = _profile_edges(box[0], d, case["dem"]["profile_bin"], walls)
@@ -95,31 +125,40 @@ def simulate(case, progress=False):
 
     bar = _progress(s["nsteps"] * sim.dt / tstar, progress)
     rdf = []
-    sim.update_field()
-    sample()
+    stopped = None
     wall0 = time.perf_counter()
     done, every_field, every_sample = 0, s["poisson_interval_steps"], s["sample_interval_steps"]
-    while done < s["nsteps"]:
-        chunk = min(every_field - done % every_field, every_sample - done % every_sample, s["nsteps"] - done)
-        sim.advance(chunk)
-        done += chunk
-        if done % every_field == 0:
+    try:
+        with interrupts.deferred():   # a signal inside the kernels waits for the end of the chunk
             sim.update_field()
-        if done % every_sample == 0 or done == s["nsteps"]:
             sample()
+        while done < s["nsteps"]:
+            chunk = min(every_field - done % every_field, every_sample - done % every_sample, s["nsteps"] - done)
+            with interrupts.deferred():
+                sim.advance(chunk)
+                done += chunk
+                if done % every_field == 0:
+                    sim.update_field()
+                if done % every_sample == 0 or done == s["nsteps"]:
+                    sample()
             if bar is not None:
                 bar.update(min(sim.elapsed / tstar, bar.total) - bar.n)
-    wall_time = time.perf_counter() - wall0
+    except KeyboardInterrupt as exc:
+        stopped = exc
+    wall_time = max(time.perf_counter() - wall0, 1e-12)
     if bar is not None:
         bar.close()
+    if stopped is not None and len(series["t"]) < 3:
+        return {"summary": {"kind": case.kind, "N": n, "steps": done}, "series": _arrays(series),
+                "interrupted": stopped}
     ser = {k: np.array(v, float) for k, v in series.items()}
     T = sim.elapsed
     ncoll = int(sim.cnt[kernels.C_NCOLL])
     nu_c = 2 * ncoll / (n * T)
     summary = {
         "kind": case.kind, "N": n, "box": box, "d": d, "alpha": n * pi * d ** 3 / 6 / volume, "theta": theta,
-        "t_star": tstar, "dt": sim.dt, "run_time": T, "steps": s["nsteps"], "wall_time": wall_time,
-        "particle_steps_per_second": n * s["nsteps"] / wall_time,
+        "t_star": tstar, "dt": sim.dt, "run_time": T, "steps": done, "wall_time": wall_time,
+        "particle_steps_per_second": n * done / wall_time,
         "collisions": ncoll, "collisions_per_second": ncoll / wall_time,
         "collision_frequency": nu_c, "g0_eff": dg.g0_effective(nu_c, alpha, theta, d),
         "energy_drift": (sim.kinetic_energy_per_mass() - energy0) / energy0,
@@ -159,7 +198,11 @@ def simulate(case, progress=False):
     ser["profile_edges"] = edges
     ser["vn_hist"] = sim.hist.astype(float)
     ser["vn_bin"] = np.array(sim.hist_bin)
-    return {"summary": summary, "series": ser}
+    return {"summary": summary, "series": ser, "interrupted": stopped}
+
+
+def _arrays(series):
+    return {k: np.array(v, float) for k, v in series.items() if len(v)}
 
 
 def _profile_edges(L, d, bin_d, walls):
@@ -191,51 +234,3 @@ def _progress(total_tstar, on):
     from tqdm import tqdm
     return tqdm(total=round(total_tstar, 6), unit="t*", desc="dem", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} t* "
                 "[{elapsed}<{remaining}]")
-
-
-def run_dem(case, out=None, progress=True):
-    """Run the DEM of a case; write summary.json, series.npz and PNG plots into ``out``; return the summary."""
-    res = simulate(case, progress=progress)
-    out = prepare_output_dir(out, f"dem-{case.kind}")
-    np.savez_compressed(out / "series.npz", **res["series"])
-    summary = {**res["summary"], "inputs": case.to_dict(), "out": str(out)}
-    if case["output"]["plots"]:
-        _plot(res, case, out)
-    write_summary(out, summary)
-    return summary
-
-
-def _plot(res, case, out):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    s, ser = res["summary"], res["series"]
-    t = ser["t"] / s["t_star"]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
-    edges = ser["profile_edges"] / s["d"]
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    for k in np.unique(np.linspace(0, len(t) - 1, 6).round().astype(int)):
-        ax[0].plot(centres, ser["profile"][k] / 1e-15, label=f"t = {t[k]:.3g} t*")
-    ax[0].set(xlabel="x / d", ylabel="Q [fC]", title="charge profile")
-    ax[0].legend(fontsize=7)
-    if case.kind == "channel":
-        ax[1].plot(t, ser["total_charge"] / s["N"] / 1e-15)
-        ax[1].set(xlabel="t / t*", ylabel="mean charge [fC]", title="charging")
-    else:
-        ax[1].semilogy(t, np.abs(ser["mode1"]) / 1e-15, label="DEM")
-        if "decay_rate_mode1" in s:
-            ax[1].semilogy(t, s["mode1_amplitude"] * np.exp(-s["decay_rate_mode1"] * ser["t"]) / 1e-15, "--",
-                           label=f"fit {s['decay_rate_mode1_tstar']:.4g}/t*")
-        ax[1].set(xlabel="t / t*", ylabel="|Q1| [fC]", title="first Fourier mode")
-        ax[1].legend(fontsize=7)
-    b = float(ser["vn_bin"])
-    v = (np.arange(len(ser["vn_hist"])) + 0.5) * b
-    theta = s["theta"]
-    total = ser["vn_hist"].sum()
-    ax[2].plot(v / sqrt(theta), ser["vn_hist"] / max(total, 1) / b, ".", label="DEM")
-    ax[2].plot(v / sqrt(theta), v / (2 * theta) * np.exp(-v ** 2 / (4 * theta)), label="Rayleigh, scale sqrt(2 Theta)")
-    ax[2].set(xlabel="v_n / sqrt(Theta)", ylabel="pdf per collision", title="impact speeds")
-    ax[2].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "dem.png", dpi=110)
-    plt.close(fig)
