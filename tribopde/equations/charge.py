@@ -39,7 +39,8 @@ Boundaries (see :mod:`tribopde.equations.boundaries`): periodic directions come 
 conducting walls (``walls=[("left", wall), ("right", wall)]``) carry the Robin charge condition of
 closures.md 3.5 at potential ``wall.potential``; all other boundary faces are symmetry planes (zero flux,
 zero normal field).  Without any wall phi is fixed up to a constant: a neutralising background (the mean of
-n Q) and a vanishing screening term (1e-10 eps/L^2, which fixes the gauge) are added to Gauss's law.
+n Q) and a reference cell (phi = 0 in the first cell, at the scale of the Laplacian) are added to Gauss's law
+(:func:`tribopde.equations.electrostatics.periodic_gauge`); the field is unchanged by either.
 
 API for reuse (e.g. by the two-fluid model)::
 
@@ -81,7 +82,7 @@ from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_densi
 from ..errors import InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
-from .electrostatics import electric_field, gauss_terms, permittivity
+from .electrostatics import electric_field, gauss_terms, periodic_gauge, permittivity
 
 SCHEMES = ("bdf2", "euler")  # time schemes of step() and solve()
 STEADY = "steady"  # the scheme of solve_steady()
@@ -183,11 +184,7 @@ class ChargeTransport:
             rhs_Q = rhs_Q + Implicit(coeff=-q_q, var=self.Q) + Implicit(coeff=-q_phi, var=self.phi) + q_source
             gauss = gauss + Implicit(coeff=-g_q, var=self.Q) + Implicit(coeff=-g_phi, var=self.phi) + g_source
         else:
-            volume = mesh.cellVolumes
-            mean_charge_density = (self.nQ_old * volume).sum() / volume.sum()
-            extent = float(np.max(np.ptp(np.asarray(mesh.faceCenters), axis=1)))
-            gauge = 1e-10 * self.eps.arithmeticFaceValue.min() / extent ** 2
-            gauss = gauss - mean_charge_density - Implicit(coeff=gauge, var=self.phi)
+            gauss = gauss + periodic_gauge(self.phi, self.eps, self.nQ_old)
 
         lhs_Q = 0
         if scheme != STEADY:
