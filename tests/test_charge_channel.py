@@ -27,7 +27,7 @@ def default_channel():
 
 def test_default_channel_steady_wall_charge_and_profile(default_channel):
     res = default_channel.results()
-    assert res["steady"] is True and res["t_final"] < default_channel.case["time"]["t_end"]
+    assert res["steady"] is True and res["t_final"] < default_channel.t_end
     # closures.md 3.6: lambda = 1.43 d and Q_wall/q_eq = 0.400 at alpha = 0.35, g0 = 2.5
     assert res["wall_charge_per_q_eq"] == pytest.approx(0.400, abs=1e-3)
     assert abs(res["wall_charge"] / res["wall_charge_exact"] - 1) < 1e-3

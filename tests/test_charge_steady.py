@@ -148,9 +148,8 @@ def test_steady_needs_a_wall_and_has_no_time_steps():
     with pytest.raises(InputError, match=r"scheme = 'steady' needs at least one conducting wall"):
         ChargeTransport(cc.mesh, c.particle, c.state.alpha, c.state.theta, c.closures, scheme="steady")
     steady = transport(cc, "steady")
-    for call in (lambda: steady.step(1e-3), lambda: steady.solve(1e-2, 1e-3)):
-        with pytest.raises(InputError, match=r"scheme = 'steady' has no time steps"):
-            call()
+    with pytest.raises(InputError, match=r"scheme = 'steady' has no time steps"):
+        steady.step(1e-3)
     with pytest.raises(InputError, match=r"solve_steady\(\) needs .* scheme='steady'"):
         transport(cc, "bdf2").solve_steady()
     with pytest.raises(InputError, match=r"scheme = 'implicit' is unknown"):

@@ -26,7 +26,7 @@ import numpy as np
 from .. import analytic
 from ..errors import InputError
 from ..io import run_model
-from ..monitor import SteadyStateTracker, TotalChargeTracker, read_storage
+from ..monitor import Bounded, Conserved, SteadyStateTracker, TimeLoop, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
 from ..equations.charge import SCHEMES, SOLVERS
 from ..equations.electrostatics import PERMITTIVITY_MODELS
@@ -40,7 +40,11 @@ _COMMON = {
                "cells": Key(REQUIRED, int, lo=2, doc="cells along the length"),
                "width": Key(None, **POS, unit="m", doc="periodic cross-section (the y extent of a 2-D grid)"),
                "cells_y": Key(None, int, lo=1, doc="cells across the width: a 2-D grid (default: 1-D)")},
-    "time": {"t_end": Key(REQUIRED, **POS, unit="s"), "dt": Key(REQUIRED, **POS, unit="s")},
+    "time": {"t_end": Key(None, **POS, unit="s", doc="end time (default: t_end_tau relaxation times)"),
+             "dt": Key(None, **POS, unit="s", doc="time step (default: the relaxation time / steps_per_tau)"),
+             "steps_per_tau": Key(50.0, **POS, doc="steps per relaxation time tau (box: 1/lambda of the tracked "
+                                  "mode; channel: eps/sigma_q) when dt is not given"),
+             "t_end_tau": Key(3.0, **POS, doc="run length in relaxation times tau when t_end is not given")},
     "electrostatics": {"permittivity": Key("vacuum", str, choices=PERMITTIVITY_MODELS,
                                            doc="permittivity in Gauss's law"),
                        "particle_permittivity": Key(None, lo=1, doc="particles' relative permittivity "
@@ -58,7 +62,11 @@ BOX_SCHEMA = {**_COMMON, "initial": {
 CHANNEL_SCHEMA = {
     **_COMMON,
     "time": {**_COMMON["time"], "steady_rtol": Key(1e-6, **POS, doc="steady when max|dQ| per output interval "
-                                                                  "<= steady_rtol max|Q|")},
+                                                                  "<= steady_rtol max|Q|"),
+             "steps_per_tau": Key(8.0, **POS, doc="steps per dielectric relaxation time eps/sigma_q when dt is "
+                                  "not given"),
+             "t_end_tau": Key(30.0, **POS, doc="run length in eps/sigma_q when t_end is not given (the run "
+                              "ends earlier at steady state)")},
     "initial": {"Q0": Key(0.0, unit="C", doc="initial uniform charge")},
     "boundary": {"left": Key("wall", str, choices=BOUNDARY_TYPES, doc="boundary at x = 0"),
                  "right": Key("wall", str, choices=BOUNDARY_TYPES, doc="boundary at x = L")},
@@ -114,11 +122,29 @@ class ChargeCase:
         self.y = centres[1] if self.dim == 2 else None
         self.L = L
         self.Q.setValue(self.initial_charge())
+        self.transport.solve_potential()
         self.result = self.charge_tracker = self.mode_tracker = self.steady_tracker = None
+        self.t_end, self.dt = self.time_span()
 
     @classmethod
     def from_file(cls, path, overrides=()):
         return cls(load_case(path, overrides))
+
+    def relaxation_time(self):
+        """The case's own time scale tau [s]: 1/lambda of the tracked mode (box), eps/sigma_q (channel)."""
+        if self.kind == "periodic_box":
+            return 1.0 / self.exact_decay_rate()
+        return self.coefficient("eps") / self.coefficient("sigma")
+
+    def time_span(self):
+        """(t_end, dt) [s]: ``[time] t_end`` and ``dt`` if given, else t_end_tau tau and tau/steps_per_tau;
+        dt > t_end is refused (InputError) before anything is solved."""
+        time, tau = self.case["time"], self.relaxation_time()
+        t_end = time["t_end"] if time["t_end"] is not None else time["t_end_tau"] * tau
+        dt = time["dt"] if time["dt"] is not None else tau / time["steps_per_tau"]
+        if dt > t_end:
+            raise InputError(f"time.dt = {dt:g} is out of range: must be <= time.t_end = {t_end:g} [s]")
+        return t_end, dt
 
     # -- coefficients of the uniform state ------------------------------------------------------------
     def coefficient(self, name):
@@ -195,16 +221,19 @@ class ChargeCase:
 
     # -- running ---------------------------------------------------------------------------------------
     def solve(self, t_end=None, dt=None, tracker=(), storage=None, interval=None, progress=False):
-        """Run to ``t_end`` [s] (default: [time] t_end) with steps ``dt`` (default: [time] dt).
+        """Run to ``t_end`` [s] with steps ``dt`` [s] (defaults: :meth:`time_span`) through
+        :class:`tribopde.monitor.TimeLoop`.
 
         tracker: py-pde trackers (names, objects or a list) fed with the FieldCollection of Q, phi, n;
         storage: HDF5 path or py-pde storage, written every ``interval`` (default: [output] interval or
         t_end/50).  The case adds its own trackers: total charge (every step), the box's mode amplitude
-        (every step) or the channel's steady-state tracker (every interval, ends the run).
-        Returns the :class:`tribopde.monitor.RunResult` (also kept as ``self.result``).
+        (every step) or the channel's steady-state tracker (every interval, ends the run); and its guards
+        (:meth:`guards`).  Returns the :class:`tribopde.monitor.RunResult` (also kept as ``self.result``);
+        raises DivergenceError (after saving the last good state) on a non-finite field, a negative density,
+        a failed linear solve or a broken guard.
         """
-        t_end = self.case["time"]["t_end"] if t_end is None else t_end
-        dt = self.case["time"]["dt"] if dt is None else dt
+        t_end = self.t_end if t_end is None else t_end
+        self.dt = dt = self.dt if dt is None else dt
         if interval is None:
             interval = self.case["output"]["interval"] or (t_end - self.transport.t) / 50
         user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
@@ -219,15 +248,41 @@ class ChargeCase:
             self.steady_tracker = SteadyStateTracker(interrupts=interval, rtol=self.case["time"]["steady_rtol"],
                                                      fields=["Q"])
             own.append(self.steady_tracker)
-        self.result = self.transport.solve(t_end, dt, tracker=own + user, storage=storage, interval=interval,
-                                           progress=progress)
+        loop = TimeLoop(self.transport.fields(), lambda t, h: self.transport.step(h), nonnegative=("n",),
+                        guards=self.guards())
+        self.result = loop.run(t_end, dt, t_start=self.transport.t, tracker=own + user, storage=storage,
+                               interval=interval, progress=progress)
         return self.result
+
+    def guards(self):
+        """What the physics of the kind forbids, checked after every step (tribopde.monitor.Conserved, Bounded).
+
+        Box (no walls): the total charge is conserved to round-off (~1e-14 of the integral of n|Q| per step;
+        the guard allows 1e-8 of it), and neither max|Q| nor the electric energy W = (1/2) sum (nQ - <nQ>) phi V
+        (the discrete energy: summed by parts it is sum eps (dphi)^2 A/dx over the faces) may exceed its start
+        value (relaxation only removes charge differences; BDF2 may oscillate, but inside its start envelope).
+        Channel: none beyond finite fields (the walls exchange charge, the energy grows while charging)."""
+        if self.kind != "periodic_box":
+            return []
+        volume = np.asarray(self.mesh.cellVolumes)
+
+        def density(v):
+            return v["n"] * v["Q"]
+
+        def energy(v):
+            rho = density(v)
+            return 0.5 * np.sum((rho - np.sum(rho * volume) / np.sum(volume)) * v["phi"] * volume)
+        return [Conserved("total charge", lambda v: np.sum(density(v) * volume),
+                          tolerance=lambda v: 1e-8 * np.sum(np.abs(density(v)) * volume)),
+                Bounded("max|Q|", lambda v: np.max(np.abs(v["Q"])), rtol=1e-8),
+                Bounded("electric energy", energy, rtol=1e-8)]
 
     def fitted_decay_rate(self):
         """Decay rate [1/s] of the tracked box mode: least-squares slope of ln|a(t)| over every step after the
-        first (the first step is implicit Euler; it shifts ln a by O(dt^2) but not the slope)."""
+        first (the first step is implicit Euler; it shifts ln a by O(dt^2) but not the slope), down to 1e-10 of
+        the start amplitude (below that round-off flattens ln|a|)."""
         t, a = np.asarray(self.mode_tracker.times), np.abs(np.asarray(self.mode_tracker.values))
-        keep = t > t[0] + 1.5 * self.case["time"]["dt"]
+        keep = (t > t[0] + 1.5 * self.dt) & (a > 1e-10 * a[0])
         if keep.sum() < 2:
             raise InputError("time.t_end is too short to fit a decay rate: it needs at least 3 steps")
         return float(-np.polyfit(t[keep], np.log(a[keep]), 1)[0])

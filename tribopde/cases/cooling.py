@@ -36,8 +36,11 @@ from .casefile import Key, as_case
 SCHEMA = {
     "domain": {"length": Key(1e-3, lo=0, lo_open=True, unit="m", doc="periodic extent"),
                "cells": Key(4, int, lo=1, doc="cells of the periodic 1-D mesh")},
-    "time": {"t_end": Key(0.0671, lo=0, lo_open=True, unit="s"),
-             "dt": Key(2.2e-4, lo=0, lo_open=True, unit="s"),
+    "time": {"t_end": Key(None, lo=0, lo_open=True, unit="s", doc="end time (default: t_end_tau Haff times)"),
+             "dt": Key(None, lo=0, lo_open=True, unit="s", doc="(first) time step (default: tau/steps_per_tau)"),
+             "steps_per_tau": Key(60.0, lo=0, lo_open=True, doc="steps per Haff time tau when dt is not given "
+                                  "(60: Theta within 6e-4 of Haff's law)"),
+             "t_end_tau": Key(5.0, lo=0, lo_open=True, doc="run length in Haff times when t_end is not given"),
              "scheme": Key("crank-nicolson", str, choices=("crank-nicolson", "implicit"),
                            doc="time scheme of the sources"),
              "adapt": Key(True, bool, doc="scale dt with the local cooling time, dt = dt0 (Theta0/Theta)^(1/2)")},
@@ -56,9 +59,6 @@ class Cooling:
         from ..equations.granular import direct_solver, granular_temperature_equation
 
         dom = case["domain"]
-        if case["time"]["dt"] > case["time"]["t_end"]:
-            raise InputError(f"time.dt = {case['time']['dt']} is out of range: must be <= time.t_end = "
-                             f"{case['time']['t_end']} [s]")
         if case.particle.e == 1.0:
             raise InputError("particle.e = 1.0 is out of range: homogeneous cooling needs e in [0, 1) [-]")
         self.case = case
@@ -72,6 +72,11 @@ class Cooling:
         self.equation = granular_temperature_equation(self.theta, self.alpha, case.particle, self.g0,
                                                       conductivity=kappa, weight=weight)
         self.tau = kinetic.haff_time(case.state.alpha, case.particle.d, case.state.theta, case.particle.e, self.g0)
+        time = case["time"]
+        self.t_end = time["t_end"] if time["t_end"] is not None else time["t_end_tau"] * self.tau
+        self.dt0 = time["dt"] if time["dt"] is not None else self.tau / time["steps_per_tau"]
+        if self.dt0 > self.t_end:
+            raise InputError(f"time.dt = {self.dt0:g} is out of range: must be <= time.t_end = {self.t_end:g} [s]")
         self.solver = direct_solver()
         self.mass0 = self.solids_volume()
         self.times, self.history = [0.0], [self.mean_theta()]
@@ -96,19 +101,28 @@ class Cooling:
     def adaptive_step(self, t):
         """The next step with ``[time] adapt``: dt0 (Theta0/Theta)^(1/2), Theta the current mean (the local
         cooling time grows as Theta^(-1/2))."""
-        return self.case["time"]["dt"] * (self.case.state.theta / self.mean_theta()) ** 0.5
+        return self.dt0 * (self.case.state.theta / self.mean_theta()) ** 0.5
 
     def solve(self, tracker=(), storage=None, progress=False):
         """March to ``[time] t_end`` through :class:`tribopde.monitor.TimeLoop`, watching ``theta`` and
         ``alpha`` (py-pde trackers, HDF5 ``storage`` every ``[output] interval`` or t_end/50).  Returns the
         RunResult."""
         from ..monitor import TimeLoop
-        t_end, dt0 = self.case["time"]["t_end"], self.case["time"]["dt"]
-        loop = TimeLoop({"theta": self.theta, "alpha": self.alpha}, self.step, nonnegative=("theta", "alpha"))
-        self.result = loop.run(t_end, self.adaptive_step if self.case["time"]["adapt"] else dt0, tracker=tracker,
-                               storage=storage, interval=self.case["output"]["interval"] or t_end / 50,
-                               progress=progress)
+        loop = TimeLoop({"theta": self.theta, "alpha": self.alpha}, self.step, nonnegative=("theta", "alpha"),
+                        guards=self.guards())
+        self.result = loop.run(self.t_end, self.adaptive_step if self.case["time"]["adapt"] else self.dt0,
+                               tracker=tracker, storage=storage,
+                               interval=self.case["output"]["interval"] or self.t_end / 50, progress=progress)
         return self.result
+
+    def guards(self):
+        """Checked after every step: the solids volume is conserved (alpha is not solved: to round-off, 1e-12
+        allowed), and Theta must not exceed its start value anywhere (a gas-free suspension only dissipates)."""
+        from ..monitor import Bounded, Conserved
+        volume = np.asarray(self.mesh.cellVolumes)
+        return [Conserved("solids volume", lambda v: np.sum(v["alpha"] * volume),
+                          tolerance=1e-12 * self.solids_volume()),
+                Bounded("max Theta", lambda v: np.max(v["theta"]), rtol=1e-12)]
 
     def results(self):
         """The results recorded in summary.json (see the module docstring)."""

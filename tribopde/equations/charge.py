@@ -49,11 +49,12 @@ API for reuse (e.g. by the two-fluid model)::
                          walls=[("left", wall), ("right", wall)], permittivity_model="vacuum",
                          scheme="bdf2", solver="lu")
     ct.Q.setValue(...)        # initial mean charge per particle [C] (CellVariable); ct.phi: potential [V]
-    ct.step(dt)               # one coupled implicit step; or
-    result = ct.solve(t_end, dt, tracker=["progress"], storage="fields.h5", interval=1e-3)
+    ct.step(dt)               # one coupled implicit step (raises DivergenceError if the solve misses its
+                              # tolerance); a time loop over it with trackers and guards is the case layer's
+                              # (tribopde.cases.charge.ChargeCase.solve, on tribopde.monitor.TimeLoop)
 
     steady = ChargeTransport(mesh, particle, alpha, theta, walls=[("left", wall)], scheme="steady")
-    steady.solve_steady()     # sets steady.Q, steady.phi (step() and solve() raise InputError)
+    steady.solve_steady()     # sets steady.Q, steady.phi (step() raises InputError)
 
 - ``alpha`` [-], ``theta`` [m2/s2] and ``g0`` are numbers or FiPy CellVariables; every coefficient (n, sigma_q,
   kappa_eff, eps, the wall terms) is a lazy FiPy expression of them, so a model that updates alpha, theta
@@ -70,8 +71,8 @@ API for reuse (e.g. by the two-fluid model)::
 - ``scheme``: one of :data:`SCHEMES` (time schemes) or :data:`STEADY`.
 - Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
   coupled FiPy equation), ``E`` (face field), ``walls`` (:class:`ConductingWall`: ``.charge`` Q_w, ``.field``
-  E_w.k at the faces), ``t``; methods :meth:`step`, :meth:`solve`, :meth:`solve_steady`, :meth:`total_charge`,
-  :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step, or of the steady system), :meth:`fields`.
+  E_w.k at the faces), ``t``, ``backward_error`` (of the last solve); methods :meth:`step`,
+  :meth:`solve_steady`, :meth:`total_charge`, :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step, or of the steady system), :meth:`fields`.
 """
 from dataclasses import dataclass
 
@@ -79,14 +80,15 @@ import numpy as np
 from fipy import CellVariable, DiffusionTerm, UpwindConvectionTerm, Variable
 
 from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_density, robin_coefficient, sigma_q, sigma_qw
-from ..errors import InputError
+from ..errors import DivergenceError, InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
 from .electrostatics import electric_field, gauss_terms, periodic_gauge, permittivity
 
-SCHEMES = ("bdf2", "euler")  # time schemes of step() and solve()
+SCHEMES = ("bdf2", "euler")  # time schemes of step()
 STEADY = "steady"  # the scheme of solve_steady()
 SOLVERS = ("lu", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
+RESIDUAL_TOLERANCE = 1e-10  # largest accepted componentwise backward error of a solve (LU: ~1e-16)
 
 
 def make_solver(name="lu", tolerance=1e-12, iterations=2000):
@@ -144,7 +146,9 @@ class ChargeTransport:
                              "flux number_flux [1/(m2 s)], not both")
         self.mesh, self.particle, self.choice, self.scheme = mesh, particle, choice, scheme
         self.wall_conductivity_factor = float(wall_conductivity_factor)
+        self.solver_name = solver if isinstance(solver, str) else type(solver).__name__
         self.solver = make_solver(solver) if isinstance(solver, str) else solver
+        self.residual_tolerance, self.backward_error = RESIDUAL_TOLERANCE, None
         self.alpha = _cell(mesh, alpha, "alpha")
         self.theta = _cell(mesh, theta, "theta")
         self.g0 = _cell(mesh, choice.g0_of(self.alpha) if g0 is None else g0, "g0")
@@ -169,7 +173,6 @@ class ChargeTransport:
         sig_f, kap_f = self.sigma.arithmeticFaceValue, self.kappa_eff.arithmeticFaceValue
         eps_f, n_f = self.eps.arithmeticFaceValue, self.n.arithmeticFaceValue
         rhs_Q = DiffusionTerm(coeff=sig_f, var=self.phi) + DiffusionTerm(coeff=kap_f, var=self.Q)
-        gauss = gauss_terms(self.phi, self.Q, self.n, eps_f)
 
         self.walls, wall_fluxes = [], None
         for side, wall in walls:
@@ -182,9 +185,12 @@ class ChargeTransport:
             # all walls in one set of six terms: FiPy's assembly cost grows with the number of terms
             q_q, q_phi, q_source, g_q, g_phi, g_source = (flux.divergence for flux in wall_fluxes)
             rhs_Q = rhs_Q + Implicit(coeff=-q_q, var=self.Q) + Implicit(coeff=-q_phi, var=self.phi) + q_source
-            gauss = gauss + Implicit(coeff=-g_q, var=self.Q) + Implicit(coeff=-g_phi, var=self.phi) + g_source
-        else:
-            gauss = gauss + periodic_gauge(self.phi, self.eps, self.nQ_old)
+
+        def gauss():
+            terms = gauss_terms(self.phi, self.Q, self.n, eps_f)
+            if self.walls:
+                return terms + Implicit(coeff=-g_q, var=self.Q) + Implicit(coeff=-g_phi, var=self.phi) + g_source
+            return terms + periodic_gauge(self.phi, self.eps, self.nQ_old)
 
         lhs_Q = 0
         if scheme != STEADY:
@@ -195,9 +201,10 @@ class ChargeTransport:
         if number_flux is not None:
             lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=number_flux, var=self.Q)
         self.charge_equation = lhs_Q - rhs_Q == 0
-        self.gauss_equation = gauss == 0
+        self.gauss_equation = gauss() == 0
         # unknowns ordered [Q, phi] so the diagonal blocks are the charge and Gauss operators
         self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
+        self.potential_equation = gauss() == 0  # its own terms: FiPy binds a coupled term to its unknowns
 
     def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
         """One conducting wall (boundaries.py): the face vectors whose divergences are the wall-cell
@@ -246,7 +253,7 @@ class ChargeTransport:
         """Advance Q and phi by one coupled implicit step of ``dt`` [s]."""
         self._require_time_scheme("step")
         self._set_coefficients(dt)
-        self.equation.solve(dt=dt, solver=self.solver)
+        self._solve_linear_system(dt=dt)
         self.nQ_older.setValue(self.nQ_old.value)
         self.nQ_old.setValue((self.n * self.Q).value)
         self._dt_prev = dt
@@ -257,7 +264,35 @@ class ChargeTransport:
         if self.scheme != STEADY:
             raise InputError(f"scheme = {self.scheme!r}: solve_steady() needs a ChargeTransport built with "
                              "scheme='steady'")
-        self.equation.solve(solver=self.solver)
+        self._solve_linear_system()
+
+    def solve_potential(self):
+        """phi of the current Q (Gauss's law alone, Q held fixed): the potential consistent with an initial
+        charge.  Restarts the step history (:meth:`restart`)."""
+        self.restart()
+        self._solve_linear_system(self.potential_equation, [self.phi])
+
+    def _solve_linear_system(self, equation=None, unknowns=None, dt=None):
+        """One solve of ``equation`` for ``unknowns`` (default: the coupled step for [Q, phi]), then its
+        componentwise backward error (Oettli-Prager)
+
+            omega = max_i |b - A x|_i / (|A| |x| + |b|)_i,
+
+        the smallest relative change of the entries of A and b of which x is the exact solution.  Unlike
+        ||b - A x||/||b|| it does not depend on the scales of the rows and unknowns (Q ~ 1e-15 C against
+        phi ~ 1e3 V).  A backward-stable LU gives omega ~ 1e-16; omega > ``residual_tolerance`` (a Krylov solver
+        that stopped early) raises DivergenceError naming the solver and omega."""
+        equation, unknowns = (self.equation, [self.Q, self.phi]) if equation is None else (equation, unknowns)
+        equation.solve(var=None if equation is self.equation else unknowns[0], dt=dt, solver=self.solver)
+        # FiPy keeps the system it assembled on the solver; it has no public accessor for it
+        A, b = self.solver.matrix.matrix, np.asarray(self.solver.RHSvector)
+        x = np.concatenate([np.asarray(u.value) for u in unknowns])
+        scale = abs(A) @ np.abs(x) + np.abs(b)
+        omega = float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
+        self.backward_error = omega
+        if not omega <= self.residual_tolerance:
+            raise DivergenceError(f"the linear solve of the charge step (solver {self.solver_name!r}) missed its "
+                                  f"tolerance: componentwise backward error {omega:.2g} > {self.residual_tolerance:g}")
 
     def restart(self):
         """Forget the step history: the next step is implicit Euler from n Q as it is now.  Call it after changing
@@ -267,20 +302,9 @@ class ChargeTransport:
         self.nQ_old.setValue((self.n * self.Q).value)
         self._start_recorded = True
 
-    def solve(self, t_end, dt, tracker=(), storage=None, interval=None, progress=False):
-        """Step to ``t_end`` [s] with steps ``dt`` [s] through :class:`tribopde.monitor.TimeLoop`, feeding py-pde
-        trackers with the fields ``Q``, ``phi``, ``n`` and storing them to HDF5 (``storage``: a path or a py-pde
-        storage) every ``interval``.  Returns the :class:`tribopde.monitor.RunResult`; raises DivergenceError
-        (after saving the last good state) on a non-finite field or a negative density."""
-        from ..monitor import TimeLoop
-        self._require_time_scheme("solve")
-        loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("n",))
-        return loop.run(t_end, dt, t_start=self.t, tracker=tracker, storage=storage, interval=interval,
-                        progress=progress)
-
     # -- diagnostics ---------------------------------------------------------------------------------
     def fields(self):
-        """The named cell fields watched and stored by :meth:`solve`: ``{"Q", "phi", "n"}``."""
+        """The named cell fields a time loop watches and stores: ``{"Q", "phi", "n"}``."""
         return {"Q": self.Q, "phi": self.phi, "n": self.n}
 
     def total_charge(self):

@@ -11,14 +11,15 @@
   interval=..., progress=True)`` (``dt`` a number or a callable ``dt(t)``) advances any FiPy model with its
   own ``step(t, dt)`` and drives py-pde trackers, a progress bar and :class:`pde.FileStorage` (HDF5) through
   a :class:`Monitor`;
-  a NaN or a negative density raises :class:`tribopde.errors.DivergenceError` after saving the last good state.
+  a NaN, a negative density, a :class:`Conserved` integral off its tolerance or a :class:`Bounded` quantity
+  above its start value raises :class:`tribopde.errors.DivergenceError` after saving the last good state.
 - :class:`SteadyStateTracker` (relative change per interrupt, ends the run), :class:`IntegralTracker`,
   :class:`TotalChargeTracker` (integral of n Q, with its relative drift).
 - :func:`read_storage`: reopen a stored run (a py-pde FileStorage, read-only).
 """
 import pde
 
-from .driver import Monitor, RunResult, TimeLoop, open_storage
+from .driver import Bounded, Conserved, Monitor, RunResult, TimeLoop, open_storage
 from .fields import FieldAdapter, pde_grid, to_fipy_values, to_pde_data
 from .trackers import IntegralTracker, SteadyStateTracker, TotalChargeTracker
 
@@ -28,5 +29,5 @@ def read_storage(path):
     return pde.FileStorage(path, write_mode="readonly")
 
 
-__all__ = ["FieldAdapter", "pde_grid", "to_pde_data", "to_fipy_values", "Monitor", "TimeLoop",
+__all__ = ["FieldAdapter", "pde_grid", "to_pde_data", "to_fipy_values", "Monitor", "TimeLoop", "Conserved", "Bounded",
            "RunResult", "open_storage", "SteadyStateTracker", "IntegralTracker", "TotalChargeTracker", "read_storage"]

@@ -40,13 +40,24 @@ steady-state tracker) ends the run early; ``finalize(info)`` runs in every case.
 py-pde accepts in ``solve(..., tracker=...)``: names (``"progress"``), tracker objects, or a list of them.
 
 Divergence (TimeLoop): after every step each watched field must be finite, and the ``nonnegative`` ones
-(densities, volume fractions) must be >= 0.  Otherwise the FiPy variables are put back to the last good state,
-that state is appended to the storage file (if any), the trackers are finalized (closing the file) and
-:class:`~tribopde.errors.DivergenceError` is raised naming the field, the time and where the state is.
+(densities, volume fractions) must be >= 0; every :class:`Conserved` integral must stay within its tolerance of
+its start value, and every :class:`Bounded` quantity (one that physics forbids to grow, e.g. max|Q| of a box
+without walls, the electric energy of a relaxing box, Theta of a cooling gas) must not exceed its start value
+by more than its relative slack.  Otherwise the FiPy variables are put back to the last good state, that state
+is appended to the storage file (if any), the trackers are finalized (closing the file) and
+:class:`~tribopde.errors.DivergenceError` is raised naming the field or quantity, the time and where the state
+is::
+
+    volume = np.asarray(mesh.cellVolumes)
+    charge = Conserved("total charge", lambda v: np.sum(v["n"] * v["Q"] * volume),
+                       tolerance=lambda v: 1e-8 * np.sum(np.abs(v["n"] * v["Q"]) * volume))
+    peak = Bounded("max|Q|", lambda v: np.max(np.abs(v["Q"])), rtol=1e-8)
+    TimeLoop(fields, step, nonnegative=("n",), guards=[charge, peak])
 """
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Union
 
 import numpy as np
 import pde
@@ -209,22 +220,64 @@ class Monitor:
         return reason
 
 
+@dataclass(frozen=True)
+class Conserved:
+    """A conserved integral: ``quantity(values)`` (values: ``{name: cell array}`` of the watched fields) must stay
+    within ``tolerance`` of its start value; ``tolerance`` is absolute (the quantity's unit) or a callable of the
+    start values (e.g. a fraction of the integral of |n Q|, so that a neutral box has a meaningful bound)."""
+    name: str
+    quantity: Callable
+    tolerance: Union[float, Callable]
+
+    def start(self, values):
+        """(start value, absolute tolerance) from the start values."""
+        tol = self.tolerance(values) if callable(self.tolerance) else self.tolerance
+        return float(self.quantity(values)), float(tol)
+
+    def violation(self, values, start):
+        value, tol = float(self.quantity(values)), start[1]
+        if not abs(value - start[0]) <= tol:
+            return f"{self.name} drifted from {start[0]:.6g} to {value:.6g} (tolerance {tol:.2g})"
+        return None
+
+
+@dataclass(frozen=True)
+class Bounded:
+    """A quantity that physics forbids to grow: ``quantity(values)`` must stay <= its start value times
+    (1 + ``rtol``) (``rtol`` absorbs round-off; a discrete scheme may oscillate below the start value)."""
+    name: str
+    quantity: Callable
+    rtol: float = 1e-8
+
+    def start(self, values):
+        return float(self.quantity(values)), None
+
+    def violation(self, values, start):
+        value = float(self.quantity(values))
+        if not value <= start[0] * (1 + self.rtol):
+            return f"{self.name} grew from {start[0]:.6g} to {value:.6g}, which the physics forbids"
+        return None
+
+
 class TimeLoop:
     """Advance FiPy variables with ``step(t, dt)`` from ``t_start`` to ``t_end`` and feed py-pde trackers.
 
     fields: ``{name: CellVariable}`` watched, stored and checked (all on one 1-D/2-D grid), or a
     :class:`~tribopde.monitor.fields.FieldAdapter` (e.g. ``coordinate="index"`` for a stretched grid);
     step: callable ``step(t, dt)`` that advances the variables from t to t + dt;
-    nonnegative: names of fields that must stay >= 0 (a negative value is a divergence).
+    nonnegative: names of fields that must stay >= 0 (a negative value is a divergence);
+    guards: :class:`Conserved` integrals and :class:`Bounded` quantities checked after every step.
     """
 
-    def __init__(self, fields, step, nonnegative=(), periodic=None):
+    def __init__(self, fields, step, nonnegative=(), periodic=None, guards=()):
         self.adapter = fields if isinstance(fields, FieldAdapter) else FieldAdapter(fields, periodic=periodic)
         self.step = step
         unknown = set(nonnegative) - set(self.adapter.names)
         if unknown:
             raise ValueError(f"nonnegative names {sorted(unknown)} are not among the fields {self.adapter.names}")
         self.nonnegative = tuple(nonnegative)
+        self.guards = tuple(guards)
+        self._guard_start = None
 
     def _problem(self, values):
         for name, v in values.items():
@@ -232,6 +285,18 @@ class TimeLoop:
                 return f"{name} is not finite"
             if name in self.nonnegative and np.any(v < 0):
                 return f"{name} is negative (min {np.min(v):.3g})"
+        return self._guard_problem(values)
+
+    def _start_guards(self, values):
+        """Record each guard's start value (and tolerance) from the start state."""
+        self._guard_start = [guard.start(values) for guard in self.guards]
+
+    def _guard_problem(self, values):
+        """The first guard the (finite) ``values`` violate, as a message, or None."""
+        for guard, start in zip(self.guards, self._guard_start or ()):
+            problem = guard.violation(values, start)
+            if problem is not None:
+                return problem
         return None
 
     def run(self, t_end, dt, t_start=0.0, tracker=(), storage=None, interval=None, progress=False):
@@ -252,6 +317,7 @@ class TimeLoop:
         atol = 1e-6 * proposed
         t, steps = float(t_start), 0
         good, t_good = self.adapter.values(), t
+        self._start_guards(good)
         finished = False
         try:
             monitor.start(None, t, t_end, atol=atol)
