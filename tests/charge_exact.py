@@ -105,3 +105,23 @@ def channel_slowest_rate(c, L):
     values = np.array([F(m) for m in grid])
     first = np.nonzero(np.sign(values[1:]) != np.sign(values[:-1]))[0][0]
     return brentq(F, grid[first], grid[first + 1], xtol=1e-14, rtol=1e-14)
+
+
+def _channel_width(cc):
+    """Width of the two-wall channel the case stands for: L, or 2L with a symmetry plane at x = L."""
+    return cc.L if cc.case["boundary"]["right"] == "wall" else 2 * cc.L
+
+
+def exact_wall_charge(cc):
+    """Q_wall [C] of the steady channel case ``cc`` (walls at both sides, or a wall and a symmetry plane)."""
+    c = cc.case
+    return c.q_eq * channel_wall_ratio(coefficients(c), _channel_width(cc), c.state.alpha, c.particle.d)
+
+
+def channel_profile_error(cc):
+    """max |Q - Q_exact| / max |Q_exact| over the cells of a channel case (1-D, or the 1-D column of a 2-D
+    grid), Q_exact the cell averages of the steady cosh profile."""
+    c = cc.case
+    exact = channel_cell_averages(coefficients(c), cc.x, cc.L / c["domain"]["cells"], _channel_width(cc), c.q_eq,
+                                  c.state.alpha, c.particle.d)
+    return float(np.max(np.abs(np.asarray(cc.Q.value) - exact)) / np.max(np.abs(exact)))

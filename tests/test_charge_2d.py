@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
+from charge_exact import box_rate, coefficients, exact_wall_charge
 from tribopde.cases.charge import build
-from tribopde.materials import EPS0
 
 
 def test_2d_box_mode_decays_at_the_2d_rate():
@@ -12,13 +12,13 @@ def test_2d_box_mode_decays_at_the_2d_rate():
                                             "initial.mode_y=1", "time.dt=2.5e-4", "time.t_end=0.01"])
     cc.solve()
     kx, ky = cc.wavenumber
-    diffusive = cc.coefficient("kappa_eff") / cc.coefficient("n") * (kx ** 2 + ky ** 2)
-    assert diffusive / cc.exact_decay_rate() > 0.3
+    c = coefficients(cc.case)  # closures.md, computed in the test
+    exact = box_rate(c, kx ** 2 + ky ** 2)
+    assert c["kappa_eff"] / c["n"] * (kx ** 2 + ky ** 2) / exact > 0.3
     # exact: sigma/eps0 + kappa_eff |k|^2/n; tolerance from the O((k h)^2/12) error of the diffusive
     # part, (2 pi/32)^2/12 x 0.36 = 1.2e-3, plus BDF2's (lambda dt)^2/3 = 2e-5
-    assert cc.fitted_decay_rate() == pytest.approx(cc.exact_decay_rate(), rel=2e-3)
-    one_d_rate = cc.coefficient("sigma") / EPS0 + cc.coefficient("kappa_eff") / cc.coefficient("n") * kx ** 2
-    assert abs(cc.fitted_decay_rate() / one_d_rate - 1) > 0.3  # the y-mode really is resolved
+    assert cc.fitted_decay_rate() == pytest.approx(exact, rel=2e-3)
+    assert abs(cc.fitted_decay_rate() / box_rate(c, kx ** 2) - 1) > 0.3  # the y-mode really is resolved
     assert cc.charge_tracker.drift < 1e-12
 
 
@@ -33,7 +33,7 @@ def test_2d_channel_with_periodic_direction_reproduces_1d():
         if cc.dim == 2:
             wall_2d = cc.transport.wall_charge()
         else:
-            wall_1d, exact = cc.transport.wall_charge(), cc.exact_wall_charge()
+            wall_1d, exact = cc.transport.wall_charge(), exact_wall_charge(cc)
     assert np.max(np.abs(profiles[2] - profiles[1][None, :])) / np.max(profiles[1]) < 1e-10
     assert wall_2d == pytest.approx(wall_1d, rel=1e-10)
     assert wall_1d == pytest.approx(exact, rel=1e-3)

@@ -6,6 +6,7 @@ import fipy as fp
 import numpy as np
 import pytest
 
+from charge_exact import channel_profile_error, exact_wall_charge
 from tribopde import InputError, load_case
 from tribopde.cases.charge import build
 from tribopde.cases.riser import stretched_widths
@@ -37,8 +38,8 @@ def test_channel_in_one_steady_solve(overrides):
     cc = steady_channel(overrides)
     if not overrides:  # closures.md 3.6: Q_wall/q_eq = 0.400 at alpha = 0.35, g0 = 2.5, L = 64 d
         assert cc.transport.wall_charge() / cc.case.q_eq == pytest.approx(0.400, abs=1e-3)
-    assert abs(cc.transport.wall_charge() / cc.exact_wall_charge() - 1) < 1e-3
-    assert cc.profile_error() < 1e-3
+    assert abs(cc.transport.wall_charge() / exact_wall_charge(cc) - 1) < 1e-3
+    assert channel_profile_error(cc) < 1e-3
 
 
 def sine_flux(cc, speed=0.05):
