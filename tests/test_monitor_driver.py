@@ -6,7 +6,8 @@ import pde
 import pytest
 
 from tribopde.errors import DivergenceError
-from tribopde.monitor import FieldAdapter, Monitor, SteadyStateTracker, TimeLoop, pde_grid, read_storage
+from tribopde.monitor import (Bounded, Conserved, FieldAdapter, Monitor, SteadyStateTracker, TimeLoop, pde_grid,
+                              read_storage)
 
 
 def stretched_mesh():
@@ -114,3 +115,39 @@ def test_time_loop_rejects_a_bad_adaptive_step(tmp_path):
     with pytest.raises(DivergenceError, match="dt"):  # the step from the state at t = 0.25 is NaN
         loop.run(1.0, lambda t: 0.25 if t < 0.2 else float("nan"), storage=tmp_path / "b.h5")
     assert list(read_storage(tmp_path / "b.h5").times) == [0.0, 0.25]
+
+
+def leaking_loop(tmp_path, guards, change):
+    """A loop over q (4 cells, start 1) whose step applies ``change(q_values, k)`` at its k-th step."""
+    q = fp.CellVariable(mesh=fp.PeriodicGrid1D(nx=4, dx=0.25), value=1.0)
+    count = []
+
+    def step(t, h):
+        count.append(h)
+        q.setValue(change(np.array(q.value), len(count)))
+    return TimeLoop({"q": q}, step, guards=guards), q
+
+
+def test_conserved_guard_stops_a_drift_beyond_its_tolerance(tmp_path):
+    """sum q drifts by 1e-9 per step against a tolerance of 5.5e-9: steps 1-5 pass, step 6 stops the run with
+    the state of step 5 on disk."""
+    mass = Conserved("mass", lambda v: np.sum(v["q"]), tolerance=lambda v: 5.5e-9 * np.sum(np.abs(v["q"])) / 4)
+    loop, q = leaking_loop(tmp_path, [mass], lambda v, k: v + 0.25e-9)
+    with pytest.raises(DivergenceError, match=r"mass drifted from 4 to 4.* \(tolerance 5.5e-09\) at t = 0.6 s"):
+        loop.run(1.0, 0.1, storage=tmp_path / "c.h5", interval=1.0)
+    stored = read_storage(tmp_path / "c.h5")
+    assert list(stored.times) == pytest.approx([0.0, 0.5])
+    assert np.allclose(stored[-1]["q"].data, 1 + 5 * 0.25e-9, rtol=0, atol=1e-15)
+    assert np.allclose(q.value, 1 + 5 * 0.25e-9, rtol=0, atol=1e-15)   # the variables are back at step 5
+
+
+def test_bounded_guard_allows_oscillation_below_the_start_but_not_growth(tmp_path):
+    """max|q| of q_k = (-0.9)^k (a decaying, sign-flipping discrete solution) never exceeds its start: no
+    stop.  q_k = 1.001^k grows: the first step stops the run."""
+    peak = Bounded("max|q|", lambda v: np.max(np.abs(v["q"])), rtol=1e-8)
+    loop, _ = leaking_loop(tmp_path, [peak], lambda v, k: -0.9 * v)
+    assert loop.run(1.0, 0.1).reached_end
+    loop, q = leaking_loop(tmp_path, [peak], lambda v, k: 1.001 * v)
+    with pytest.raises(DivergenceError, match=r"max\|q\| grew from 1 to 1.001, which the physics forbids at t = 0.1"):
+        loop.run(1.0, 0.1, storage=tmp_path / "b.h5")
+    assert list(read_storage(tmp_path / "b.h5").times) == [0.0] and np.all(q.value == 1.0)

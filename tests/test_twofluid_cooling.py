@@ -95,3 +95,35 @@ def test_bad_input_before_solving(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "tribopde.cli", "run", MODEL, "--set", "particle.e=1.5",
                            "--out", str(tmp_path / "cli")], capture_output=True, text=True)
     assert proc.returncode == 2 and "particle.e" in proc.stderr
+
+
+def test_default_step_follows_the_haff_time_of_other_particles(tmp_path):
+    """d = 50 um at alpha = 0.3 cools 8.6 times faster than the shipped case (tau from the closed form); with
+    the file's step (steps_per_tau = 60; run to 2 tau) Theta stays within the stated 6e-4 of Haff's law
+    at every step (with the shipped step in seconds, 2.2e-4 s, it ended 3.2 % off)."""
+    case = load_case(MODEL, ["particle.d=50e-6", "state.alpha=0.3", "time.t_end_tau=2", "output.plots=false"])
+    alpha, theta0, d, e = 0.3, case.state.theta, 50e-6, case.particle.e
+    g0 = (1 - alpha / 2) / (1 - alpha) ** 3
+    tau = d * np.sqrt(np.pi) / (4 * (1 - e ** 2) * alpha * g0 * np.sqrt(theta0))
+    assert tau == pytest.approx(1.34223e-2 / 8.557, rel=1e-3)  # the case file's tau over 8.6
+    s = run(case, out=tmp_path, progress=False)
+    assert s["steps"] > 60 and s["max_relative_error"] < 6e-4
+    assert s["theta"] == pytest.approx(haff_theta(2 * tau, theta0, tau), rel=6e-4)
+
+
+def test_temperature_above_its_start_stops_the_run(tmp_path):
+    """A gas-free suspension only dissipates: a step that heats Theta above Theta0 trips the guard, and
+    fields.h5 keeps the last good state."""
+    from tribopde.cases.cooling import Cooling
+    model = Cooling(load_case(MODEL, ["output.plots=false"]))
+    good_step = model.step
+
+    def heating_step(t, dt):
+        good_step(t, dt)
+        if len(model.times) == 3:
+            model.theta.setValue(1.5 * model.theta.value)
+    model.step = heating_step
+    with pytest.raises(DivergenceError, match=r"max Theta grew from 0.01 to"):
+        model.solve(storage=tmp_path / "fields.h5")
+    stored = read_storage(tmp_path / "fields.h5")
+    assert stored.times[-1] == pytest.approx(model.times[1]) and np.all(stored[-1]["theta"].data < 0.01)
