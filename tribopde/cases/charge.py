@@ -12,6 +12,11 @@ particles toward q_eq.  The run ends at steady state (relative change of Q per o
 ``[time] steady_rtol``) or at t_end.  Results: ``wall_charge`` [C], ``mean_charge`` [C], ``steady``, the exact
 steady wall charge and the profile error against the cosh solution (closures.md 3.6).
 
+Time: the step and the run length follow the case's own time scale tau (box: 1/lambda of the tracked mode;
+channel: eps/sigma_q): dt = tau/``[time] steps_per_tau``, t_end = ``[time] t_end_tau`` tau, unless ``[time] dt``
+or ``t_end`` [s] are given.  Every run is guarded (:meth:`ChargeCase.guards`): a diverging one stops with
+DivergenceError and its last good state in fields.h5.
+
 ``[domain] cells_y`` makes the grid 2-D (cells across the periodic width).  Python API::
 
     from tribopde.cases.charge import build
@@ -121,10 +126,10 @@ class ChargeCase:
         self.x = centres[0]
         self.y = centres[1] if self.dim == 2 else None
         self.L = L
+        self.t_end, self.dt = self.time_span()
         self.Q.setValue(self.initial_charge())
         self.transport.solve_potential()
         self.result = self.charge_tracker = self.mode_tracker = self.steady_tracker = None
-        self.t_end, self.dt = self.time_span()
 
     @classmethod
     def from_file(cls, path, overrides=()):

@@ -72,7 +72,8 @@ API for reuse (e.g. by the two-fluid model)::
 - Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
   coupled FiPy equation), ``E`` (face field), ``walls`` (:class:`ConductingWall`: ``.charge`` Q_w, ``.field``
   E_w.k at the faces), ``t``, ``backward_error`` (of the last solve); methods :meth:`step`,
-  :meth:`solve_steady`, :meth:`total_charge`, :meth:`wall_charge`, :meth:`assemble` (the scipy matrix of one step, or of the steady system), :meth:`fields`.
+  :meth:`solve_steady`, :meth:`solve_potential`, :meth:`total_charge`, :meth:`wall_charge`, :meth:`assemble`
+  (the scipy matrix of one step, or of the steady system), :meth:`fields`.
 """
 from dataclasses import dataclass
 
