@@ -10,7 +10,8 @@ import numpy as np
 import pde
 import pytest
 
-from tribopde import DivergenceError, InputError
+from charge_exact import box_rate, coefficients
+from tribopde import DivergenceError, InputError, load_case
 from tribopde.cases.charge import build
 from tribopde.cli import main
 from tribopde.monitor import read_storage
@@ -30,6 +31,9 @@ def raw(path):
     (CHANNEL, lambda r: r.setdefault("boundary", {}).update(left="insulator"), "boundary.left"),  # unknown type
     (CHANNEL, lambda r: r.setdefault("electrostatics", {}).update(permittivity="water"), "electrostatics.permittivity"),
     (BOX, lambda r: r["domain"].update(cells_y=4) or r["domain"].pop("width"), "domain.width"),
+    (BOX, lambda r: r["time"].update(dt=1.0, t_end=0.5), "time.dt"),           # dt > t_end
+    (CHANNEL, lambda r: r["time"].update(dt=1.0), "time.dt"),                   # dt > t_end = 30 eps0/sigma_q
+    (BOX, lambda r: r["time"].update(steps_per_tau=0), "time.steps_per_tau"),  # out of range
 ])
 def test_bad_case_names_the_key(path, edit, named):
     r = raw(path)
@@ -88,11 +92,11 @@ def test_cli_run_box_writes_summary_with_exact_rate(tmp_path):
     for key in ("inputs", "closures", "wall_clock_s", "results", "out"):
         assert key in summary
     res = summary["results"]
-    # exact rate from the closure values written next to it: sigma_q/eps0 + kappa_eff k_1^2/n
-    c = summary["closures"]
+    # exact rate sigma_q/eps0 + kappa_eff k_1^2/n from closures.md (tests/charge_exact.py)
     k1 = 2 * np.pi / summary["inputs"]["domain"]["length"]
-    exact = c["sigma_q"] / 8.8541878128e-12 + c["kappa_eff"] * k1 ** 2 / c["number_density"]
+    exact = box_rate(coefficients(load_case(BOX)), k1 ** 2)
     assert abs(res["decay_rate_mode1"] / exact - 1) < 1e-3
+    assert res["decay_rate_exact"] == pytest.approx(exact, rel=1e-12)
     assert res["total_charge_drift"] < 1e-12
     assert (out / "fields.h5").is_file() and (out / "profiles.png").is_file() and (out / "mode_decay.png").is_file()
     assert len(read_storage(out / "fields.h5")) >= 2
