@@ -6,7 +6,10 @@ The FiPy equation is the full :func:`tribopde.equations.granular.granular_temper
 periodic 1-D mesh (the conduction term is kept; it must stay inactive on the uniform state), marched
 with Crank-Nicolson (``[time] scheme``) and ``[solver] sweeps`` Picard sweeps per step on the
 Newton-linearised dissipation; with ``[time] adapt`` the step follows the local cooling time,
-dt = dt0 (Theta0/Theta)^(1/2), so that the relative accuracy per step stays uniform.
+dt = dt0 (Theta0/Theta)^(1/2), so that the relative accuracy per step stays uniform.  dt0 = tau/``[time]
+steps_per_tau`` and t_end = ``[time] t_end_tau`` tau follow the case's own Haff time, unless ``[time] dt`` or
+``t_end`` [s] are given.  Every run is guarded: the solids volume is conserved and Theta may not rise above
+Theta0 (:meth:`Cooling.guards`).
 
 One run goes through :class:`tribopde.monitor.TimeLoop` (adaptive dt as the callable ``dt(t)``) and
 :func:`tribopde.io.run_model`: fields.h5 (py-pde FileStorage of ``theta`` and ``alpha`` every ``[output]
