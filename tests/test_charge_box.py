@@ -49,7 +49,7 @@ def test_default_box_decay_rate_and_profile_within_1e3(default_box):
 
 def test_default_box_conserves_charge_to_round_off(default_box):
     # round-off floor: each step cancels conduction fluxes ~250 times the charge it moves, across 768 cells,
-    # so ~1e-14 per step relative to the integral of n|Q|; 150 steps stay below 1e-11 (a one-cell leak of
+    # so ~1e-14 per step relative to the integral of n|Q|; 100 steps stay below 1e-11 (a one-cell leak of
     # the square wave would show as ~1e-3)
     assert default_box.charge_tracker.drift < 1e-11
     assert len(default_box.charge_tracker.values) == default_box.result.steps + 1
