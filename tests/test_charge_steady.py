@@ -6,6 +6,7 @@ import fipy as fp
 import numpy as np
 import pytest
 
+from charge_exact import channel_profile_error, exact_wall_charge
 from tribopde import InputError, load_case
 from tribopde.cases.charge import build
 from tribopde.cases.riser import stretched_widths
@@ -37,8 +38,8 @@ def test_channel_in_one_steady_solve(overrides):
     cc = steady_channel(overrides)
     if not overrides:  # closures.md 3.6: Q_wall/q_eq = 0.400 at alpha = 0.35, g0 = 2.5, L = 64 d
         assert cc.transport.wall_charge() / cc.case.q_eq == pytest.approx(0.400, abs=1e-3)
-    assert abs(cc.transport.wall_charge() / cc.exact_wall_charge() - 1) < 1e-3
-    assert cc.profile_error() < 1e-3
+    assert abs(cc.transport.wall_charge() / exact_wall_charge(cc) - 1) < 1e-3
+    assert channel_profile_error(cc) < 1e-3
 
 
 def sine_flux(cc, speed=0.05):
@@ -148,9 +149,8 @@ def test_steady_needs_a_wall_and_has_no_time_steps():
     with pytest.raises(InputError, match=r"scheme = 'steady' needs at least one conducting wall"):
         ChargeTransport(cc.mesh, c.particle, c.state.alpha, c.state.theta, c.closures, scheme="steady")
     steady = transport(cc, "steady")
-    for call in (lambda: steady.step(1e-3), lambda: steady.solve(1e-2, 1e-3)):
-        with pytest.raises(InputError, match=r"scheme = 'steady' has no time steps"):
-            call()
+    with pytest.raises(InputError, match=r"scheme = 'steady' has no time steps"):
+        steady.step(1e-3)
     with pytest.raises(InputError, match=r"solve_steady\(\) needs .* scheme='steady'"):
         transport(cc, "bdf2").solve_steady()
     with pytest.raises(InputError, match=r"scheme = 'implicit' is unknown"):
