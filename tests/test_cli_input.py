@@ -37,7 +37,7 @@ BAD = [
     ("run", BOX, ["state.alpha=0.5", "closures.alpha_max=0.45"], ["state.alpha", "(0, 0.45)"]),
     ("run", BOX, ["closures.alpha_max=1"], ["closures.alpha_max", "(0, 1)"]),
     # cross-field rules of the schema
-    ("run", BOX, ["time.dt=1"], ["time.dt", "<= time.t_end = 0.15"]),
+    ("run", BOX, ["time.dt=1"], ["time.dt", "<= time.t_end = 0.109"]),
     ("run", CHANNEL, ["time.dt=1"], ["time.dt", "<= time.t_end = 0.4"]),
     ("run", COOL, ["time.dt=1"], ["time.dt", "<= time.t_end"]),
     ("run", BOX, ["time.t_end=2e-3"], ["time.t_end", ">= 3 time.dt"]),
