@@ -221,6 +221,10 @@ def test_version_and_keys(capsys):
 @pytest.mark.parametrize("path, overrides", [
     (BOX, ["domain.cells=48", "time.t_end=5e-3"]),
     (str(ROOT / "models/column.toml"), ["time.t_end=3e-3", "domain.cells=20"]),
+    (str(ROOT / "models/channel.toml"), ["domain.cells=32", "time.t_end_tau=2"]),
+    (str(ROOT / "models/homogeneous_cooling.toml"), ["time.t_end=1e-3"]),
+    (str(ROOT / "models/bubbling_bed.toml"), ["domain.nx=3", "domain.ny=12", "time.t_end=2e-3",
+                                              "time.average_from=1e-3"]),
 ])
 def test_every_result_has_its_unit(tmp_path, path, overrides):
     s = tribopde.run(path, out=tmp_path / "r", overrides=overrides + ["output.plots=false"])

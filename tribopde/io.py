@@ -38,7 +38,11 @@ RESULT_UNITS = {
     # column
     "bed_height": "m", "mean_alpha": "-", "solids_mass_drift": "-", "charge_drift": "-", "max_solids_speed": "m/s",
     "pressure_drop": "Pa", "weight_per_area": "Pa", "uniform_alpha": "-", "bed_height_uniform": "m",
-    "lowest_theta": "m2/s2", "highest_theta": "m2/s2",
+    "lowest_theta": "m2/s2", "highest_theta": "m2/s2", "drag_time": "s",
+    # bubbling_bed
+    "pressure_drop_weight_ratio": "-", "wall_shear_share": "-", "bubble_diameter": "m", "alpha_min": "-",
+    "alpha_max_reached": "-", "rejected_steps": "-", "mean_dt": "s", "wall_clock_s": "s",
+    "cell_steps_per_second": "1/s",
     # riser
     "pressure_gradient": "Pa/m", "alpha_wall": "-", "alpha_center": "-", "theta_wall": "m2/s2",
     "theta_center": "m2/s2", "U_p_wall": "m/s", "U_p_center": "m/s", "wall_shear": "Pa",
@@ -46,7 +50,7 @@ RESULT_UNITS = {
     "gas_superficial_velocity": "m/s", "center_charge": "C", "wall_field": "V/m", "center_potential": "V",
     "granular_pressure_wall": "Pa", "granular_pressure_center": "Pa", "maxwell_defect": "-",
     "wall_condition_defect": "-", "grid_growth_ratio": "-", "first_cell": "m", "last_cell": "m", "sweeps": "-",
-    "asymmetry": "-", "iterations": "-",
+    "asymmetry": "-", "iterations": "-", "newton_iterations": "-",
     # DEM
     "N": "-", "box": "m", "d": "m", "alpha": "-", "t_star": "s", "dt": "s", "run_time": "s", "wall_time": "s",
     "particle_steps_per_second": "1/s", "collisions": "-", "collisions_per_second": "1/s",

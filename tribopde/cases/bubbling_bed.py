@@ -71,10 +71,6 @@ SCHEMA = {
     "numerics": {"outer_iterations": Key(2, int, lo=1, hi=20)},
 }
 
-UNITS = {"pressure_drop": "Pa", "pressure_drop_weight_ratio": "-", "wall_shear_share": "-", "bed_height": "m",
-         "bubble_diameter": "m", "solids_mass_drift": "-", "alpha_min": "-", "alpha_max_reached": "-",
-         "steps": "-", "rejected_steps": "-", "mean_dt": "s", "wall_clock_s": "s",
-         "cell_steps_per_second": "1/s", "t_final": "s"}
 BUBBLE_ALPHA = 0.2
 
 
@@ -254,7 +250,7 @@ class BubblingBed:
                 "rejected_steps": self.model.rejected, "mean_dt": self.model.t / steps if steps else None,
                 "wall_clock_s": self.wall_clock,
                 "cell_steps_per_second": steps * self.nx * self.ny / self.wall_clock if self.wall_clock else None,
-                "t_final": self.model.t, "units": UNITS}
+                "t_final": self.model.t}
 
     def plot(self, out):
         """alpha snapshots side by side (alpha.png), an animation (alpha.gif), the pressure-drop series

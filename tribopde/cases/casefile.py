@@ -272,16 +272,12 @@ RESOLVED_SCREENING = 1.0
 
 
 def check_rules(kind, tables, particle, wall, state, choice):
-    """The cross-field rules of a case (after every key passed its own range): time.dt <= time.t_end (a box:
-    t_end >= 3 dt),
+    """The cross-field rules of a case (after every key passed its own range): time.dt <= time.t_end,
     particle.d below the domain's extents, dem.dt <= dem.run, a run that fits in the available memory.
     Raises InputError; returns the warnings (a channel grid coarser than the screening length)."""
     t = tables.get("time", {})
     if _number(t.get("dt")) and _number(t.get("t_end")) and t["dt"] > t["t_end"]:
         raise InputError(f"time.dt = {t['dt']:g} is out of range: must be <= time.t_end = {t['t_end']:g} [s]")
-    if kind == "periodic_box" and _number(t.get("dt")) and _number(t.get("t_end")) and t["t_end"] < 3 * t["dt"]:
-        raise InputError(f"time.t_end = {t['t_end']:g} is out of range: must be >= 3 time.dt = {3 * t['dt']:g} [s] "
-                         "(the decay rate is fitted over the steps after the first)")
     dom = tables.get("domain", {})
     for extent in ("length", "width"):
         if _number(dom.get(extent)) and particle.d >= dom[extent]:

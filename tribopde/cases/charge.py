@@ -143,12 +143,15 @@ class ChargeCase:
 
     def time_span(self):
         """(t_end, dt) [s]: ``[time] t_end`` and ``dt`` if given, else t_end_tau tau and tau/steps_per_tau;
-        dt > t_end is refused (InputError) before anything is solved."""
+        dt > t_end (and, for a box, t_end < 3 dt) is refused (InputError) before anything is solved."""
         time, tau = self.case["time"], self.relaxation_time()
         t_end = time["t_end"] if time["t_end"] is not None else time["t_end_tau"] * tau
         dt = time["dt"] if time["dt"] is not None else tau / time["steps_per_tau"]
         if dt > t_end:
             raise InputError(f"time.dt = {dt:g} is out of range: must be <= time.t_end = {t_end:g} [s]")
+        if self.kind == "periodic_box" and t_end < 3 * dt:
+            raise InputError(f"time.t_end = {t_end:g} is out of range: must be >= 3 time.dt = {3 * dt:g} [s] "
+                             "(the decay rate is fitted over the steps after the first)")
         return t_end, dt
 
     # -- coefficients of the uniform state ------------------------------------------------------------
