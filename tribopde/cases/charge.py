@@ -46,7 +46,8 @@ _COMMON = {
                        "particle_permittivity": Key(None, lo=1, doc="particles' relative permittivity "
                                                     "(maxwell-garnett)")},
     "numerics": {"scheme": Key("bdf2", str, choices=SCHEMES, doc="time scheme"),
-                 "solver": Key("lu", str, choices=SOLVERS, doc="linear solver of the coupled step")},
+                 "solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled step (auto: LU "
+                               "on 1-D and small 2-D grids, block-preconditioned GMRES above)")},
 }
 
 BOX_SCHEMA = {**_COMMON, "initial": {

@@ -46,7 +46,7 @@ API for reuse (e.g. by the two-fluid model)::
     from tribopde.equations.charge import ChargeTransport
     ct = ChargeTransport(mesh, particle, alpha, theta, ClosureChoice(), g0=None, U=None, number_flux=None,
                          walls=[("left", wall), ("right", wall)], permittivity_model="vacuum",
-                         scheme="bdf2", solver="lu")
+                         scheme="bdf2", solver="auto")
     ct.Q.setValue(...)        # initial mean charge per particle [C] (CellVariable); ct.phi: potential [V]
     ct.step(dt)               # one coupled implicit step; or
     result = ct.solve(t_end, dt, tracker=["progress"], storage="fields.h5", interval=1e-3)
@@ -85,13 +85,15 @@ from .electrostatics import electric_field, gauss_terms, permittivity
 
 SCHEMES = ("bdf2", "euler")  # time schemes of step() and solve()
 STEADY = "steady"  # the scheme of solve_steady()
-SOLVERS = ("lu", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
+SOLVERS = ("auto", "lu", "block", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
 
 
-def make_solver(name="lu", tolerance=1e-12, iterations=2000):
-    """A FiPy SciPy-suite solver by name: ``lu`` (FiPy's sparse LU with iterative refinement, the default),
-    ``gmres``, ``bicgstab``, and the
-    same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).
+def make_solver(name="auto", tolerance=None, iterations=None):
+    """A FiPy SciPy-suite solver by name: ``lu`` (FiPy's sparse LU with iterative refinement), ``block``
+    (GMRES with an AMG block preconditioner, :mod:`tribopde.equations.charge_solvers`), ``auto`` (the default:
+    the LU on 1-D and small grids, the block solver above), ``gmres``, ``bicgstab``, and the
+    same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).  ``tolerance`` and
+    ``iterations`` default to each solver's own (1e-12 and 2000 for lu and the plain Krylov solvers).
 
     The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5, and a skip when
     the residual is already small) is far too loose for a coupled charge-potential step.  (A row- and
@@ -101,6 +103,11 @@ def make_solver(name="lu", tolerance=1e-12, iterations=2000):
     from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
     if name not in SOLVERS:
         raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
+    if name in ("block", "auto"):
+        from .charge_solvers import named_solver
+        return named_solver(name, make_solver("lu"), tolerance, iterations)
+    tolerance = 1e-12 if tolerance is None else tolerance
+    iterations = 2000 if iterations is None else iterations
     if name == "lu":
         return LinearLUSolver(tolerance=tolerance, criterion="initial", iterations=10)
     precon = None
@@ -131,7 +138,7 @@ class ChargeTransport:
     """The coupled charge-potential system on a FiPy mesh (see the module docstring for the equations)."""
 
     def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, number_flux=None,
-                 walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="lu",
+                 walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="auto",
                  Q=None, phi=None, wall_conductivity_factor=1.0):
         if scheme not in SCHEMES + (STEADY,):
             raise InputError(f"scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES + (STEADY,))}")

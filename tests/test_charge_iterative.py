@@ -1,0 +1,107 @@
+"""The block-preconditioned GMRES solve of the coupled 2-D charge step (charge_solvers.py) against FiPy's LU.
+
+Both solvers step the same case from the same state; the iterative answer must equal the direct one to 1e-8 of
+max|Q| and max|phi| (measured: 1e-11 to 3e-10 at the default tolerance 1e-10).  In a fully periodic box phi is
+compared without its mean: the LU's mean is round-off amplified by the 1e-10 gauge (5e-4 max|phi| here), the
+block solver returns the zero-mean potential.
+"""
+import numpy as np
+import pytest
+
+from tribopde.cases.charge import build
+from tribopde.equations.charge import ChargeTransport
+from tribopde.equations.charge_solvers import AUTO_LU_MAX_CELLS, AutoSolver, BlockSolver
+from tribopde.errors import DivergenceError
+from tribopde.materials import EPS0
+
+CELLS = 64
+AGREEMENT = 1e-8
+MAX_ITERATIONS = 25  # measured 8-16 per step at 64^2 for dt from 0.1 to 10 eps0/sigma_q
+
+
+def square(model, solver, cells=CELLS, extra=()):
+    width = {"box": 0.048, "channel": 4.8e-3}[model]
+    path = {"box": "models/periodic_box.toml", "channel": "models/channel.toml"}[model]
+    return build(path, [f"domain.cells={cells}", f"domain.cells_y={cells}", f"domain.width={width}",
+                        f'numerics.solver="{solver}"', *extra])
+
+
+def steady(case, solver):
+    """The steady ChargeTransport of a channel case's grid, walls and state (scheme="steady")."""
+    c = case.case
+    return ChargeTransport(case.mesh, c.particle, c.state.alpha, c.state.theta, c.closures, g0=c.g0,
+                           walls=[(side, c.wall) for side in ("left", "right")], scheme="steady", solver=solver)
+
+
+def relaxation_time(case):
+    return EPS0 / float(np.mean(case.transport.sigma.value))
+
+
+def assert_same(direct, iterative, periodic):
+    q_lu, q_it = direct.Q.value, iterative.Q.value
+    phi_lu, phi_it = direct.phi.value, iterative.phi.value
+    if periodic:
+        assert abs(phi_it.mean()) <= 1e-12 * np.max(np.abs(phi_it))
+        phi_lu = phi_lu - phi_lu.mean()
+    assert np.max(np.abs(q_it - q_lu)) <= AGREEMENT * np.max(np.abs(q_lu))
+    assert np.max(np.abs(phi_it - phi_lu)) <= AGREEMENT * np.max(np.abs(phi_lu))
+
+
+def test_periodic_box_steps_equal_lu():
+    direct, iterative = square("box", "lu"), square("box", "block")
+    # a seeded random charge excites every mode, the grid scale included; its net charge is neutralised
+    q0 = 1e-15 * np.random.default_rng(3).standard_normal(CELLS ** 2)
+    for case in (direct, iterative):
+        case.Q.setValue(q0)
+    initial = direct.transport.total_charge()
+    gross = float(np.sum(np.abs(direct.transport.n.value * q0) * direct.mesh.cellVolumes))
+    tau = relaxation_time(direct)
+    for dt in (0.1 * tau, 0.1 * tau, 10 * tau, 10 * tau):
+        direct.transport.step(dt)
+        iterative.transport.step(dt)
+        assert iterative.transport.solver.block.iterations <= MAX_ITERATIONS
+        assert_same(direct, iterative, periodic=True)
+    # conserved as by the LU (measured drift 1e-13 of the gross charge; a lost total-charge mode gives 1e-8)
+    assert abs(iterative.transport.total_charge() - initial) <= 1e-11 * gross
+
+
+def test_channel_with_walls_to_steady_state_equals_lu():
+    direct, iterative = square("channel", "lu"), square("channel", "block")
+    tau = relaxation_time(direct)
+    for dt in [0.1 * tau] * 2 + [10 * tau] * 8:
+        previous = iterative.Q.value.copy()
+        direct.transport.step(dt)
+        iterative.transport.step(dt)
+        assert iterative.transport.solver.block.iterations <= MAX_ITERATIONS
+        assert_same(direct, iterative, periodic=False)
+    change = np.max(np.abs(iterative.Q.value - previous)) / np.max(np.abs(iterative.Q.value))
+    assert change < 1e-4  # near steady: the last step of 10 tau moved Q by this little
+
+    steady_lu, steady_it = steady(direct, "lu"), steady(direct, "block")
+    steady_lu.solve_steady()
+    steady_it.solve_steady()
+    assert steady_it.solver.block.iterations <= MAX_ITERATIONS
+    assert_same(steady_lu, steady_it, periodic=False)
+    # the transient run approaches the steady solve (independent of either solver's agreement)
+    gap = np.max(np.abs(iterative.Q.value - steady_it.Q.value)) / np.max(np.abs(steady_it.Q.value))
+    assert gap < 1e-3
+
+
+def test_too_few_iterations_raise_and_keep_the_state():
+    case = square("box", "lu")
+    case.transport.solver = BlockSolver(iterations=2)
+    before = case.Q.value.copy()
+    with pytest.raises(DivergenceError, match=r"block solver .*relative residual .* after 2 iterations"):
+        case.transport.step(0.1 * relaxation_time(case))
+    assert np.array_equal(case.Q.value, before)
+
+
+def test_auto_picks_lu_on_1d_and_small_grids_block_above():
+    one_d = build("models/periodic_box.toml", ["domain.cells=8000", "time.dt=1e-3"])
+    small = square("box", "auto", cells=int(np.sqrt(AUTO_LU_MAX_CELLS)))
+    large = square("box", "auto", cells=CELLS)
+    assert CELLS ** 2 > AUTO_LU_MAX_CELLS
+    for case, expected in ((one_d, "lu"), (small, "lu"), (large, "block")):
+        assert isinstance(case.transport.solver, AutoSolver)
+        case.transport.step(1e-3)
+        assert case.transport.solver.choice == expected

@@ -1,0 +1,225 @@
+r"""Scalable linear solves of the coupled charge-Gauss step (issue 13): block-preconditioned GMRES, and the
+automatic choice between it and the direct LU.
+
+The coupled matrix of one step of :class:`tribopde.equations.charge.ChargeTransport` (unknowns [Q, phi],
+N cells each, FiPy's volume-integrated rows) has the blocks
+
+    [ A_QQ  A_Qphi ] [ Q   ]   [ b_Q   ]     A_QQ   = b0 n V/dt - div(kappa_eff grad) (+ wall, convection terms)
+    [ N     A_pp   ] [ phi ] = [ b_phi ],    A_Qphi = -div(sigma_q grad),  A_pp = div(eps grad),  N = diag(n V)
+
+(N also carries the wall cells' Q coefficients of Gauss's law, still diagonal).  In SI the blocks differ by
+~15 orders of magnitude and Q ~ 1e-15 C, phi ~ 1e3 V, which is why one scalar AMG hierarchy on the whole
+matrix does not converge (bench/charge_solver_results.md).
+
+Method.  Each block row and the phi columns are scaled by one number each so that all four blocks are O(1)
+(the rows to unit mean diagonal of A_QQ and of N, phi by mean|diag N|/mean|diag A_pp|); then GMRES with the
+block upper-triangular preconditioner of the factorisation that eliminates phi,
+
+    P = [ S_Q  A_Qphi ]     S_Q = A_QQ - A_Qphi A_pp^{-1} N  ~  A_QQ - R N,   R = diag(A_Qphi)/diag(A_pp),
+        [ 0    A_pp   ],
+
+applied as  y_phi = A_pp^{-1} r_phi,  y_Q = S_Q^{-1} (r_Q - A_Qphi y_phi), each inverse one classical
+(Ruge-Stueben) AMG V-cycle (PyAMG).  R N is exact where sigma_q/eps is uniform (A_Qphi = R A_pp there: the
+Schur complement is then the screened operator b0 n V/dt - div(kappa_eff grad) + (sigma_q/eps) n V, dielectric
+relaxation included), so GMRES converges in ~10-15 iterations independently of the grid and of dt from
+1e-3 eps0/sigma_q to the steady limit.  The AMG hierarchies are rebuilt only when a block changes (they are
+reused over steps of constant dt and coefficients).
+
+Null space.  Without a conducting wall (fully periodic, or symmetry planes only) Gauss's law fixes phi only up
+to a constant: ChargeTransport adds a neutralising background and a vanishing gauge term (1e-10 eps/L^2),
+which leaves the constant mode of phi at the round-off of the total charge amplified ~1e10 (FiPy's LU returns
+mean(phi) ~ 5e-4 max|phi| in a 64^2 box).  Here the gauge term is dropped from the preconditioner's A_pp,
+its AMG solve works on mean-free vectors, and the solution's phi is returned with zero mean, which is the
+exact-arithmetic answer of the gauged system when the old states conserve charge.
+
+Convergence.  The solve stops at a relative residual ``tolerance`` (default 1e-10) of the scaled system, judged
+on the true residual; the default gives solutions equal to the LU's to ~1e-10 of max|Q| and max|phi| on 64^2
+and 256^2 grids (tests/test_charge_iterative.py).  Failing that within ``iterations`` GMRES iterations raises
+:class:`tribopde.errors.DivergenceError` naming the solver, the iterations and the residual reached; the
+FiPy variables are then left at their last values.
+
+FiPy solvers: :class:`BlockSolver` (``solver="block"``) and :class:`AutoSolver` (``solver="auto"``: the LU up
+to :data:`AUTO_LU_MAX_CELLS` cells or on a 1-D grid, where its cost grows linearly, the block solver above);
+both plug into ``equation.solve(solver=...)``.  :func:`solve_coupled` is the same solve on a scipy matrix.
+"""
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from fipy.solvers.scipy import LinearLUSolver
+from fipy.solvers.scipy.scipySolver import ScipySolver
+
+from ..errors import DivergenceError, InputError
+
+#: cells per field up to which ``solver="auto"`` takes the LU (2-D; measured crossover in
+#: bench/charge_solver_results.md); on 1-D grids (a Gauss block of <= 3 entries per row) auto always takes it
+AUTO_LU_MAX_CELLS = 2500
+DEFAULT_TOLERANCE = 1e-10
+DEFAULT_ITERATIONS = 200
+RESTART = 30
+
+
+def _blocks(A):
+    n = A.shape[0] // 2
+    A = A.tocsr()
+    return n, A[:n, :n], A[:n, n:], A[n:, :n], A[n:, n:]
+
+
+def _same(a, b):
+    return (b is not None and a.shape == b.shape and a.nnz == b.nnz and np.array_equal(a.indptr, b.indptr)
+            and np.array_equal(a.indices, b.indices) and np.array_equal(a.data, b.data))
+
+
+class _VCycle:
+    """One Ruge-Stueben AMG V-cycle for ``K`` (kept while the matrix is unchanged)."""
+
+    def __init__(self):
+        self.matrix = self.operator = None
+
+    def update(self, K):
+        import pyamg
+        K = K.tocsr()
+        K.sort_indices()
+        if not _same(K, self.matrix):
+            self.matrix = K
+            self.operator = pyamg.ruge_stuben_solver(K, max_coarse=300).aspreconditioner(cycle="V")
+        return self.operator
+
+
+class CoupledBlockSolve:
+    """Block-preconditioned GMRES for the coupled [Q, phi] matrix (module docstring); reusable across steps.
+
+    ``solve(A, b, x0)`` returns x with ||b - A x|| <= tolerance ||b|| in the block-scaled norm, or raises
+    DivergenceError.  After a solve: ``iterations`` (GMRES iterations), ``residual`` (relative, scaled).
+    """
+
+    name = "block"
+
+    def __init__(self, tolerance=DEFAULT_TOLERANCE, iterations=DEFAULT_ITERATIONS, restart=RESTART):
+        if not 0 < tolerance < 1:
+            raise InputError(f"tolerance = {tolerance!r} is out of range: must be in (0, 1)")
+        if int(iterations) < 1:
+            raise InputError(f"iterations = {iterations!r} is out of range: must be >= 1")
+        self.tolerance, self.max_iterations, self.restart = float(tolerance), int(iterations), int(restart)
+        self._potential, self._charge = _VCycle(), _VCycle()
+        self.iterations, self.residual = 0, np.nan
+
+    def solve(self, A, b, x0=None):
+        n, Aqq, Aqp, Apq, App = _blocks(A)
+        row_q = 1 / np.mean(np.abs(Aqq.diagonal()))
+        row_p = 1 / np.mean(np.abs(Apq.diagonal()))
+        col_p = np.mean(np.abs(Apq.diagonal())) / np.mean(np.abs(App.diagonal()))
+        Aqq, Aqp, Apq, App = Aqq * row_q, Aqp * (row_q * col_p), Apq * row_p, App * (row_p * col_p)
+        As = sp.bmat([[Aqq, Aqp], [Apq, App]], format="csr")
+        bs = np.concatenate([b[:n] * row_q, b[n:] * row_p])
+        xs = np.zeros(2 * n) if x0 is None else np.concatenate([x0[:n], x0[n:] / col_p])
+
+        gauge = App @ np.ones(n)
+        floating = np.max(np.abs(gauge)) <= 1e-8 * np.max(np.abs(App.diagonal()))  # no wall fixes phi
+        if floating:
+            App = App - sp.diags(gauge)
+            xs[n:] -= xs[n:].mean()
+        ratio = Aqp.diagonal() / App.diagonal()
+        potential = self._potential.update(-App)  # AMG wants the positive operator -div(eps grad)
+        charge = self._charge.update(Aqq - sp.diags(ratio * Apq.diagonal()))
+
+        def potential_solve(r):
+            if not floating:
+                return -(potential @ r)
+            y = -(potential @ (r - r.mean()))
+            return y - y.mean()
+
+        def precondition(r):
+            y_p = potential_solve(r[n:])
+            return np.concatenate([charge @ (r[:n] - Aqp @ y_p), y_p])
+
+        self.iterations, self.residual = 0, np.nan
+        b_norm = np.linalg.norm(bs)
+        if b_norm == 0:
+            self.residual = 0.0
+            return np.zeros(2 * n)
+
+        def count(_):
+            self.iterations += 1
+
+        M = spla.LinearOperator(As.shape, matvec=precondition, dtype=float)
+        while self.iterations < self.max_iterations:
+            done = self.iterations
+            budget = self.max_iterations - self.iterations
+            xs, _ = spla.gmres(As, bs, x0=xs, rtol=self.tolerance, atol=0.0, restart=min(self.restart, budget),
+                               maxiter=max(1, budget // self.restart), M=M, callback=count,
+                               callback_type="pr_norm")
+            if floating:
+                xs[n:] -= xs[n:].mean()
+            self.residual = float(np.linalg.norm(bs - As @ xs) / b_norm)
+            if not (np.isfinite(self.residual) and self.residual > self.tolerance and self.iterations > done):
+                break
+        if not self.residual <= self.tolerance:
+            raise DivergenceError(f"the {self.name} solver (GMRES + AMG block preconditioner) did not converge: "
+                                  f"relative residual {self.residual:.2e} after {self.iterations} iterations "
+                                  f"(tolerance {self.tolerance:.1e}, at most {self.max_iterations} iterations)")
+        return np.concatenate([xs[:n], xs[n:] * col_p])
+
+
+def solve_coupled(A, b, x0=None, tolerance=DEFAULT_TOLERANCE, iterations=DEFAULT_ITERATIONS):
+    """The block-preconditioned GMRES solve of one coupled [Q, phi] system ``A x = b`` (scipy sparse)."""
+    return CoupledBlockSolve(tolerance, iterations).solve(A, b, x0)
+
+
+class BlockSolver(ScipySolver):
+    """FiPy solver (``solver="block"``): :class:`CoupledBlockSolve` on the coupled [Q, phi] matrix FiPy
+    assembles; ``tolerance`` is the relative residual of the block-scaled system, ``iterations`` the GMRES
+    iteration limit."""
+
+    def __init__(self, tolerance=DEFAULT_TOLERANCE, iterations=DEFAULT_ITERATIONS):
+        super().__init__(tolerance=tolerance, criterion="RHS", iterations=iterations)
+        self.block = CoupledBlockSolve(tolerance, iterations)
+
+    def _solve_(self, L, x, b):
+        if L.shape[0] % 2:
+            raise InputError("solver = 'block' needs the coupled [Q, phi] system of ChargeTransport (an even "
+                             f"number of unknowns), got {L.shape[0]}")
+        return self.block.solve(L, np.asarray(b), np.asarray(x))
+
+
+def named_solver(name, lu, tolerance=None, iterations=None):
+    """The FiPy solver ``"block"`` or ``"auto"`` (with ``lu`` the LU that auto takes); None: the defaults."""
+    tolerance = DEFAULT_TOLERANCE if tolerance is None else tolerance
+    iterations = DEFAULT_ITERATIONS if iterations is None else iterations
+    if name == "block":
+        return BlockSolver(tolerance, iterations)
+    return AutoSolver(lu, tolerance, iterations)
+
+
+def is_one_dimensional(A):
+    """True when the Gauss block of the coupled matrix has at most 3 entries per row (a 1-D grid)."""
+    n = A.shape[0] // 2
+    App = A.tocsr()[n:, n:]
+    return int(np.max(np.diff(App.indptr))) <= 3
+
+
+class AutoSolver(ScipySolver):
+    """FiPy solver (``solver="auto"``): FiPy's LU (:func:`tribopde.equations.charge.make_solver` ``"lu"``) on
+    1-D grids and up to :data:`AUTO_LU_MAX_CELLS` cells per field, :class:`BlockSolver`'s solve above.
+    ``choice`` is the name of the solver taken by the last solve (``"lu"`` or ``"block"``)."""
+
+    def __init__(self, lu, tolerance=DEFAULT_TOLERANCE, iterations=DEFAULT_ITERATIONS,
+                 max_lu_cells=AUTO_LU_MAX_CELLS):
+        super().__init__(tolerance=tolerance, criterion="RHS", iterations=iterations)
+        self.lu, self.max_lu_cells = lu, int(max_lu_cells)
+        self.block = CoupledBlockSolve(tolerance, iterations)
+        self.choice = None
+
+    def pick(self, A):
+        """``"lu"`` or ``"block"`` for the coupled matrix ``A`` (module docstring)."""
+        n = A.shape[0] // 2
+        return "lu" if n <= self.max_lu_cells or is_one_dimensional(A) else "block"
+
+    def _solve_(self, L, x, b):
+        self.choice = self.pick(L)
+        if self.choice == "lu":
+            return self.lu._solve_(L, x, b)
+        return self.block.solve(L, np.asarray(b), np.asarray(x))
+
+
+__all__ = ["AUTO_LU_MAX_CELLS", "AutoSolver", "BlockSolver", "CoupledBlockSolve", "is_one_dimensional",
+           "named_solver", "solve_coupled"]
