@@ -1,130 +1,162 @@
-"""Wall time of one coupled implicit charge-potential step against the number of cells, per solver.
+"""Wall time of one coupled implicit charge-potential step: FiPy's LU against the block-preconditioned GMRES
+(tribopde/equations/charge_solvers.py), with FiPy's assembly timed apart and the reused assembly of
+ChargeTransport's steps.
 
-For each grid (1-D periodic box, 2-D periodic box) and solver (scipy LU, GMRES, GMRES + PyAMG smoothed
-aggregation) it times FiPy's assembly + solve of one BDF2 step (``ChargeTransport.step``), and, as the
-baseline in the same run, a bare ``scipy.sparse`` solve of the same assembled matrix (``splu`` + solve, or
-``gmres`` with the same preconditioner and tolerance).  The ratio FiPy/bare is the overhead of FiPy's
-assembly and its solver wrapper.  Results go to bench/charge_solver_results.md.
+For each grid (2-D periodic box, the paper's section 3.1 particles, BDF2 step dt = 1e-3 s = 0.018 eps0/sigma_q,
+and a 2-D channel between conducting walls at dt = eps0/sigma_q) it times, on the same assembled matrix in the
+same run:
+  - FiPy assembly (``ChargeTransport.assemble``);
+  - FiPy's LU solve (``LinearLUSolver._solve_``: scaling, SuperLU, iterative refinement to 1e-12), the
+    reference answer;
+  - the block solve (``CoupledBlockSolve.solve``): the first call (AMG setup included) and a repeat with the
+    AMG hierarchies reused (as in a run at constant dt), GMRES iterations, and its difference from the LU
+    relative to max|Q| and max|phi| (phi without its mean in the periodic box);
+  - a whole ``ChargeTransport.step`` with ``solver="block"`` once the assembly is reused (steps 3+).
+Results go to bench/charge_solver_results.md.  OPENBLAS_NUM_THREADS=1 is set before numpy loads: on this
+shared 2-core machine OpenBLAS's threads make every vector norm ~13 ms at 256^2 and PyAMG's setup 30x slower.
 
-    .venv/bin/python bench/charge_solver.py            # full sweep (1-D 1e3-1e5, 2-D 64^2-512^2)
-    .venv/bin/python bench/charge_solver.py --quick    # smaller sweep
+    .venv/bin/python bench/charge_solver.py            # 2-D 128^2, 256^2, 512^2 (+ the auto crossover rows)
+    .venv/bin/python bench/charge_solver.py --quick    # up to 256^2
 """
-import argparse
-import warnings
-from pathlib import Path
+import os
 
-import fipy as fp
-import numpy as np
-import scipy.sparse.linalg as spla
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from benchutil import best_of, machine
-from tribopde import Particle
-from tribopde.closures import ClosureChoice
-from tribopde.equations.charge import ChargeTransport, make_solver
+import argparse  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import fipy as fp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchutil import best_of, machine  # noqa: E402
+from tribopde import Particle, Wall  # noqa: E402
+from tribopde.closures import ClosureChoice  # noqa: E402
+from tribopde.equations.charge import ChargeTransport, make_solver  # noqa: E402
+from tribopde.equations.charge_solvers import CoupledBlockSolve, is_one_dimensional  # noqa: E402
+from tribopde.errors import DivergenceError  # noqa: E402
+from tribopde.materials import EPS0  # noqa: E402
 
 PARTICLE = Particle(250e-6, 1500, 0.5e6, 0.42, 1.0)
 L = 0.048
 
 
-KRYLOV_ITERATIONS = 200
-KRYLOV_MAX_UNKNOWNS = 40000  # beyond this the (non-converging) Krylov rows only cost time
-
-
-def transport(cells, dim, solver):
-    if dim == 1:
+def transport(cells, kind, solver="lu"):
+    """A 2-D (or 1-D for kind "box1d") charge transport with a rich initial charge."""
+    if kind == "box1d":
         mesh = fp.PeriodicGrid1D(nx=cells, dx=L / cells)
-    else:
+    elif kind == "box":
         mesh = fp.PeriodicGrid2D(nx=cells, ny=cells, dx=L / cells, dy=L / cells)
-    if solver != "lu":
-        solver = make_solver(solver, iterations=KRYLOV_ITERATIONS)
-    ct = ChargeTransport(mesh, PARTICLE, 0.35, 0.01, ClosureChoice(), g0=2.5, solver=solver)
-    x = np.asarray(mesh.cellCenters[0])
-    ct.Q.setValue(np.where(x < L / 2, 1e-15, -1e-15))
+    else:
+        mesh = fp.PeriodicGrid2DTopBottom(nx=cells, ny=cells, dx=L / cells, dy=L / cells)
+    walls = []
+    if kind == "channel":
+        wall = Wall(0.5e6, 0.42, 1.0, q_eq=15.6e-15)
+        walls = [("left", wall), ("right", wall)]
+    ct = ChargeTransport(mesh, PARTICLE, 0.35, 0.01, ClosureChoice(), g0=2.5, walls=walls, solver=solver)
+    centres = np.atleast_2d(np.asarray(mesh.cellCenters))
+    x, y = centres[0], centres[-1]
+    ct.Q.setValue(1e-15 * np.sin(2 * np.pi * x / L) + 3e-16 * np.cos(4 * np.pi * y / L) * (x < 0.4 * L))
     return ct
 
 
-def bare_solve(A, b, solver, status):
-    if solver == "lu":
-        return lambda: spla.splu(A.tocsc(), permc_spec="COLAMD").solve(b)
-    if solver.endswith("-amg"):
-        import pyamg
-
-        def M_factory():
-            return pyamg.smoothed_aggregation_solver(A.tocsr()).aspreconditioner(cycle="V")
-    else:
-        M_factory = None
-
-    def run():
-        M = M_factory() if M_factory else None
-        x, info = spla.gmres(A, b, rtol=1e-12, atol=0.0, restart=50, maxiter=KRYLOV_ITERATIONS // 50 + 1, M=M)
-        status["bare"] = "yes" if info == 0 else f"no ({np.linalg.norm(b - A @ x) / np.linalg.norm(b):.1e})"
-        return x
-    return run
+def step_size(ct, kind):
+    tau = EPS0 / float(np.mean(ct.sigma.value))
+    return tau if kind == "channel" else 1e-3
 
 
-def measure(cells, dim, solver, repeats):
-    """(FiPy step, assembly, bare solve) best-of times [s], unknowns, and whether each solve converged."""
-    ct = transport(cells, dim, solver)
-    dt = 1e-3
-    status = {"fipy": "yes", "bare": "yes"}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        ct.step(dt)  # first step (Euler) builds caches
-        fipy_time = best_of(lambda: ct.step(dt), repeats)[0]
-    failed = [str(w.message) for w in caught if "residual" in str(w.message)]
-    if failed:
-        status["fipy"] = "no (" + failed[-1].split("residual=")[-1][:8] + ")"
+def difference(x, ref, n, periodic):
+    q = np.max(np.abs(x[:n] - ref[:n])) / np.max(np.abs(ref[:n]))
+    phi, phi_ref = x[n:], ref[n:]
+    if periodic:
+        phi, phi_ref = phi - phi.mean(), phi_ref - phi_ref.mean()
+    return q, np.max(np.abs(phi - phi_ref)) / np.max(np.abs(phi_ref))
+
+
+def measure(cells, kind, repeats, with_step=True):
+    ct = transport(cells, kind)
+    dt = step_size(ct, kind)
+    ct.step(dt)  # one Euler step: the BDF2 step timed next has a history
     A, b = ct.assemble(dt)
-    assemble_time = best_of(lambda: ct.assemble(dt), repeats)[0]
-    bare_time = best_of(bare_solve(A, b, solver, status), repeats)[0]
-    return fipy_time, assemble_time, bare_time, A.shape[0], status
+    n = A.shape[0] // 2
+    assembly = best_of(lambda: ct.assemble(dt), repeats)[0]
+    x0 = np.concatenate([ct.Q.value, ct.phi.value])
+    lu = make_solver("lu")
+    t0 = time.perf_counter()
+    x_lu = lu._solve_(A, x0.copy(), b)
+    lu_time = time.perf_counter() - t0
+    block = CoupledBlockSolve()
+    t0 = time.perf_counter()
+    try:
+        x_block = block.solve(A, b, x0)
+    except DivergenceError as exc:  # fine 1-D grids: the residual's round-off floor is above the tolerance
+        print(exc)
+        return dict(kind=kind, cells=cells, unknowns=2 * n, dt=dt, assembly=assembly, lu=lu_time, first=np.nan,
+                    reused=np.nan, iterations=f"raises ({block.iterations})", residual=block.residual,
+                    err_q=np.nan, err_phi=np.nan, step=np.nan, one_d=is_one_dimensional(A))
+    first = time.perf_counter() - t0
+    reused = best_of(lambda: block.solve(A, b, x0), repeats)[0]
+    err_q, err_phi = difference(x_block, x_lu, n, periodic=kind != "channel")
+    step = np.nan
+    if with_step:
+        ctb = transport(cells, kind, solver="block")
+        for _ in range(2):  # step 1: FiPy assembly; step 2: FiPy assembly + split; later: reused
+            ctb.step(dt)
+        step = best_of(lambda: ctb.step(dt), repeats)[0]
+        assert ctb.assembly.reused >= repeats
+    return dict(kind=kind, cells=cells, unknowns=2 * n, dt=dt, assembly=assembly, lu=lu_time, first=first,
+                reused=reused, iterations=block.iterations, residual=block.residual, err_q=err_q,
+                err_phi=err_phi, step=step, one_d=is_one_dimensional(A))
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    if args.quick:
-        sweep = [(1, 1000), (1, 10000), (2, 64), (2, 128), (2, 256)]
-    else:
-        sweep = [(1, 1000), (1, 10000), (1, 100000), (2, 64), (2, 128), (2, 256), (2, 512)]
-    solvers = ["lu", "gmres", "gmres-amg"]
+    main_sweep = [("box", 128), ("box", 256), ("channel", 256)] + ([] if args.quick else [("box", 512)])
+    crossover = [("box", 32), ("box", 48), ("box", 64), ("box1d", 1000), ("box1d", 10000)]
     info = machine()
-    rows = []
-    for dim, cells in sweep:
-        for solver in solvers:
-            if solver != "lu" and 2 * cells ** dim > KRYLOV_MAX_UNKNOWNS:
-                continue
-            repeats = 3 if (cells <= 256 and dim == 2) or (dim == 1 and cells <= 10000) else 1
-            label = f"{cells}" if dim == 1 else f"{cells}^2"
-            try:
-                fipy_time, assemble_time, bare_time, unknowns, status = measure(cells, dim, solver, repeats)
-            except (ValueError, RuntimeError, ArithmeticError) as exc:  # e.g. PyAMG on the indefinite matrix
-                rows.append((f"{dim}-D", label, 2 * cells ** dim, solver, np.nan, np.nan, np.nan, np.nan,
-                             f"failed: {str(exc)[:40]}", "-"))
-                print(*rows[-1], flush=True)
-                continue
-            rows.append((f"{dim}-D", label, unknowns, solver, fipy_time, assemble_time, bare_time,
-                         fipy_time / bare_time, status["fipy"], status["bare"]))
-            print(*rows[-1], flush=True)
-    end_load = machine()["uptime"]
+    rows, cross_rows = [], []
+    for kind, cells in main_sweep:
+        rows.append(measure(cells, kind, repeats=3 if cells <= 256 else 1))
+        print(rows[-1], flush=True)
+    for kind, cells in crossover:
+        cross_rows.append(measure(cells, kind, repeats=3, with_step=False))
+        print(cross_rows[-1], flush=True)
+    end = machine()["uptime"]
     out = Path(__file__).with_name("charge_solver_results.md")
-    lines = ["# Coupled charge-potential step: wall time per step", "",
-             f"Date: {info['date']}; machine: {info['nproc']} cores, {info['cpu']}; Python {info['python']}.",
-             f"Load (`uptime`) at the start of the run: `{info['uptime']}`; at the end: `{end_load}`.",
-             "Other developers' jobs were sharing this 2-core machine during the run, so absolute times are noisy "
-             "(best of up to 3 repeats).", "",
-             "FiPy step = `ChargeTransport.step` (assembly of the coupled [Q, phi] system + FiPy's LU (`make_solver('lu')`) or Krylov solver call);",
-             "assembly = `ChargeTransport.assemble` alone; bare = scipy.sparse on the same assembled matrix in the "
-             "same run (`splu` + solve for lu; `gmres` rtol 1e-12, restart 50, with the same PyAMG smoothed-"
-             "aggregation V-cycle preconditioner for gmres-amg).", "",
-             f"Krylov solves stop after {KRYLOV_ITERATIONS} iterations; 'converged' says whether they reached "
-             "1e-12 (else the final residual FiPy or scipy reports).", "",
-             "| grid | cells | unknowns | solver | FiPy step [s] | assembly [s] | bare solve [s] | ratio FiPy/bare "
-             "| converged FiPy | converged bare |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for dim, label, unknowns, solver, f, a, b, r, cf, cb in rows:
-        lines.append(f"| {dim} | {label} | {unknowns} | {solver} | {f:.4g} | {a:.4g} | {b:.4g} | {r:.2f} | {cf} | {cb} |")
+
+    def label(r):
+        return f"{r['cells']}" if r["kind"] == "box1d" else f"{r['cells']}^2"
+
+    lines = ["# Coupled charge-potential step: LU against block-preconditioned GMRES", "",
+             f"Date: {info['date']}; machine: {info['nproc']} cores, {info['cpu']}; Python {info['python']}; "
+             f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}.",
+             f"Load (`uptime`) at the start of the run: `{info['uptime']}`; at the end: `{end}`.",
+             "Other developers' jobs shared this 2-core machine during the run (load above 2 means they did), so "
+             "absolute times are inflated and noisy; the LU and block columns of a row come from the same run "
+             "on the same matrix (best of 3 up to 256^2, one run at 512^2).", "",
+             "assembly = FiPy's assembly of the coupled [Q, phi] step (`ChargeTransport.assemble`); LU = FiPy's "
+             "`LinearLUSolver` solve of that matrix (SuperLU + refinement, the reference); block first = "
+             "`CoupledBlockSolve.solve` including the AMG setup; block reused = the same with the AMG "
+             "hierarchies kept (constant dt and coefficients); step = a whole `ChargeTransport.step` with "
+             "`solver=\"block\"` and the reused assembly (`ReusedAssembly`, from the third step on); "
+             "difference = block vs LU relative to max|Q|, max|phi|.  box: periodic 2-D box, dt = 1e-3 s "
+             "(0.018 eps0/sigma_q); channel: conducting walls left and right, dt = eps0/sigma_q.", "",
+             "| case | cells | unknowns | assembly [s] | LU solve [s] | block first [s] | block reused [s] "
+             "| GMRES its | step, reused assembly [s] | LU step = assembly + LU [s] | speed-up | diff Q | diff phi |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lu_step = r["assembly"] + r["lu"]
+        lines.append(f"| {r['kind']} | {label(r)} | {r['unknowns']} | {r['assembly']:.3g} | {r['lu']:.3g} | "
+                     f"{r['first']:.3g} | {r['reused']:.3g} | {r['iterations']} | {r['step']:.3g} | "
+                     f"{lu_step:.3g} | {lu_step / r['step']:.0f}x | {r['err_q']:.1e} | {r['err_phi']:.1e} |")
+    lines += ["", "## Where `solver=\"auto\"` switches (solve times only, same matrix)", "",
+              "| case | cells | LU solve [s] | block first [s] | block reused [s] | GMRES its | diff Q | diff phi |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in cross_rows:
+        lines.append(f"| {r['kind']} | {label(r)} | {r['lu']:.3g} | {r['first']:.3g} | {r['reused']:.3g} | "
+                     f"{r['iterations']} | {r['err_q']:.1e} | {r['err_phi']:.1e} |")
     out.write_text("\n".join(lines) + "\n")
     print(f"written {out}")
 

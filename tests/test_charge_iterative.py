@@ -16,7 +16,7 @@ from tribopde.materials import EPS0
 
 CELLS = 64
 AGREEMENT = 1e-8
-MAX_ITERATIONS = 25  # measured 8-16 per step at 64^2 for dt from 0.1 to 10 eps0/sigma_q
+MAX_ITERATIONS = 20  # measured 8-16 per step at 64^2 for dt from 0.1 to 10 eps0/sigma_q
 
 
 def square(model, solver, cells=CELLS, extra=()):
@@ -53,6 +53,7 @@ def test_periodic_box_steps_equal_lu():
     q0 = 1e-15 * np.random.default_rng(3).standard_normal(CELLS ** 2)
     for case in (direct, iterative):
         case.Q.setValue(q0)
+        case.phi.setValue(100.0)  # a start off the zero-mean gauge
     initial = direct.transport.total_charge()
     gross = float(np.sum(np.abs(direct.transport.n.value * q0) * direct.mesh.cellVolumes))
     tau = relaxation_time(direct)
@@ -105,3 +106,20 @@ def test_auto_picks_lu_on_1d_and_small_grids_block_above():
         assert isinstance(case.transport.solver, AutoSolver)
         case.transport.step(1e-3)
         assert case.transport.solver.choice == expected
+
+
+def test_reused_assembly_equals_fipy_assembly_and_follows_alpha():
+    # steps 0, 1: FiPy assembly (split at 1); 2: reused; 3: alpha moved -> FiPy; 4: FiPy + split; 5, 6: reused
+    cached, plain = (build("models/periodic_box.toml", ["domain.cells=200"]) for _ in range(2))
+    plain.transport.assembly.enabled = False
+    for k, dt in enumerate((1e-3, 1e-3, 2e-3, 2e-3, 1e-3, 1e-3, 3e-3)):
+        if k == 3:
+            for case in (cached, plain):
+                case.transport.alpha.setValue(0.3)
+        cached.transport.step(dt)
+        plain.transport.step(dt)
+        for name in ("Q", "phi"):
+            a, b = getattr(cached, name).value, getattr(plain, name).value
+            a, b = a - a.mean() * (name == "phi"), b - b.mean() * (name == "phi")
+            assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+    assert cached.transport.assembly.reused == 3 and plain.transport.assembly.reused == 0

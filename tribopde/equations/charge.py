@@ -81,6 +81,7 @@ from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_densi
 from ..errors import InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
+from .charge_solvers import ReusedAssembly, assembled_system
 from .electrostatics import electric_field, gauss_terms, permittivity
 
 SCHEMES = ("bdf2", "euler")  # time schemes of step() and solve()
@@ -202,12 +203,14 @@ class ChargeTransport:
                      - (self._c1 * self.nQ_old - self._c2 * self.nQ_older) / self._dt)
         if U is not None:
             number_flux = n_f * U
+        self.number_flux = number_flux
         if number_flux is not None:
             lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=number_flux, var=self.Q)
         self.charge_equation = lhs_Q - rhs_Q == 0
         self.gauss_equation = gauss == 0
         # unknowns ordered [Q, phi] so the diagonal blocks are the charge and Gauss operators
         self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
+        self.assembly = ReusedAssembly(self)  # steps reuse FiPy's assembly while only dt and the history change
 
     def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
         """One conducting wall (boundaries.py): the face vectors whose divergences are the wall-cell
@@ -256,7 +259,7 @@ class ChargeTransport:
         """Advance Q and phi by one coupled implicit step of ``dt`` [s]."""
         self._require_time_scheme("step")
         self._set_coefficients(dt)
-        self.equation.solve(dt=dt, solver=self.solver)
+        self.assembly.step(dt)
         self.nQ_older.setValue(self.nQ_old.value)
         self.nQ_old.setValue((self.n * self.Q).value)
         self._dt_prev = dt
@@ -312,10 +315,7 @@ class ChargeTransport:
         without solving."""
         if self.scheme != STEADY:
             self._set_coefficients(dt)
-        self.equation.cacheMatrix()
-        self.equation.cacheRHSvector()
-        self.equation._prepareLinearSystem(var=None, solver=self.solver, boundaryConditions=(), dt=dt)
-        return self.solver.matrix.matrix.tocsr().copy(), np.array(self.solver.RHSvector)
+        return assembled_system(self.equation, self.solver, dt)
 
 
 __all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "STEADY", "SOLVERS"]

@@ -56,6 +56,8 @@ AUTO_LU_MAX_CELLS = 2500
 DEFAULT_TOLERANCE = 1e-10
 DEFAULT_ITERATIONS = 200
 RESTART = 30
+#: the scaled residual's round-off floor is about ROUNDOFF || |A| |x| || (reported when a solve fails)
+ROUNDOFF = 10 * np.finfo(float).eps
 
 
 def _blocks(A):
@@ -89,7 +91,10 @@ class CoupledBlockSolve:
     """Block-preconditioned GMRES for the coupled [Q, phi] matrix (module docstring); reusable across steps.
 
     ``solve(A, b, x0)`` returns x with ||b - A x|| <= tolerance ||b|| in the block-scaled norm, or raises
-    DivergenceError.  After a solve: ``iterations`` (GMRES iterations), ``residual`` (relative, scaled).
+    DivergenceError, whose message also gives the residual's round-off floor ROUNDOFF || |A| |x| || / ||b||
+    (1e-13 on a 64^2 box; 4e-7 on a 1-D grid of 8000 cells, whose long-wave potential dwarfs its grid-scale
+    part: there the residual cannot certify the answer, and the LU is the solver).  After a solve:
+    ``iterations`` (GMRES iterations), ``residual`` (relative, scaled).
     """
 
     name = "block"
@@ -115,7 +120,7 @@ class CoupledBlockSolve:
 
         gauge = App @ np.ones(n)
         floating = np.max(np.abs(gauge)) <= 1e-8 * np.max(np.abs(App.diagonal()))  # no wall fixes phi
-        if floating:
+        if floating:  # the preconditioner's corrections of phi are mean-free: GMRES keeps the start's mean
             App = App - sp.diags(gauge)
             xs[n:] -= xs[n:].mean()
         ratio = Aqp.diagonal() / App.diagonal()
@@ -142,21 +147,26 @@ class CoupledBlockSolve:
             self.iterations += 1
 
         M = spla.LinearOperator(As.shape, matvec=precondition, dtype=float)
+        A_abs = abs(As)
+
+        def floor(x):
+            return ROUNDOFF * np.linalg.norm(A_abs @ np.abs(x)) / b_norm
+
         while self.iterations < self.max_iterations:
             done = self.iterations
             budget = self.max_iterations - self.iterations
             xs, _ = spla.gmres(As, bs, x0=xs, rtol=self.tolerance, atol=0.0, restart=min(self.restart, budget),
                                maxiter=max(1, budget // self.restart), M=M, callback=count,
                                callback_type="pr_norm")
-            if floating:
-                xs[n:] -= xs[n:].mean()
             self.residual = float(np.linalg.norm(bs - As @ xs) / b_norm)
             if not (np.isfinite(self.residual) and self.residual > self.tolerance and self.iterations > done):
                 break
         if not self.residual <= self.tolerance:
             raise DivergenceError(f"the {self.name} solver (GMRES + AMG block preconditioner) did not converge: "
                                   f"relative residual {self.residual:.2e} after {self.iterations} iterations "
-                                  f"(tolerance {self.tolerance:.1e}, at most {self.max_iterations} iterations)")
+                                  f"(tolerance {self.tolerance:.1e}, at most {self.max_iterations} iterations; "
+                                  f"round-off floor of the residual ~{floor(xs):.0e}: above the tolerance, "
+                                  "e.g. on fine 1-D grids, use solver = 'lu')")
         return np.concatenate([xs[:n], xs[n:] * col_p])
 
 
@@ -188,6 +198,100 @@ def named_solver(name, lu, tolerance=None, iterations=None):
     if name == "block":
         return BlockSolver(tolerance, iterations)
     return AutoSolver(lu, tolerance, iterations)
+
+
+def assembled_system(equation, solver, dt=None):
+    """The scipy CSR matrix and right-hand side FiPy assembles for ``equation`` (a coupled FiPy equation) with
+    ``solver``, without solving."""
+    equation.cacheMatrix()
+    equation.cacheRHSvector()
+    equation._prepareLinearSystem(var=None, solver=solver, boundaryConditions=(), dt=dt)
+    return solver.matrix.matrix.tocsr().copy(), np.array(solver.RHSvector)
+
+
+class ReusedAssembly:
+    r"""One time step of a :class:`~tribopde.equations.charge.ChargeTransport` without FiPy's assembly when
+    nothing but the step changed (issue 13: assembly is 0.4 s of a 256^2 step).
+
+    The step's system is  A = A_0 + (b0/dt) diag(n V)  (charge rows),  b = b_0 + (c1 nQ^n - c2 nQ^{n-1}) V/dt,
+    with A_0, b_0 the system without its transient part.  The first step (and any step after alpha, theta, g0
+    or the number flux changed, or without walls the total charge of nQ^n, which sets the neutralising
+    background in b_0) is assembled by FiPy as usual; the second step in a row at unchanged coefficients
+    also takes A_0, b_0 from an assembly with b0 = c1 = c2 = 0 and checks the split against the full
+    assembly to 1e-12 (if it fails, ``enabled`` turns False and every step keeps FiPy's assembly).  Later
+    steps build A, b from the cached pieces and call the transport's solver on them.  A model that moves
+    alpha every step thus pays nothing extra.  ``reused``: the number of steps solved from the cache.
+    """
+
+    def __init__(self, transport):
+        self.transport = transport
+        self.reused, self.enabled = 0, True
+        self._inputs = self._static = None
+
+    def _current_inputs(self):
+        t = self.transport
+        fields = [t.alpha, t.theta, t.g0] + ([t.number_flux] if t.number_flux is not None else [])
+        volume = np.asarray(t.mesh.cellVolumes)
+        old = np.asarray(t.nQ_old.value)
+        return [np.array(f.value) for f in fields], float(np.sum(old * volume)), float(np.sum(np.abs(old) * volume))
+
+    def _unchanged(self, inputs):
+        if self._inputs is None:
+            return False
+        (fields, total, gross), (cached, cached_total, _) = inputs, self._inputs
+        background_unchanged = self.transport.walls or abs(total - cached_total) <= 1e-12 * max(gross, 1e-300)
+        return all(np.array_equal(a, b) for a, b in zip(fields, cached)) and background_unchanged
+
+    def _time_parts(self, dt):
+        t = self.transport
+        volume = np.asarray(t.mesh.cellVolumes)
+        b0, c1, c2 = (float(v.value) for v in (t._b0, t._c1, t._c2))
+        diagonal = b0 / dt * np.asarray(t.n.value) * volume
+        source = (c1 * np.asarray(t.nQ_old.value) - c2 * np.asarray(t.nQ_older.value)) * volume / dt
+        return diagonal, source
+
+    def _with_transient(self, A_0, b_0, dt):
+        diagonal, source = self._time_parts(dt)
+        zeros = np.zeros(A_0.shape[0] // 2)
+        return (A_0 + sp.diags(np.concatenate([diagonal, zeros]))).tocsr(), b_0 + np.concatenate([source, zeros])
+
+    def _split(self, dt, A_full, b_full):
+        """Cache A_0, b_0 from an assembly without the transient part, if the split reproduces A_full, b_full."""
+        t = self.transport
+        saved = [float(v.value) for v in (t._b0, t._c1, t._c2)]
+        for v in (t._b0, t._c1, t._c2):
+            v.setValue(0.0)
+        A_0, b_0 = assembled_system(t.equation, t.solver, dt)
+        for v, value in zip((t._b0, t._c1, t._c2), saved):
+            v.setValue(value)
+        A_check, b_check = self._with_transient(A_0, b_0, dt)
+        matrix_ok = abs(A_check - A_full).max() <= 1e-12 * abs(A_full).max()
+        rhs_ok = np.max(np.abs(b_check - b_full)) <= 1e-12 * max(np.max(np.abs(b_full)), 1e-300)
+        self._static = (A_0, b_0) if matrix_ok and rhs_ok else None
+
+    def step(self, dt):
+        """Solve the step of ``dt`` whose coefficients ChargeTransport has set (Q and phi updated)."""
+        t = self.transport
+        if not isinstance(t.solver, ScipySolver):  # only the scipy suite's solvers take a scipy matrix
+            t.equation.solve(dt=dt, solver=t.solver)
+            return
+        inputs = self._current_inputs()
+        unchanged = self._unchanged(inputs)
+        if not (unchanged and self._static is not None):
+            t.equation.solve(dt=dt, solver=t.solver)
+            if unchanged and self.enabled:  # the second step at the same coefficients: worth splitting
+                self._split(dt, t.solver.matrix.matrix.tocsr().copy(), np.array(t.solver.RHSvector))
+                self.enabled = self._static is not None
+            else:
+                self._static = None
+            self._inputs = inputs
+            return
+        A, b = self._with_transient(*self._static, dt)
+        n = A.shape[0] // 2
+        x = t.solver._solve_(A, np.concatenate([t.Q.value, t.phi.value]), b)
+        t.Q.setValue(x[:n])
+        t.phi.setValue(x[n:])
+        self.reused += 1
 
 
 def is_one_dimensional(A):
@@ -222,4 +326,4 @@ class AutoSolver(ScipySolver):
 
 
 __all__ = ["AUTO_LU_MAX_CELLS", "AutoSolver", "BlockSolver", "CoupledBlockSolve", "is_one_dimensional",
-           "named_solver", "solve_coupled"]
+           "named_solver", "ReusedAssembly", "assembled_system", "solve_coupled"]
