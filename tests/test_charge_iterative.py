@@ -123,3 +123,28 @@ def test_reused_assembly_equals_fipy_assembly_and_follows_alpha():
             a, b = a - a.mean() * (name == "phi"), b - b.mean() * (name == "phi")
             assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
     assert cached.transport.assembly.reused == 3 and plain.transport.assembly.reused == 0
+
+
+def test_nonuniform_alpha_and_convection_equal_lu():
+    # sigma_q/eps varies in space (R N no longer exact) and an upwind flux makes the charge block nonsymmetric
+    from tribopde import Particle, Wall
+    import fipy as fp
+    particle, wall, L, n = Particle(250e-6, 1500, 0.5e6, 0.42, 1.0), Wall(0.5e6, 0.42, 1.0, q_eq=15.6e-15), 0.048, 48
+    mesh = fp.PeriodicGrid2DTopBottom(nx=n, ny=n, dx=L / n, dy=L / n)
+    x, y = np.asarray(mesh.cellCenters)
+    alpha = 0.3 + 0.1 * np.sin(2 * np.pi * y / L) * np.exp(-((x - L / 2) / (0.2 * L)) ** 2)
+    fx = np.asarray(mesh.faceCenters)[0]
+    U = fp.FaceVariable(mesh=mesh, rank=1, value=(0 * fx, 0.5 * np.sin(np.pi * fx / L)))
+    runs = {}
+    for solver in ("lu", "block"):
+        ct = ChargeTransport(mesh, particle, fp.CellVariable(mesh=mesh, value=alpha), 0.01, U=U, solver=solver,
+                             walls=[("left", wall), ("right", wall)])
+        tau = EPS0 / float(np.mean(ct.sigma.value))
+        for dt in (0.1 * tau, 0.1 * tau, 3 * tau, 3 * tau):
+            ct.step(dt)
+            if solver == "block":
+                assert ct.solver.block.iterations <= MAX_ITERATIONS
+        runs[solver] = ct
+    for name in ("Q", "phi"):
+        direct, iterative = getattr(runs["lu"], name).value, getattr(runs["block"], name).value
+        assert np.max(np.abs(iterative - direct)) <= AGREEMENT * np.max(np.abs(direct))

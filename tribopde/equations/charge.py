@@ -9,7 +9,10 @@ since -div(sigma_q E) = div(sigma_q grad phi).
 
 Coupled solve.  Charge and potential are solved together as one linear system per step (``eqQ & eqP``),
 so dielectric relaxation (rate sigma_q/eps) is implicit and the step is not capped at eps/sigma_q.  Charge is
-conserved to round-off: every bulk term is a face flux, and the only sources are the wall fluxes.
+conserved to round-off: every bulk term is a face flux, and the only sources are the wall fluxes.  The linear
+solver (``solver``, :data:`SOLVERS`): ``auto`` (default) takes FiPy's LU on 1-D and small grids and the
+block-preconditioned GMRES of :mod:`tribopde.equations.charge_solvers` (``block``) above; steps at unchanged
+coefficients reuse FiPy's assembly (``ct.assembly``, :class:`~tribopde.equations.charge_solvers.ReusedAssembly`).
 
 Time scheme (``scheme``): ``bdf2`` (default; second order, L-stable; variable steps with w = dt_n/dt_{n-1},
 the first step implicit Euler)
@@ -81,7 +84,7 @@ from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_densi
 from ..errors import InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
-from .charge_solvers import ReusedAssembly, assembled_system
+from .charge_solvers import ReusedAssembly, assembled_system, named_solver
 from .electrostatics import electric_field, gauss_terms, permittivity
 
 SCHEMES = ("bdf2", "euler")  # time schemes of step() and solve()
@@ -105,7 +108,6 @@ def make_solver(name="auto", tolerance=None, iterations=None):
     if name not in SOLVERS:
         raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
     if name in ("block", "auto"):
-        from .charge_solvers import named_solver
         return named_solver(name, make_solver("lu"), tolerance, iterations)
     tolerance = 1e-12 if tolerance is None else tolerance
     iterations = 2000 if iterations is None else iterations

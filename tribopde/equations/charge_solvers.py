@@ -39,13 +39,17 @@ and 256^2 grids (tests/test_charge_iterative.py).  Failing that within ``iterati
 FiPy variables are then left at their last values.
 
 FiPy solvers: :class:`BlockSolver` (``solver="block"``) and :class:`AutoSolver` (``solver="auto"``: the LU up
-to :data:`AUTO_LU_MAX_CELLS` cells or on a 1-D grid, where its cost grows linearly, the block solver above);
-both plug into ``equation.solve(solver=...)``.  :func:`solve_coupled` is the same solve on a scipy matrix.
+to :data:`AUTO_LU_MAX_CELLS` cells or on a 1-D grid, where its cost grows linearly and the residual cannot
+certify an iterative answer, the block solver above); both plug into ``equation.solve(solver=...)``.
+:func:`solve_coupled` is the same solve on a scipy matrix.
+
+Assembly.  FiPy's assembly of a 256^2 step costs about as much as the block solve; :class:`ReusedAssembly`
+(used by ``ChargeTransport.step``) rebuilds a step's system from a cached dt-free part while the coefficients
+do not change.
 """
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from fipy.solvers.scipy import LinearLUSolver
 from fipy.solvers.scipy.scipySolver import ScipySolver
 
 from ..errors import DivergenceError, InputError
