@@ -17,6 +17,7 @@ shared 2-core machine OpenBLAS's threads make every vector norm ~13 ms at 256^2 
 
     .venv/bin/python bench/charge_solver.py            # 2-D 128^2, 256^2, 512^2 (+ the auto crossover rows)
     .venv/bin/python bench/charge_solver.py --quick    # up to 256^2
+    .venv/bin/python bench/charge_solver.py --lu-max 256 --out rerun.md   # boxes only, no LU at 512^2
 """
 import os
 
@@ -73,7 +74,7 @@ def difference(x, ref, n, periodic):
     return q, np.max(np.abs(phi - phi_ref)) / np.max(np.abs(phi_ref))
 
 
-def measure(cells, kind, repeats, with_step=True):
+def measure(cells, kind, repeats, with_step=True, with_lu=True):
     ct = transport(cells, kind)
     dt = step_size(ct, kind)
     ct.step(dt)  # one Euler step: the BDF2 step timed next has a history
@@ -81,10 +82,11 @@ def measure(cells, kind, repeats, with_step=True):
     n = A.shape[0] // 2
     assembly = best_of(lambda: ct.assemble(dt), repeats)[0]
     x0 = np.concatenate([ct.Q.value, ct.phi.value])
-    lu = make_solver("lu")
-    t0 = time.perf_counter()
-    x_lu = lu._solve_(A, x0.copy(), b)
-    lu_time = time.perf_counter() - t0
+    lu_time, x_lu = np.nan, None
+    if with_lu:
+        t0 = time.perf_counter()
+        x_lu = make_solver("lu")._solve_(A, x0.copy(), b)
+        lu_time = time.perf_counter() - t0
     block = CoupledBlockSolve()
     t0 = time.perf_counter()
     try:
@@ -96,7 +98,7 @@ def measure(cells, kind, repeats, with_step=True):
                     err_q=np.nan, err_phi=np.nan, step=np.nan, one_d=is_one_dimensional(A))
     first = time.perf_counter() - t0
     reused = best_of(lambda: block.solve(A, b, x0), repeats)[0]
-    err_q, err_phi = difference(x_block, x_lu, n, periodic=kind != "channel")
+    err_q, err_phi = difference(x_block, x_lu, n, periodic=kind != "channel") if with_lu else (np.nan, np.nan)
     step = np.nan
     if with_step:
         ctb = transport(cells, kind, solver="block")
@@ -112,19 +114,24 @@ def measure(cells, kind, repeats, with_step=True):
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--lu-max", type=int, default=None, help="no LU above this many cells per side")
+    parser.add_argument("--out", default=str(Path(__file__).with_name("charge_solver_results.md")))
     args = parser.parse_args()
     main_sweep = [("box", 128), ("box", 256), ("channel", 256)] + ([] if args.quick else [("box", 512)])
     crossover = [("box", 32), ("box", 48), ("box", 64), ("box1d", 1000), ("box1d", 10000)]
+    if args.lu_max is not None:  # a block-only re-run of the main sweep (the LU up to lu_max as baseline)
+        main_sweep, crossover = [(k, c) for k, c in main_sweep if k == "box"], []
     info = machine()
     rows, cross_rows = [], []
     for kind, cells in main_sweep:
-        rows.append(measure(cells, kind, repeats=3 if cells <= 256 else 1))
+        rows.append(measure(cells, kind, repeats=3 if cells <= 256 else 1,
+                            with_lu=args.lu_max is None or cells <= args.lu_max))
         print(rows[-1], flush=True)
     for kind, cells in crossover:
         cross_rows.append(measure(cells, kind, repeats=3, with_step=False))
         print(cross_rows[-1], flush=True)
     end = machine()["uptime"]
-    out = Path(__file__).with_name("charge_solver_results.md")
+    out = Path(args.out)
 
     def label(r):
         return f"{r['cells']}" if r["kind"] == "box1d" else f"{r['cells']}^2"

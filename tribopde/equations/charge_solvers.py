@@ -151,11 +151,6 @@ class CoupledBlockSolve:
             self.iterations += 1
 
         M = spla.LinearOperator(As.shape, matvec=precondition, dtype=float)
-        A_abs = abs(As)
-
-        def floor(x):
-            return ROUNDOFF * np.linalg.norm(A_abs @ np.abs(x)) / b_norm
-
         while self.iterations < self.max_iterations:
             done = self.iterations
             budget = self.max_iterations - self.iterations
@@ -166,10 +161,11 @@ class CoupledBlockSolve:
             if not (np.isfinite(self.residual) and self.residual > self.tolerance and self.iterations > done):
                 break
         if not self.residual <= self.tolerance:
+            floor = ROUNDOFF * np.linalg.norm(abs(As) @ np.abs(xs)) / b_norm
             raise DivergenceError(f"the {self.name} solver (GMRES + AMG block preconditioner) did not converge: "
                                   f"relative residual {self.residual:.2e} after {self.iterations} iterations "
                                   f"(tolerance {self.tolerance:.1e}, at most {self.max_iterations} iterations; "
-                                  f"round-off floor of the residual ~{floor(xs):.0e}: above the tolerance, "
+                                  f"round-off floor of the residual ~{floor:.0e}: above the tolerance, "
                                   "e.g. on fine 1-D grids, use solver = 'lu')")
         return np.concatenate([xs[:n], xs[n:] * col_p])
 
