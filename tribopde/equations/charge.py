@@ -9,7 +9,10 @@ since -div(sigma_q E) = div(sigma_q grad phi).
 
 Coupled solve.  Charge and potential are solved together as one linear system per step (``eqQ & eqP``),
 so dielectric relaxation (rate sigma_q/eps) is implicit and the step is not capped at eps/sigma_q.  Charge is
-conserved to round-off: every bulk term is a face flux, and the only sources are the wall fluxes.
+conserved to round-off: every bulk term is a face flux, and the only sources are the wall fluxes.  The linear
+solver (``solver``, :data:`SOLVERS`): ``auto`` (default) takes FiPy's LU on 1-D and small grids and the
+block-preconditioned GMRES of :mod:`tribopde.equations.charge_solvers` (``block``) above; steps at unchanged
+coefficients reuse FiPy's assembly (``ct.assembly``, :class:`~tribopde.equations.charge_solvers.ReusedAssembly`).
 
 Time scheme (``scheme``): ``bdf2`` (default; second order, L-stable; variable steps with w = dt_n/dt_{n-1},
 the first step implicit Euler)
@@ -47,7 +50,7 @@ API for reuse (e.g. by the two-fluid model)::
     from tribopde.equations.charge import ChargeTransport
     ct = ChargeTransport(mesh, particle, alpha, theta, ClosureChoice(), g0=None, U=None, number_flux=None,
                          walls=[("left", wall), ("right", wall)], permittivity_model="vacuum",
-                         scheme="bdf2", solver="lu")
+                         scheme="bdf2", solver="auto")
     ct.Q.setValue(...)        # initial mean charge per particle [C] (CellVariable); ct.phi: potential [V]
     ct.step(dt)               # one coupled implicit step (raises DivergenceError if the solve misses its
                               # tolerance); a time loop over it with trackers and guards is the case layer's
@@ -84,18 +87,21 @@ from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_densi
 from ..errors import DivergenceError, InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
+from .charge_solvers import ReusedAssembly, assembled_system, named_solver
 from .electrostatics import electric_field, gauss_terms, periodic_gauge, permittivity
 
 SCHEMES = ("bdf2", "euler")  # time schemes of step()
 STEADY = "steady"  # the scheme of solve_steady()
-SOLVERS = ("lu", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
+SOLVERS = ("auto", "lu", "block", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
 RESIDUAL_TOLERANCE = 1e-10  # largest accepted componentwise backward error of a solve (LU: ~1e-16)
 
 
-def make_solver(name="lu", tolerance=1e-12, iterations=2000):
-    """A FiPy SciPy-suite solver by name: ``lu`` (FiPy's sparse LU with iterative refinement, the default),
-    ``gmres``, ``bicgstab``, and the
-    same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).
+def make_solver(name="auto", tolerance=None, iterations=None):
+    """A FiPy SciPy-suite solver by name: ``lu`` (FiPy's sparse LU with iterative refinement), ``block``
+    (GMRES with an AMG block preconditioner, :mod:`tribopde.equations.charge_solvers`), ``auto`` (the default:
+    the LU on 1-D and small grids, the block solver above), ``gmres``, ``bicgstab``, and the
+    same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).  ``tolerance`` and
+    ``iterations`` default to each solver's own (1e-12 and 2000 for lu and the plain Krylov solvers).
 
     The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5, and a skip when
     the residual is already small) is far too loose for a coupled charge-potential step.  (A row- and
@@ -105,6 +111,10 @@ def make_solver(name="lu", tolerance=1e-12, iterations=2000):
     from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
     if name not in SOLVERS:
         raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
+    if name in ("block", "auto"):
+        return named_solver(name, make_solver("lu"), tolerance, iterations)
+    tolerance = 1e-12 if tolerance is None else tolerance
+    iterations = 2000 if iterations is None else iterations
     if name == "lu":
         return LinearLUSolver(tolerance=tolerance, criterion="initial", iterations=10)
     precon = None
@@ -135,7 +145,7 @@ class ChargeTransport:
     """The coupled charge-potential system on a FiPy mesh (see the module docstring for the equations)."""
 
     def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, number_flux=None,
-                 walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="lu",
+                 walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="auto",
                  Q=None, phi=None, wall_conductivity_factor=1.0):
         if scheme not in SCHEMES + (STEADY,):
             raise InputError(f"scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES + (STEADY,))}")
@@ -199,6 +209,7 @@ class ChargeTransport:
                      - (self._c1 * self.nQ_old - self._c2 * self.nQ_older) / self._dt)
         if U is not None:
             number_flux = n_f * U
+        self.number_flux = number_flux
         if number_flux is not None:
             lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=number_flux, var=self.Q)
         self.charge_equation = lhs_Q - rhs_Q == 0
@@ -206,6 +217,7 @@ class ChargeTransport:
         # unknowns ordered [Q, phi] so the diagonal blocks are the charge and Gauss operators
         self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
         self.potential_equation = gauss() == 0  # its own terms: FiPy binds a coupled term to its unknowns
+        self.assembly = ReusedAssembly(self)  # steps reuse FiPy's assembly while only dt and the history change
 
     def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
         """One conducting wall (boundaries.py): the face vectors whose divergences are the wall-cell
@@ -254,7 +266,7 @@ class ChargeTransport:
         """Advance Q and phi by one coupled implicit step of ``dt`` [s]."""
         self._require_time_scheme("step")
         self._set_coefficients(dt)
-        self._solve_linear_system(dt=dt)
+        self._check_backward_error(*self.assembly.step(dt), [self.Q, self.phi])
         self.nQ_older.setValue(self.nQ_old.value)
         self.nQ_old.setValue((self.n * self.Q).value)
         self._dt_prev = dt
@@ -269,11 +281,11 @@ class ChargeTransport:
 
     def solve_potential(self):
         """phi of the current Q (Gauss's law alone, Q held fixed): the potential consistent with an initial
-        charge.  Restarts the step history (:meth:`restart`)."""
-        self.restart()
-        self._solve_linear_system(self.potential_equation, [self.phi])
+        charge.  The step history (n Q of earlier steps) is untouched, so Q may still be set by hand before the
+        first step.  Solved by LU: the coupled solvers (``block``) take the [Q, phi] system only."""
+        self._solve_linear_system(self.potential_equation, [self.phi], solver=make_solver("lu"))
 
-    def _solve_linear_system(self, equation=None, unknowns=None, dt=None):
+    def _solve_linear_system(self, equation=None, unknowns=None, dt=None, solver=None):
         """One solve of ``equation`` for ``unknowns`` (default: the coupled step for [Q, phi]), then its
         componentwise backward error (Oettli-Prager)
 
@@ -284,9 +296,14 @@ class ChargeTransport:
         phi ~ 1e3 V).  A backward-stable LU gives omega ~ 1e-16; omega > ``residual_tolerance`` (a Krylov solver
         that stopped early) raises DivergenceError naming the solver and omega."""
         equation, unknowns = (self.equation, [self.Q, self.phi]) if equation is None else (equation, unknowns)
-        equation.solve(var=None if equation is self.equation else unknowns[0], dt=dt, solver=self.solver)
+        solver = self.solver if solver is None else solver
+        equation.solve(var=None if equation is self.equation else unknowns[0], dt=dt, solver=solver)
         # FiPy keeps the system it assembled on the solver; it has no public accessor for it
-        A, b = self.solver.matrix.matrix, np.asarray(self.solver.RHSvector)
+        self._check_backward_error(solver.matrix.matrix, np.asarray(solver.RHSvector), unknowns)
+
+    def _check_backward_error(self, A, b, unknowns):
+        """Raise DivergenceError if the solved ``unknowns`` miss A x = b by more than ``residual_tolerance`` in
+        the componentwise backward error (see :meth:`_solve_linear_system`)."""
         x = np.concatenate([np.asarray(u.value) for u in unknowns])
         scale = abs(A) @ np.abs(x) + np.abs(b)
         omega = float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
@@ -327,10 +344,7 @@ class ChargeTransport:
         without solving."""
         if self.scheme != STEADY:
             self._set_coefficients(dt)
-        self.equation.cacheMatrix()
-        self.equation.cacheRHSvector()
-        self.equation._prepareLinearSystem(var=None, solver=self.solver, boundaryConditions=(), dt=dt)
-        return self.solver.matrix.matrix.tocsr().copy(), np.array(self.solver.RHSvector)
+        return assembled_system(self.equation, self.solver, dt)
 
 
 __all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "STEADY", "SOLVERS"]
