@@ -261,3 +261,24 @@ def test_absurd_dt_diverges_and_keeps_last_good_state(tmp_path):
     last = stored[len(stored) - 1]["alpha"].data
     assert np.all(np.isfinite(last)) and last.max() < 0.64
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
+
+
+@pytest.mark.parametrize("leak, guard", [("alpha", "solids volume"), ("Q", "total charge")])
+def test_time_loop_stops_a_leaking_step(tmp_path, leak, guard):
+    """The loop's conservation guards: a step that loses 1e-6 of the solids (or, without wall charging, of the
+    charge) stops the run with DivergenceError, and fields.h5 keeps the last good state."""
+    col = build(base(state={"alpha": 0.1, "theta": 1e-4}, initial={"Q0": 1e-16}, charge={"wall_charging": False},
+                     time={"t_end": 0.02, "dt": 2.5e-3}, output={"plots": False, "progress": False}))
+    step = col.step
+
+    def leaking(dt):
+        step(dt)
+        if col.t > 0.006:
+            var = getattr(col, leak)
+            var.setValue(var.value * (1 - 1e-6))
+
+    col.step = leaking
+    with pytest.raises(DivergenceError, match=guard):
+        col.solve(storage=tmp_path / "fields.h5")
+    stored = read_storage(tmp_path / "fields.h5")
+    assert stored.times[-1] < 0.0076

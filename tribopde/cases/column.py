@@ -48,7 +48,7 @@ from scipy.sparse.linalg import spsolve
 from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
 from ..io import run_model
-from ..monitor import TimeLoop, TotalChargeTracker, read_storage
+from ..monitor import Conserved, TimeLoop, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
 from .casefile import REQUIRED, Key, as_case
 
@@ -262,6 +262,22 @@ class Column:
             out.update(Q=self.Q, phi=self.phi, n=self.transport.n)
         return out
 
+    def guards(self):
+        """What the time loop checks every step (monitor.Conserved): the solids volume (the plates keep the
+        solids in; measured drift ~1e-15 relative, bound 1e-10) and, without wall charging, the total charge
+        (bound 1e-8 of int n |Q| dz at the start)."""
+        def volume(v):
+            return np.sum(v["alpha"]) * self.dz
+
+        def charge(v):
+            return np.sum(v["n"] * v["Q"]) * self.dz
+
+        out = [Conserved("solids volume", volume, tolerance=lambda v: 1e-10 * volume(v))]
+        if self.transport is not None and not self.case["charge"]["wall_charging"]:
+            out.append(Conserved("total charge", charge,
+                                 tolerance=lambda v: max(1e-8 * np.sum(np.abs(v["n"] * v["Q"])) * self.dz, 1e-300)))
+        return out
+
     def solids_volume(self):
         """int alpha dz [m] (solids volume per unit cross-section)."""
         return float(np.sum(self.alpha.value) * self.dz)
@@ -281,7 +297,8 @@ class Column:
         if self.transport is not None:
             self.charge_tracker = TotalChargeTracker(interrupts=dt)
             own.append(self.charge_tracker)
-        loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("alpha", "theta"))
+        loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("alpha", "theta"),
+                        guards=self.guards())
         self.result = loop.run(t_end, dt, t_start=self.t, tracker=own + user, storage=storage, interval=interval,
                                progress=progress)
         return self.result
