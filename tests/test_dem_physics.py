@@ -81,9 +81,14 @@ def test_energy_and_charge_conserved_and_no_overlap(dense_box):
 
 
 def test_contact_value_of_g_agrees_with_collision_frequency(dense_box):
-    """g(d+) from the pair distribution (41 snapshots of 2674 particles, about 1 % noise per shell after
-    averaging, quadratic extrapolation) agrees with g0_eff from the collision rate within 3 %."""
-    assert dense_box["g0_contact"] / dense_box["g0_eff"] == pytest.approx(1.0, abs=0.03)
+    """g(d+) from the pair distribution (41 snapshots of 2674 particles, quadratic extrapolation to r = d)
+    agrees with g0_eff from the collision rate (g0_eff is proportional to nu_c); tolerance: 4 standard errors
+    of their difference (block errors of both)."""
+    s = dense_box
+    g0_eff_error = s["g0_eff"] * collision_frequency_error(s) / s["collision_frequency"]
+    bound = 4 * sqrt(s["g0_contact_error"] ** 2 + g0_eff_error ** 2)
+    assert 0 < bound < 0.03 * s["g0_eff"]
+    assert s["g0_contact"] == pytest.approx(s["g0_eff"], abs=bound)
 
 
 def test_collision_frequency_does_not_depend_on_dt():

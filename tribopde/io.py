@@ -59,7 +59,7 @@ RESULT_UNITS = {
     "skin_violations": "-", "verlet_rebuilds": "-", "self_diffusion": "m2/s", "self_diffusion_over_enskog": "-",
     "sigma_collisional": "S/m", "sigma_collisional_error": "S/m", "sigma_kinetic": "S/m",
     "sigma_kinetic_error": "S/m", "wall_collisions": "-", "wall_collision_rate": "1/(m2 s)",
-    "mean_wall_contact_area": "m2", "q_eq": "C", "wall_charge_over_q_eq": "-", "g0_contact": "-",
+    "mean_wall_contact_area": "m2", "q_eq": "C", "wall_charge_over_q_eq": "-", "g0_contact": "-", "g0_contact_error": "-",
     "decay_rate_mode1_error": "1/s", "mode1_amplitude": "C", "decay_rate_mode1_tstar": "-",
 }
 """Unit of every result key of every kind (summary.json ``units``; "-" dimensionless)."""

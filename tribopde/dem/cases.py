@@ -190,7 +190,7 @@ def _simulate(case, progress):
         summary["wall_charge_over_q_eq"] = summary["wall_charge"] / case.q_eq if case.q_eq else None
         summary["mean_charge"] = float(np.mean(ser["total_charge"][late])) / n
     else:
-        summary["g0_contact"], ser["rdf_r"], ser["rdf_g"] = dg.contact_value(rdf)
+        summary["g0_contact"], ser["rdf_r"], ser["rdf_g"], summary["g0_contact_error"] = dg.contact_value(rdf)
         if abs(ser["mode1"][0]) > 0:
             lam, err, amp = dg.fit_decay(ser["t"], ser["mode1"])
             summary.update(decay_rate_mode1=lam, decay_rate_mode1_error=err, mode1_amplitude=amp,

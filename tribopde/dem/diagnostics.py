@@ -37,12 +37,20 @@ def pair_distribution(pos, box, d, dr=0.01, width=0.1):
     return 0.5 * (edges[1:] + edges[:-1]), counts / (0.5 * n * (n / np.prod(box) * d ** 3) * shell)
 
 
-def contact_value(samples):
+def contact_value(samples, blocks=5):
     """g(d+) from samples of :func:`pair_distribution`: the mean g(r) extrapolated to r = d by a quadratic
-    fit.  Returns (g_contact, r/d, mean g)."""
+    fit.  Returns (g_contact, r/d, mean g, standard error of g_contact from the spread of the same
+    extrapolation over ``blocks`` consecutive blocks of the samples; nan with fewer than two samples)."""
     r = samples[0][0]
-    g = np.mean([s[1] for s in samples], axis=0)
-    return float(np.polyval(np.polyfit(r - 1, g, 2), 0.0)), r, g
+    g_all = np.array([s[1] for s in samples])
+    g = g_all.mean(axis=0)
+
+    def extrapolated(mean_g):
+        return float(np.polyval(np.polyfit(r - 1, mean_g, 2), 0.0))
+
+    per_block = [extrapolated(block.mean(axis=0)) for block in np.array_split(g_all, min(blocks, len(g_all)))]
+    error = float(np.std(per_block, ddof=1) / np.sqrt(len(per_block))) if len(per_block) > 1 else float("nan")
+    return extrapolated(g), r, g, error
 
 
 def first_mode(pos_x, q, L):
