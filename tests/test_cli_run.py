@@ -231,3 +231,13 @@ def test_every_result_has_its_unit(tmp_path, path, overrides):
     assert s["results"] and set(s["units"]) == set(s["results"])
     missing = [k for k in s["results"] if RESULT_UNITS.get(k) is None]
     assert not missing and all(s["units"][k] == RESULT_UNITS[k] for k in s["results"])
+
+
+def test_summary_says_which_state_its_closure_table_describes(tmp_path):
+    box = tribopde.run(BOX, out=tmp_path / "box", overrides=["domain.cells=48", "output.plots=false"])
+    assert box["closures_state"]["g0_from"].startswith("state.g0") and box["closures_state"]["g0"] == 2.5
+    assert box["closures"]["g0"] == 2.5 and box["closures_state"]["describes"] == "the run's uniform state"
+    col = tribopde.run(str(ROOT / "models/column.toml"), out=tmp_path / "col",
+                       overrides=["time.t_end=3e-3", "domain.cells=20", "output.plots=false"])
+    assert col["closures_state"]["g0_from"].startswith("closures.g0")
+    assert "not uniform" in col["closures_state"]["describes"]

@@ -276,7 +276,8 @@ def last_stored_time(path):
 
 def base_summary(case, out):
     """The part of summary.json every kind shares: kind, inputs, closures (of the [state]), out, warnings."""
-    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case), "out": str(out)}
+    summary = {"kind": case.kind, "inputs": case.to_dict(), "closures": closure_summary(case),
+               "closures_state": closure_state(case), "out": str(out)}
     if case.warnings:
         summary["warnings"] = list(case.warnings)
     return summary
@@ -344,6 +345,20 @@ def record_interrupt(summary, exc, fields, wall0):
                    last_stored_time=last_stored_time(fields) if fields is not None else None,
                    wall_clock_s=time.perf_counter() - wall0)
     exc.out = summary.get("out")
+
+
+UNIFORM_SOLUTION_KINDS = ("uniform", "periodic_box", "channel")
+"""Kinds whose alpha and Theta stay those of [state] everywhere, so that the closure table describes the run."""
+
+
+def closure_state(case):
+    """Which state summary.json's closure table describes, and where its g0 comes from."""
+    st = case.state
+    g0_from = ("state.g0 (overrides the closures.g0 model)" if st.g0 is not None
+               else f"closures.g0 = {case.closures.g0!r} at state.alpha")
+    describes = ("the run's uniform state" if case.kind in UNIFORM_SOLUTION_KINDS else
+                 "the case's [state] only (the initial or reference state): the solved fields are not uniform")
+    return {"alpha": st.alpha, "theta": st.theta, "g0": case.g0, "g0_from": g0_from, "describes": describes}
 
 
 def closure_summary(case):
