@@ -19,6 +19,7 @@ import numpy as np
 
 from tribopde import analytic
 from tribopde.cases import load_case
+from tribopde.closures import screening_length
 from tribopde.equations.charge import ChargeTransport
 
 case = load_case("../models/channel.toml")
@@ -34,7 +35,7 @@ for (alpha, g0), colour in zip(((0.15, 1.6), (0.25, 1.8), (0.35, 2.5)), ("C0", "
     steady.solve_steady()
     sigma, kappa_eff, n = (float(np.mean(v.value)) for v in (steady.sigma, steady.kappa_eff, steady.n))
     exact = analytic.channel_profile(x, L, q_eq, alpha, d, sigma, kappa_eff, n, cell_width=L / cells)
-    lam = analytic.channel_screening_length(sigma, kappa_eff, n)
+    lam = screening_length(sigma, kappa_eff, n)
     error = np.max(np.abs(steady.Q.value - exact)) / np.max(exact)
     ax.plot(x / L, steady.Q.value / q_eq, color=colour,
             label=f"alpha = {alpha}, g0 = {g0}: lambda = {lam / d:.2f} d, Q_w/q_eq = "

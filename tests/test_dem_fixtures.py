@@ -25,8 +25,8 @@ import pytest
 
 from tribopde import analytic
 from tribopde.cases import case_from_dict
-from tribopde.closures.charging import (KINETIC_TO_COLLISIONAL, kappa_q, kappa_star, number_density, sigma_collisional,
-                                        sigma_q)
+from tribopde.closures.charging import (KINETIC_TO_COLLISIONAL, kappa_q, kappa_star, number_density, screening_length,
+                                        sigma_collisional, sigma_q)
 
 FIXTURES = Path(__file__).parent / "fixtures"
 ALPHAS = (0.15, 0.25, 0.35)
@@ -269,10 +269,10 @@ def test_channel_wall_condition_with_the_dems_screening_length(alpha, record_pro
     box, _, _ = load(f"box_{alpha}")
     d, L = case.particle.d, case["domain"]["length"]
     D = box["self_diffusion"] * d / box["d"]            # the bulk D of the box, D/(d sqrt(Theta)) carried over
-    lam_corrected = analytic.channel_screening_length(*corrected_model(case, s, box["g0_eff"], D)) / d
+    lam_corrected = screening_length(*corrected_model(case, s, box["g0_eff"], D)) / d
     assert within_band(lam / lam_corrected, lam_err / lam_corrected, MEASURED_D_LAMBDA_RATIO[alpha])
     paper = paper_model(case, s)
-    lam_paper, q_paper = analytic.channel_screening_length(*paper) / d, analytic.channel_wall_ratio(L, alpha, d, *paper)
+    lam_paper, q_paper = screening_length(*paper) / d, analytic.channel_wall_ratio(L, alpha, d, *paper)
     record_property("lambda_dem_over_paper", lam / lam_paper)
     record_property("wall_charge_dem_over_paper", q_w / q_paper)
     print(f"alpha = {alpha}: DEM lambda = {lam:.3f} d, Q_w = {q_w:.4f} q_eq; corrected (measured D): lambda = "

@@ -12,6 +12,7 @@ Charge transport (closures.md 2.6, 3.6, 5), uniform n, theta, U = 0, permittivit
 """
 import numpy as np
 
+from .closures.charging import screening_length
 from .materials import EPS0
 
 
@@ -35,19 +36,9 @@ def box_profile(x, t, L, Q0, sigma, kappa_eff, n, eps=EPS0, modes=4001, cell_wid
     return np.sin(np.multiply.outer(x, k)) @ amplitude
 
 
-def box_mode1_amplitude(t, Q0, L, sigma, kappa_eff, n, eps=EPS0):
-    """Amplitude of the first Fourier mode sin(2 pi x/L): (4 Q0/pi) exp(-lambda_1 t) [C]."""
-    return 4 * Q0 / np.pi * np.exp(-box_decay_rate(2 * np.pi / L, sigma, kappa_eff, n, eps) * np.asarray(t))
-
-
-def channel_screening_length(sigma, kappa_eff, n, eps=EPS0):
-    """lambda = sqrt(eps kappa_eff/(sigma_q n)) [m] (closures.md 3.6)."""
-    return np.sqrt(eps * kappa_eff / (sigma * n))
-
-
 def channel_wall_ratio(L, alpha, d, sigma, kappa_eff, n, eps=EPS0):
     """Q_wall/q_eq = 1/(1 + (eps0/eps)(3 alpha lambda/d) tanh(L/(2 lambda))) of the steady channel."""
-    lam = channel_screening_length(sigma, kappa_eff, n, eps)
+    lam = screening_length(sigma, kappa_eff, n, eps)
     return 1.0 / (1.0 + EPS0 / eps * 3 * alpha * lam / d * np.tanh(L / (2 * lam)))
 
 
@@ -55,7 +46,7 @@ def channel_profile(x, L, q_eq, alpha, d, sigma, kappa_eff, n, eps=EPS0, cell_wi
     """Steady Q(x) [C] between walls at x = 0 and x = L: A cosh((x - L/2)/lambda); with ``cell_width`` h the
     cell averages A (lambda/h) [sinh((x + h/2 - L/2)/lambda) - sinh((x - h/2 - L/2)/lambda)]."""
     x = np.asarray(x, dtype=float)
-    lam = channel_screening_length(sigma, kappa_eff, n, eps)
+    lam = screening_length(sigma, kappa_eff, n, eps)
     A = q_eq / (np.cosh(L / (2 * lam)) + EPS0 / eps * 3 * alpha * lam / d * np.sinh(L / (2 * lam)))
     if cell_width is None:
         return A * np.cosh((x - L / 2) / lam)

@@ -149,19 +149,15 @@ def robin_coefficient(sigma_qw_value, gamma_q_value, d):
     return 2 * sigma_qw_value / (1 - gamma_q_value) / (pi * EPS0 * d ** 2)
 
 
-def screening_length(sigma, kappa_eff, n):
-    """lambda = sqrt(eps0 kappa_eff / (sigma_q n)) [m]: the Debye-like length of the steady channel (closures.md 3.6)."""
-    return (EPS0 * kappa_eff / (sigma * n)) ** 0.5
+def screening_length(sigma, kappa_eff, n, eps=EPS0):
+    """lambda = sqrt(eps kappa_eff / (sigma_q n)) [m] (eps = eps0 by default): the Debye-like length of the
+    steady channel (closures.md 3.6)."""
+    return (eps * kappa_eff / (sigma * n)) ** 0.5
 
 
 def time_scale(d, theta):
     """t* = d / sqrt(Theta) [s]."""
     return d / theta ** 0.5
-
-
-def electrical_inertial_number(q_eq, L, particle, U_c):
-    """El = q_eq^2 L^2 / (eps0 rho_p V_p^2 U_c^2) (Eq. 2.82)."""
-    return q_eq ** 2 * L ** 2 / (EPS0 * particle.rho * particle.volume ** 2 * U_c ** 2)
 
 
 def _pick(table, name, key):

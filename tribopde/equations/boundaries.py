@@ -30,7 +30,6 @@ from fipy.tools import numerix
 
 from ..errors import InputError
 
-BOUNDARY_TYPES = ("periodic", "wall", "symmetry")
 SIDES = {"left": "facesLeft", "right": "facesRight", "bottom": "facesBottom", "top": "facesTop"}
 
 
