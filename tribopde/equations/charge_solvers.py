@@ -330,4 +330,4 @@ class AutoSolver(ScipySolver):
 
 
 __all__ = ["AUTO_LU_MAX_CELLS", "AutoSolver", "BlockSolver", "CoupledBlockSolve", "is_one_dimensional",
-           "named_solver", "ReusedAssembly", "assembled_system", "solve_coupled"]
+           "named_solver", "ReusedAssembly", "assembled_system", "solve_coupled", "ROUNDOFF"]
