@@ -14,6 +14,7 @@ from tribopde.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 BOX, CHANNEL = str(ROOT / "models/periodic_box.toml"), str(ROOT / "models/channel.toml")
 COOL, COLUMN = str(ROOT / "models/homogeneous_cooling.toml"), str(ROOT / "models/column.toml")
+BED = str(ROOT / "models/bubbling_bed.toml")
 
 # (command, case file, overrides, fragments the one line must contain: the key, then the allowed range)
 BAD = [
@@ -50,6 +51,7 @@ BAD = [
     ("run", BOX, ["domain.cells=1000000000"], ["domain.cells", "35 TB", "available"]),
     ("run", CHANNEL, ["domain.cells=2000000000"], ["domain.cells", "7 TB", "available"]),
     ("run", COOL, ["domain.cells=100000000000"], ["domain.cells", "150 TB", "available"]),
+    ("run", BED, ["domain.nx=3000", "domain.ny=4000"], ["domain.nx x domain.ny", "264 GB", "available"]),
     ("dem", BOX, ["domain.width=1"], ["N = alpha L W^2/V_p", "domain.width", "= 2.05e+09", "2.87 TB", "available"]),
     # misspellings suggest the nearest allowed name
     ("run", BOX, ["time.tend=1"], ["time.tend", "did you mean t_end?", "allowed in [time] are t_end, dt"]),

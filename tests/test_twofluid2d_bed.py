@@ -130,3 +130,21 @@ def test_cli_bad_input_exits_2_before_writing(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "initial.bed_height = 2.0 is out of range" in err[0]
     assert not out.exists()
+
+
+def test_time_loop_stops_a_step_that_loses_solids(tmp_path):
+    """The loop's conservation guard: a step that loses 1e-6 of the solids stops the run with DivergenceError
+    naming the solids volume, and fields.h5 keeps the last good state."""
+    from tribopde.monitor import read_storage
+    bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0", "time.t_end=0.01"])
+    step = bed.step
+
+    def leaking(dt):
+        step(dt)
+        if bed.model.steps >= 3:
+            bed.model.alpha.setValue(bed.model.alpha.value * (1 - 1e-6))
+
+    bed.step = leaking
+    with pytest.raises(DivergenceError, match="solids volume"):
+        bed.solve(storage=tmp_path / "fields.h5")
+    assert len(read_storage(tmp_path / "fields.h5")) >= 1

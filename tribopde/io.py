@@ -22,7 +22,7 @@ import numpy as np
 from .errors import DivergenceError, InputError, Interrupted
 
 RUN_FILES = ("summary.json", "fields.h5", "series.npz", "profiles.npz", "last_state.npz", "profiles.png",
-             "mode_decay.png", "theta.png", "dem.png")
+             "mode_decay.png", "theta.png", "dem.png", "alpha.png", "alpha.gif", "pressure_drop.png")
 """Every file name a tribopde run writes into its folder."""
 
 RESULT_UNITS = {
@@ -317,8 +317,7 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
         write_summary(out, summary)
         raise
     except Exception as exc:          # an unforeseen error: the folder says so instead of "running"
-        summary.update(status="failed", message=f"{type(exc).__name__}: {exc}",
-                       wall_clock_s=time.perf_counter() - wall0)
+        record_failure(summary, exc, wall0)
         write_summary(out, summary)
         raise
     results = model.results()
@@ -336,6 +335,11 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
     summary["wall_clock_s"] = time.perf_counter() - wall0
     summary["summary_path"] = str(write_summary(out, summary))
     return summary
+
+
+def record_failure(summary, exc, wall0):
+    """Mark a summary "failed" by an unforeseen exception ``exc`` (so that it does not stay "running")."""
+    summary.update(status="failed", message=f"{type(exc).__name__}: {exc}", wall_clock_s=time.perf_counter() - wall0)
 
 
 def record_interrupt(summary, exc, fields, wall0):

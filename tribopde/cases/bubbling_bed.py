@@ -40,7 +40,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import run_model
-from ..monitor import TimeLoop, read_storage
+from ..monitor import Conserved, TimeLoop, read_storage
 from .casefile import REQUIRED, Key
 
 POS = dict(lo=0, lo_open=True)
@@ -163,8 +163,15 @@ class BubblingBed:
         if interval is None:
             interval = self.case["output"]["interval"] or (t_end - self.model.t) / 50
         user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
+        volumes = np.asarray(self.mesh.cellVolumes)
+
+        def solids_volume(values):
+            return float(np.sum(values["alpha"] * volumes))
+
+        # the walls, the distributor and the screened outlet keep the solids in (measured drift ~1e-14)
+        guard = Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))
         loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("alpha", "theta"),
-                        periodic=[self.case["domain"]["periodic"], False])
+                        periodic=[self.case["domain"]["periodic"], False], guards=[guard])
         self.result = loop.run(t_end, self.next_dt, t_start=self.model.t, tracker=user, storage=storage,
                                interval=interval, progress=progress)
         return self.result

@@ -265,7 +265,7 @@ def did_you_mean(word, allowed):
 # Peak memory of a 1-D run per cell [bytes]: the growth of the peak resident size between runs at 5e4 and 2e5
 # cells (riser: 1e3 cells, its largest grid is small), solver fill included.  A 2-D grid needs more per cell.
 BYTES_PER_CELL = {"periodic_box": 35e3, "channel": 3.5e3, "homogeneous_cooling": 1.5e3, "column": 5.2e3,
-                  "riser": 68e3}
+                  "riser": 68e3, "bubbling_bed": 22e3}
 RESOLVED_SCREENING = 1.0
 """Cells per screening length below which a channel warns: the steady wall charge is off by 8 % at 0.36,
 1.2 % at 0.71, 0.1 % at 1.43 cells per screening length (models/channel.toml, alpha = 0.35)."""
@@ -288,7 +288,8 @@ def check_rules(kind, tables, particle, wall, state, choice):
         raise InputError(f"dem.dt = {dem['dt']:g} is out of range: must be <= dem.run = {dem['run']:g} [t*]")
     cells = cell_count(kind, tables)
     if cells and kind in BYTES_PER_CELL:
-        check_memory("domain.cells", cells, cells * BYTES_PER_CELL[kind],
+        name = "domain.nx x domain.ny" if "nx" in tables.get("domain", {}) else "domain.cells"
+        check_memory(name, cells, cells * BYTES_PER_CELL[kind],
                      f"{BYTES_PER_CELL[kind] / 1e3:.3g} kB per cell of a {kind} run")
     notes = []
     if kind == "channel" and cells:
@@ -307,9 +308,11 @@ def _number(x):
 
 
 def cell_count(kind, tables):
-    """Cells of the kind's grid: domain.cells (times domain.cells_y on a 2-D grid, twice on the riser's full
-    width), 0 without a grid."""
+    """Cells of the kind's grid: domain.nx x domain.ny (the bed), or domain.cells (times domain.cells_y on a 2-D
+    grid, twice on the riser's full width), 0 without a grid."""
     dom = tables.get("domain", {})
+    if _number(dom.get("nx")) and _number(dom.get("ny")):
+        return dom["nx"] * dom["ny"]
     if not _number(dom.get("cells")):
         return 0
     n = dom["cells"] * (dom.get("cells_y") or 1)

@@ -37,7 +37,8 @@ the force nQE scaled by t^2: no case is rebuilt.
 Convergence: the largest Newton correction of the scaled unknowns (ln Theta, ln alpha, U/U_gs, Q/Q_s,
 phi/phi_s, G/G_s) below [solver] tolerance.  A run that does not converge, or whose Theta falls below the
 declared [solver] theta_floor (the fold near q_eq = 17.5 fC is Theta(H) -> 0), raises
-:class:`~tribopde.errors.DivergenceError` after writing its last converged state (``last_state.npz``).
+:class:`~tribopde.errors.DivergenceError` after writing its last good state (``last_state.npz``: the last
+converged continuation step, or the last accepted Newton iterate).
 Nothing is clipped.
 
 summary.json results: ``alpha_wall``, ``alpha_center``, ``wall_charge``, ``center_charge``,
@@ -393,52 +394,57 @@ class Riser:
         sol = self.case["solver"]
         logs = np.zeros(z.size, bool)
         logs[:-1].reshape(len(self.x), self.per_cell)[:, 2:4] = True
-        with np.errstate(all="ignore"):
-            r, M = self._residual(z, params)
-            damping = 1.0
-            iterations = iterations or sol["newton_iterations"]
-            for _ in range(iterations):
-                if not np.all(np.isfinite(r)):
-                    raise _NoConvergence("non-finite residual")
-                J = self._jacobian(z, r, M, params)
-                equilibrate = diags(1 / abs(J).max(axis=1).toarray().ravel())
-                try:
-                    lu = splu((equilibrate @ J).tocsc())
-                except RuntimeError as exc:          # singular Jacobian
-                    raise _NoConvergence(str(exc)) from None
-                step = -lu.solve(equilibrate @ r)
-                size = np.linalg.norm(step)
-                if not np.isfinite(size):
-                    raise _NoConvergence("non-finite Newton step")
-                if np.abs(step).max() < sol["tolerance"]:
-                    z = z + step
+        try:
+            with np.errstate(all="ignore"):
+                r, M = self._residual(z, params)
+                damping = 1.0
+                iterations = iterations or sol["newton_iterations"]
+                for _ in range(iterations):
+                    if not np.all(np.isfinite(r)):
+                        raise _NoConvergence("non-finite residual")
+                    J = self._jacobian(z, r, M, params)
+                    equilibrate = diags(1 / abs(J).max(axis=1).toarray().ravel())
+                    try:
+                        lu = splu((equilibrate @ J).tocsc())
+                    except RuntimeError as exc:          # singular Jacobian
+                        raise _NoConvergence(str(exc)) from None
+                    step = -lu.solve(equilibrate @ r)
+                    size = np.linalg.norm(step)
+                    if not np.isfinite(size):
+                        raise _NoConvergence("non-finite Newton step")
+                    if np.abs(step).max() < sol["tolerance"]:
+                        z = z + step
+                        self._set(z)
+                        observe()
+                        if self._progress:
+                            print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
+                                  f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)",
+                                  flush=True)
+                        return z
+                    damping = min(1.0, 2 * damping, 1.0 / max(np.abs(step[logs]).max(), 1e-300))
+                    while True:           # natural monotonicity test: the simplified correction must shrink
+                        trial = z + damping * step
+                        r_trial, M_trial = self._residual(trial, params)
+                        if np.all(np.isfinite(r_trial)):
+                            simplified = lu.solve(equilibrate @ r_trial)
+                            if np.linalg.norm(simplified) <= (1 - damping / 4) * size:
+                                break
+                        damping /= 2
+                        if damping < SMALLEST_DAMPING:
+                            raise _NoConvergence(f"damping below {SMALLEST_DAMPING:g}")
+                    z, r, M = trial, r_trial, M_trial
                     self._set(z)
                     observe()
-                    if self._progress:
-                        print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
-                              f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)",
-                              flush=True)
-                    return z
-                damping = min(1.0, 2 * damping, 1.0 / max(np.abs(step[logs]).max(), 1e-300))
-                while True:           # natural monotonicity test: the simplified correction must shrink
-                    trial = z + damping * step
-                    r_trial, M_trial = self._residual(trial, params)
-                    if np.all(np.isfinite(r_trial)):
-                        simplified = lu.solve(equilibrate @ r_trial)
-                        if np.linalg.norm(simplified) <= (1 - damping / 4) * size:
-                            break
-                    damping /= 2
-                    if damping < SMALLEST_DAMPING:
-                        raise _NoConvergence(f"damping below {SMALLEST_DAMPING:g}")
-                z, r, M = trial, r_trial, M_trial
-                self._set(z)
-                observe()
-        raise _NoConvergence(f"no convergence in {iterations} Newton iterations")
+            raise _NoConvergence(f"no convergence in {iterations} Newton iterations")
+        except _NoConvergence:
+            self._set(z)  # the last accepted iterate: residual and Jacobian evaluations leave trial values behind
+            raise
 
     def _march(self, z, parameters, first_step, observe):
-        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``: steps double
-        after a success and halve after a failure (a step's Newton solve fails after MARCH_ITERATIONS).  Returns z at t = 1; raises _NoConvergence with the
-        last t reached (attribute ``reached``) and z restored to that state."""
+        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``: steps
+        double after a success and halve after a failure (a step's Newton solve fails after MARCH_ITERATIONS).
+        Returns z at t = 1; raises _NoConvergence with the last t reached (attribute ``reached``) and z restored
+        to that state."""
         t, step = 0.0, first_step
         while t < 1:
             target = min(1.0, t + step)
@@ -459,10 +465,11 @@ class Riser:
         From a guess (:meth:`set_guess`): one Newton solve of the target.  Otherwise the uncharged state by
         Newton from the uniform start, or, when that fails, by the Theta-relaxation homotopy of
         :meth:`_uncharged` (on the flow unknowns only: at zero force they do not see Q, phi); then the charge
-        (force t^2 nQE, t = 0 -> 1, one step if it converges) from the steady charge of the uncharged state.  Each Newton solve stops when the largest correction of the scaled unknowns is below
-        [solver] tolerance.  Raises DivergenceError (after saving ``last_state.npz`` in ``out``) when a solve
-        does not converge, when the converged Theta is below [solver] theta_floor, or when a tracker ends the
-        solve before convergence.
+        (force t^2 nQE, t = 0 -> 1, one step if it converges) from the steady charge of the uncharged state.
+        Each Newton solve stops when the largest correction of the scaled unknowns is below [solver] tolerance.
+        Raises DivergenceError (after saving the last good state, ``last_state.npz``, in ``out``) when a solve does
+        not converge, when the converged Theta is below [solver] theta_floor, or when a tracker ends the solve
+        before convergence.
 
         ``monitor``: a started :class:`tribopde.monitor.Monitor`, handed :attr:`watched` after every Newton
         iteration at "time" t0 + the iteration count (kept in :attr:`iterations`)."""

@@ -283,9 +283,9 @@ class ChargeTransport:
         """phi of the current Q (Gauss's law alone, Q held fixed): the potential consistent with an initial
         charge.  The step history (n Q of earlier steps) is untouched, so Q may still be set by hand before the
         first step.  Solved by LU: the coupled solvers (``block``) take the [Q, phi] system only."""
-        self._solve_linear_system(self.potential_equation, [self.phi], solver=make_solver("lu"))
+        self._solve_linear_system(self.potential_equation, [self.phi], solver=make_solver("lu"), name="lu")
 
-    def _solve_linear_system(self, equation=None, unknowns=None, dt=None, solver=None):
+    def _solve_linear_system(self, equation=None, unknowns=None, solver=None, name=None):
         """One solve of ``equation`` for ``unknowns`` (default: the coupled step for [Q, phi]), then its
         componentwise backward error (Oettli-Prager)
 
@@ -297,11 +297,11 @@ class ChargeTransport:
         that stopped early) raises DivergenceError naming the solver and omega."""
         equation, unknowns = (self.equation, [self.Q, self.phi]) if equation is None else (equation, unknowns)
         solver = self.solver if solver is None else solver
-        equation.solve(var=None if equation is self.equation else unknowns[0], dt=dt, solver=solver)
+        equation.solve(var=None if equation is self.equation else unknowns[0], solver=solver)
         # FiPy keeps the system it assembled on the solver; it has no public accessor for it
-        self._check_backward_error(solver.matrix.matrix, np.asarray(solver.RHSvector), unknowns)
+        self._check_backward_error(solver.matrix.matrix, np.asarray(solver.RHSvector), unknowns, name)
 
-    def _check_backward_error(self, A, b, unknowns):
+    def _check_backward_error(self, A, b, unknowns, name=None):
         """Raise DivergenceError if the solved ``unknowns`` miss A x = b by more than ``residual_tolerance`` in
         the componentwise backward error (see :meth:`_solve_linear_system`)."""
         x = np.concatenate([np.asarray(u.value) for u in unknowns])
@@ -309,8 +309,9 @@ class ChargeTransport:
         omega = float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
         self.backward_error = omega
         if not omega <= self.residual_tolerance:
-            raise DivergenceError(f"the linear solve of the charge step (solver {self.solver_name!r}) missed its "
-                                  f"tolerance: componentwise backward error {omega:.2g} > {self.residual_tolerance:g}")
+            name = self.solver_name if name is None else name
+            raise DivergenceError(f"the linear solve of the charge step (solver {name!r}) missed its tolerance: "
+                                  f"componentwise backward error {omega:.2g} > {self.residual_tolerance:g}")
 
     def restart(self):
         """Forget the step history: the next step is implicit Euler from n Q as it is now.  Call it after changing

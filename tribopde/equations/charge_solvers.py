@@ -26,11 +26,9 @@ relaxation included), so GMRES converges in ~10-15 iterations independently of t
 reused over steps of constant dt and coefficients).
 
 Null space.  Without a conducting wall (fully periodic, or symmetry planes only) Gauss's law fixes phi only up
-to a constant: ChargeTransport adds a neutralising background and a vanishing gauge term (1e-10 eps/L^2),
-which leaves the constant mode of phi at the round-off of the total charge amplified ~1e10 (FiPy's LU returns
-mean(phi) ~ 5e-4 max|phi| in a 64^2 box).  Here the gauge term is dropped from the preconditioner's A_pp,
-its AMG solve works on mean-free vectors, and the solution's phi is returned with zero mean, which is the
-exact-arithmetic answer of the gauged system when the old states conserve charge.
+to a constant; ChargeTransport fixes it by a reference cell (:func:`tribopde.equations.electrostatics.
+periodic_gauge`: phi = 0 there, with a coefficient at the Laplacian's scale), so A_pp is nonsingular and
+well scaled and the block solve needs nothing special.
 
 Convergence.  The solve stops at a relative residual ``tolerance`` (default 1e-10) of the scaled system, judged
 on the true residual; the default gives solutions equal to the LU's to ~1e-10 of max|Q| and max|phi| on 64^2
@@ -41,7 +39,7 @@ FiPy variables are then left at their last values.
 FiPy solvers: :class:`BlockSolver` (``solver="block"``) and :class:`AutoSolver` (``solver="auto"``: the LU up
 to :data:`AUTO_LU_MAX_CELLS` cells or on a 1-D grid, where its cost grows linearly and the residual cannot
 certify an iterative answer, the block solver above); both plug into ``equation.solve(solver=...)``.
-:func:`solve_coupled` is the same solve on a scipy matrix.
+:class:`CoupledBlockSolve` is the same solve on a scipy matrix.
 
 Assembly.  FiPy's assembly of a 256^2 step costs about as much as the block solve; :class:`ReusedAssembly`
 (used by ``ChargeTransport.step``) rebuilds a step's system from a cached dt-free part while the coefficients
@@ -122,23 +120,12 @@ class CoupledBlockSolve:
         bs = np.concatenate([b[:n] * row_q, b[n:] * row_p])
         xs = np.zeros(2 * n) if x0 is None else np.concatenate([x0[:n], x0[n:] / col_p])
 
-        gauge = App @ np.ones(n)
-        floating = np.max(np.abs(gauge)) <= 1e-8 * np.max(np.abs(App.diagonal()))  # no wall fixes phi
-        if floating:  # the preconditioner's corrections of phi are mean-free: GMRES keeps the start's mean
-            App = App - sp.diags(gauge)
-            xs[n:] -= xs[n:].mean()
         ratio = Aqp.diagonal() / App.diagonal()
         potential = self._potential.update(-App)  # AMG wants the positive operator -div(eps grad)
         charge = self._charge.update(Aqq - sp.diags(ratio * Apq.diagonal()))
 
-        def potential_solve(r):
-            if not floating:
-                return -(potential @ r)
-            y = -(potential @ (r - r.mean()))
-            return y - y.mean()
-
         def precondition(r):
-            y_p = potential_solve(r[n:])
+            y_p = -(potential @ r[n:])
             return np.concatenate([charge @ (r[:n] - Aqp @ y_p), y_p])
 
         self.iterations, self.residual = 0, np.nan
@@ -168,11 +155,6 @@ class CoupledBlockSolve:
                                   f"round-off floor of the residual ~{floor:.0e}: above the tolerance, "
                                   "e.g. on fine 1-D grids, use solver = 'lu')")
         return np.concatenate([xs[:n], xs[n:] * col_p])
-
-
-def solve_coupled(A, b, x0=None, tolerance=DEFAULT_TOLERANCE, iterations=DEFAULT_ITERATIONS):
-    """The block-preconditioned GMRES solve of one coupled [Q, phi] system ``A x = b`` (scipy sparse)."""
-    return CoupledBlockSolve(tolerance, iterations).solve(A, b, x0)
 
 
 class BlockSolver(ScipySolver):
@@ -281,9 +263,9 @@ class ReusedAssembly:
             A, b = t.solver.matrix.matrix, np.asarray(t.solver.RHSvector)
             if inputs is None:  # only the scipy suite's solvers take a cached scipy matrix
                 return A, b
-            A, b = A.tocsr().copy(), b.copy()
             if unchanged and self.enabled:  # the second step at the same coefficients: worth splitting
-                self._split(dt, A, b)  # (it assembles again, over the solver's system)
+                A, b = A.tocsr().copy(), b.copy()  # the split assembles again, over the solver's system
+                self._split(dt, A, b)
                 self.enabled = self._static is not None
             else:
                 self._static = None
@@ -330,4 +312,4 @@ class AutoSolver(ScipySolver):
 
 
 __all__ = ["AUTO_LU_MAX_CELLS", "AutoSolver", "BlockSolver", "CoupledBlockSolve", "is_one_dimensional",
-           "named_solver", "ReusedAssembly", "assembled_system", "solve_coupled", "ROUNDOFF"]
+           "named_solver", "ReusedAssembly", "assembled_system", "ROUNDOFF"]

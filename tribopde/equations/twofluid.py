@@ -13,15 +13,12 @@ The reduction built here is
       d/dx(mu_g,eff dU_g/dx) = alpha_g (G + rho_g g) - beta (U_p - U_g)              (3)
       d/dx(mu_p dU_p/dx)     = alpha (G + rho_p g) + beta (U_p - U_g)                 (2)
 
-  and the lateral balance is dP_p/dx = n Q E_x (1); see :func:`axial_momentum_equations`,
-  :func:`lateral_pressure` and :func:`volume_fraction_from_pressure`.
+  and the lateral balance is dP_p/dx = n Q E_x (1); see :func:`axial_momentum_equations` (the riser,
+  :mod:`tribopde.cases.riser`, solves all of them by Newton's method).
 
 (The transient 1-D vertical column is in :mod:`tribopde.equations.vertical`, written separately.)
 """
-import numpy as np
-from scipy.optimize import brentq
 
-from ..closures import kinetic
 from ..closures.drag import DRAG_MODELS
 
 SLIP_REGULARISATION = 1e-12
@@ -49,45 +46,3 @@ def axial_momentum_equations(ug, up, alpha, beta, mu_gas, mu_solids, G, particle
     eq_solids = (DiffusionTerm(coeff=mu_solids, var=up) - ImplicitSourceTerm(coeff=beta + wall_sink, var=up)
                  + ImplicitSourceTerm(coeff=beta, var=ug) == alpha * (G + particle.rho * gravity))
     return eq_gas & eq_solids
-
-
-def lateral_pressure(number_charge, phi):
-    """Granular pressure relative to the last cell, P_p,i - P_p,N-1, from the discrete lateral balance (1):
-
-        P_p,i+1 - P_p,i = (n Q)_f E_f (x_i+1 - x_i) = -(n Q)_f (phi_i+1 - phi_i)
-
-    with (nQ)_f the arithmetic face mean; arrays of cell values."""
-    nq_face = 0.5 * (number_charge[1:] + number_charge[:-1])
-    steps = -nq_face * np.diff(phi)
-    return -np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
-
-
-def volume_fraction_from_pressure(pressure, theta, particle, g0_model, alpha_max, iterations=60):
-    """alpha with P_p(alpha, Theta) = pressure, cell by cell (P_p of Eq. 2.23 increases with alpha).
-
-    Vectorised bisection on [0, alpha_max): ``iterations`` halvings give alpha_max 2^-60."""
-    lo, hi = np.zeros_like(theta), np.full_like(theta, alpha_max)
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        too_high = kinetic.granular_pressure(mid, particle.rho, theta, particle.e, g0_model(mid)) > pressure
-        hi, lo = np.where(too_high, mid, hi), np.where(too_high, lo, mid)
-    return 0.5 * (lo + hi)
-
-
-def mean_constrained_volume_fraction(relative_pressure, theta, widths, mean_alpha, particle, g0_model, alpha_max):
-    """alpha(x) from P_p = P_c + relative_pressure, with the constant P_c > 0 fixed by the mean
-    (1/H) sum alpha dx = mean_alpha.  Returns (alpha, P_c); P_c = None when no P_c > 0 reaches the mean."""
-    length = widths.sum()
-
-    def excess(pc):
-        alpha = volume_fraction_from_pressure(pc + relative_pressure, theta, particle, g0_model, alpha_max)
-        return (alpha * widths).sum() / length - mean_alpha
-
-    floor = max(-relative_pressure.min(), 0.0)
-    hi = max(floor, 1e-30) * 2 + 1.0
-    while excess(hi) < 0:
-        hi *= 4
-    if excess(floor) >= 0:
-        return None, None
-    pc = brentq(excess, floor, hi, xtol=1e-14 * hi, rtol=1e-14, maxiter=200)
-    return volume_fraction_from_pressure(pc + relative_pressure, theta, particle, g0_model, alpha_max), pc

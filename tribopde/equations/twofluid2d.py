@@ -418,7 +418,6 @@ class TwoFluid2D:
         self.D_P.setValue(np.where(self.closed, 0.0, D_P))
         self.pressure_eq.solve(var=self.P, solver=self.solver)
         dP_n = normal_component(self.P.faceGrad, mesh)
-        u_g_n = np.where(self.closed, self.u_gas_n, u0_g - d_g * dP_n)
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
         total_n = np.where(self.closed, F0, F0 - np.asarray(self.D_P) * dP_n)
         # 4: solids fraction with the phase-pressure correction

@@ -65,6 +65,7 @@ from pde.storage.base import StorageTracker
 from pde.trackers.base import TrackerCollection
 
 from ..errors import DivergenceError
+from ..interrupts import deferred
 from .fields import FieldAdapter
 from .trackers import ProgressTracker
 
@@ -323,24 +324,27 @@ class TimeLoop:
         try:
             monitor.start(None, t, t_end, atol=atol)
             while t < t_end - atol:
-                h = t_end - t if t_end - t < proposed * (1 + 1e-6) else proposed
-                try:
-                    self.step(t, h)
-                except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                    self._diverged(f"the step from t = {t:g} s failed ({exc})", t + h, good, t_good, monitor)
-                t, steps = (t_end if h == t_end - t else t + h), steps + 1
-                values = self.adapter.values()
-                problem = self._problem(values)
-                if problem is not None:
-                    self._diverged(problem, t, good, t_good, monitor)
-                good, t_good = values, t
-                monitor.observe(None, t, atol=atol)
-                if callable(dt) and t < t_end - atol:
-                    proposed = step_size(t)
-                    if not (np.isfinite(proposed) and proposed > 0):
-                        self._diverged(f"the step dt({t:g}) = {proposed} is not finite and > 0", t, good, t_good,
-                                       monitor)
-                    atol = 1e-6 * proposed
+                # a SIGINT/SIGTERM during the step is raised when the step is complete and observed (a signal
+                # raised at an arbitrary point, e.g. inside a finalizer, could otherwise be lost)
+                with deferred():
+                    h = t_end - t if t_end - t < proposed * (1 + 1e-6) else proposed
+                    try:
+                        self.step(t, h)
+                    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                        self._diverged(f"the step from t = {t:g} s failed ({exc})", t + h, good, t_good, monitor)
+                    t, steps = (t_end if h == t_end - t else t + h), steps + 1
+                    values = self.adapter.values()
+                    problem = self._problem(values)
+                    if problem is not None:
+                        self._diverged(problem, t, good, t_good, monitor)
+                    good, t_good = values, t
+                    monitor.observe(None, t, atol=atol)
+                    if callable(dt) and t < t_end - atol:
+                        proposed = step_size(t)
+                        if not (np.isfinite(proposed) and proposed > 0):
+                            self._diverged(f"the step dt({t:g}) = {proposed} is not finite and > 0", t, good,
+                                           t_good, monitor)
+                        atol = 1e-6 * proposed
             finished = True
         except StopIteration as stop:
             finished = True
