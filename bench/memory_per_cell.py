@@ -6,7 +6,9 @@ runs the kind at each cell count in a fresh process (a few steps, no plots) and 
 the per-cell figure is the growth between the two counts.  Measured 2026-12-16 on the loaded 2-core machine
 (other jobs running; memory, not time, is what counts here), 1-D grids:
 periodic_box 34.6 kB, channel 3.5 kB, homogeneous_cooling 1.5 kB, column 5.2 kB per cell (5e4 -> 2e5 cells);
-riser 68 kB per cell at 1e3 cells (its stretched grid allows no more).  Re-measure after a solver change.
+riser 68 kB per cell at 1e3 cells with the sweep solver, 368 kB per cell (250 -> 1000 cells, quiet machine)
+with the Newton solver (its sparse Jacobian LU).  The 2-D bubbling bed (nx x ny cells, not run by this script):
+22 kB per cell at 30 x 200, 17 kB at 60 x 400 (built and stepped twice).  Re-measure after a solver change.
 """
 import resource
 import subprocess
@@ -19,7 +21,7 @@ FILES = {"periodic_box": "periodic_box.toml", "channel": "channel.toml", "homoge
          "homogeneous_cooling.toml", "column": "column.toml", "riser": "riser.toml"}
 SHORT = {"periodic_box": ["time.t_end=3e-3"], "channel": ["time.t_end=6e-3"],
          "homogeneous_cooling": ["time.t_end=6.6e-4", "time.adapt=false"], "column": ["time.t_end=3e-3"],
-         "riser": ["solver.max_sweeps=10", "solver.continuation_stages=1"]}
+         "riser": ["solver.newton_iterations=5"]}
 
 
 def one(kind, cells):
@@ -29,7 +31,7 @@ def one(kind, cells):
     try:
         tribopde.run(str(ROOT / "models" / FILES[kind]), out=Path(tempfile.mkdtemp()) / "r", overrides=overrides)
     except tribopde.DivergenceError:
-        pass   # the riser's 10 sweeps do not converge; its memory is what is measured
+        pass   # the riser: 5 Newton iterations need not converge; its memory is what is measured
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 

@@ -86,7 +86,6 @@ def check_inputs(case):
          f"range: must be < closures.alpha_max = {ch.alpha_max}"),
         (fr["alpha_min"] < ch.alpha_max, f"friction.alpha_min = {fr['alpha_min']} is out of range: must be < "
          f"closures.alpha_max = {ch.alpha_max}"),
-        (t["dt"] <= t["t_end"], f"time.dt = {t['dt']} is out of range: must be <= time.t_end = {t['t_end']} [s]"),
         (t["average_from"] < t["t_end"], f"time.average_from = {t['average_from']} is out of range: must be < "
          f"time.t_end = {t['t_end']} [s]"),
         (case.gas.rho < case.particle.rho, f"gas.rho = {case.gas.rho} is out of range: must be < particle.rho = "

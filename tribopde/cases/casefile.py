@@ -265,7 +265,7 @@ def did_you_mean(word, allowed):
 # Peak memory of a 1-D run per cell [bytes]: the growth of the peak resident size between runs at 5e4 and 2e5
 # cells (riser: 1e3 cells, its largest grid is small), solver fill included.  A 2-D grid needs more per cell.
 BYTES_PER_CELL = {"periodic_box": 35e3, "channel": 3.5e3, "homogeneous_cooling": 1.5e3, "column": 5.2e3,
-                  "riser": 68e3, "bubbling_bed": 22e3}
+                  "riser": 368e3, "bubbling_bed": 22e3}
 RESOLVED_SCREENING = 1.0
 """Cells per screening length below which a channel warns: the steady wall charge is off by 8 % at 0.36,
 1.2 % at 0.71, 0.1 % at 1.43 cells per screening length (models/channel.toml, alpha = 0.35)."""
