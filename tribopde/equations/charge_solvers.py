@@ -26,9 +26,9 @@ relaxation included), so GMRES converges in ~10-15 iterations independently of t
 reused over steps of constant dt and coefficients).
 
 Null space.  Without a conducting wall (fully periodic, or symmetry planes only) Gauss's law fixes phi only up
-to a constant; ChargeTransport fixes it by a reference cell (:func:`tribopde.equations.electrostatics.
-periodic_gauge`: phi = 0 there, with a coefficient at the Laplacian's scale), so A_pp is nonsingular and
-well scaled and the block solve needs nothing special.
+to a constant; ChargeTransport fixes it by a reference cell
+(:func:`tribopde.equations.electrostatics.periodic_gauge`: phi = 0 there, with a coefficient at the
+Laplacian's scale), so A_pp is nonsingular and well scaled and the block solve needs nothing special.
 
 Convergence.  The solve stops at a relative residual ``tolerance`` (default 1e-10) of the scaled system, judged
 on the true residual; the default gives solutions equal to the LU's to ~1e-10 of max|Q| and max|phi| on 64^2
