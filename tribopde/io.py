@@ -14,6 +14,7 @@ import os
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -305,21 +306,9 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
     wall0 = time.perf_counter()
     out = prepare_output_dir(out, case.kind)
     summary = {**base_summary(case, out), "files": {"fields": "fields.h5"}}
-    try:
+    with recording_failures(summary, out, wall0, fields=out / "fields.h5"):
         model.solve(tracker=trackers, storage=deferred_storage(out / "fields.h5"),
                     progress=progress and case["output"]["progress"])
-    except DivergenceError as exc:
-        summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
-        write_summary(out, summary)
-        raise
-    except KeyboardInterrupt as exc:
-        record_interrupt(summary, exc, out / "fields.h5", wall0)
-        write_summary(out, summary)
-        raise
-    except Exception as exc:          # an unforeseen error: the folder says so instead of "running"
-        record_failure(summary, exc, wall0)
-        write_summary(out, summary)
-        raise
     results = model.results()
     finish_summary(summary, results, "ok", wall0, flatten_results)
     reason = results.get("stop_reason", getattr(getattr(model, "result", None), "reason", None))
@@ -335,6 +324,29 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
     summary["wall_clock_s"] = time.perf_counter() - wall0
     summary["summary_path"] = str(write_summary(out, summary))
     return summary
+
+
+@contextmanager
+def recording_failures(summary, out, wall0, fields=None, passthrough=()):
+    """Run the block; if it raises, write ``out/summary.json`` with status "diverged" (DivergenceError),
+    "interrupted" (SIGINT/SIGTERM, with the last time stored in ``fields``) or "failed" (anything else), then
+    re-raise.  Exceptions of the types ``passthrough`` go by untouched."""
+    try:
+        yield
+    except passthrough:
+        raise
+    except DivergenceError as exc:
+        summary.update(status="diverged", message=str(exc), wall_clock_s=time.perf_counter() - wall0)
+        write_summary(out, summary)
+        raise
+    except KeyboardInterrupt as exc:
+        record_interrupt(summary, exc, fields, wall0)
+        write_summary(out, summary)
+        raise
+    except Exception as exc:          # an unforeseen error: the folder says so instead of "running"
+        record_failure(summary, exc, wall0)
+        write_summary(out, summary)
+        raise
 
 
 def record_failure(summary, exc, wall0):

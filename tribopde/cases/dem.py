@@ -24,8 +24,8 @@ import numpy as np
 
 from ..closures.charging import time_scale
 from ..errors import InputError
-from ..io import (base_summary, discard_output_dir, finish_summary, prepare_output_dir, record_failure,
-                  record_interrupt, write_summary)
+from ..io import (base_summary, discard_output_dir, finish_summary, prepare_output_dir, record_interrupt,
+                  recording_failures, write_summary)
 from .casefile import Key, check_memory as refuse_beyond_memory
 
 SCHEMA = {
@@ -103,17 +103,10 @@ def run_dem(case, out=None, progress=True):
         print(f"tribopde: compiling DEM kernels (once, about 30 s; cached in {CACHE_DIR})", file=sys.stderr,
               flush=True)
     try:
-        res = simulate(case, progress=progress)
+        with recording_failures(summary, out, wall0, passthrough=(InputError,)):  # an interrupt here: in the melt
+            res = simulate(case, progress=progress)
     except InputError:                 # the time-step check after the melt
         discard_output_dir(out)
-        raise
-    except KeyboardInterrupt as exc:   # during the melt: nothing measured yet
-        record_interrupt(summary, exc, None, wall0)
-        write_summary(out, summary)
-        raise
-    except Exception as exc:           # an unforeseen error: the folder says so instead of "running"
-        record_failure(summary, exc, wall0)
-        write_summary(out, summary)
         raise
     np.savez_compressed(out / "series.npz", **res["series"])
     results = {k: v for k, v in res["summary"].items() if k != "kind"}
