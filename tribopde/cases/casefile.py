@@ -271,6 +271,16 @@ RESOLVED_SCREENING = 1.0
 1.2 % at 0.71, 0.1 % at 1.43 cells per screening length (models/channel.toml, alpha = 0.35)."""
 
 
+def time_span(time, tau):
+    """(t_end, dt) [s] of a ``[time]`` table with ``t_end``/``dt`` in seconds or, where not given,
+    ``t_end_tau`` tau and tau/``steps_per_tau`` (tau: the case's own time scale [s]); dt > t_end is refused."""
+    t_end = time["t_end"] if time["t_end"] is not None else time["t_end_tau"] * tau
+    dt = time["dt"] if time["dt"] is not None else tau / time["steps_per_tau"]
+    if dt > t_end:
+        raise InputError(f"time.dt = {dt:g} is out of range: must be <= time.t_end = {t_end:g} [s]")
+    return t_end, dt
+
+
 def check_rules(kind, tables, particle, wall, state, choice):
     """The cross-field rules of a case (after every key passed its own range): time.dt <= time.t_end,
     particle.d below the domain's extents, dem.dt <= dem.run, a run that fits in the available memory.

@@ -35,7 +35,7 @@ from ..monitor import Bounded, Conserved, SteadyStateTracker, TimeLoop, TotalCha
 from ..monitor.trackers import IntegralTracker
 from ..equations.charge import SCHEMES, SOLVERS
 from ..equations.electrostatics import PERMITTIVITY_MODELS
-from .casefile import REQUIRED, Key, as_case, load_case
+from .casefile import REQUIRED, Key, as_case, load_case, time_span
 
 POS = dict(lo=0, lo_open=True)
 BOUNDARY_TYPES = ("wall", "symmetry")
@@ -145,11 +145,7 @@ class ChargeCase:
     def time_span(self):
         """(t_end, dt) [s]: ``[time] t_end`` and ``dt`` if given, else t_end_tau tau and tau/steps_per_tau;
         dt > t_end (and, for a box, t_end < 3 dt) is refused (InputError) before anything is solved."""
-        time, tau = self.case["time"], self.relaxation_time()
-        t_end = time["t_end"] if time["t_end"] is not None else time["t_end_tau"] * tau
-        dt = time["dt"] if time["dt"] is not None else tau / time["steps_per_tau"]
-        if dt > t_end:
-            raise InputError(f"time.dt = {dt:g} is out of range: must be <= time.t_end = {t_end:g} [s]")
+        t_end, dt = time_span(self.case["time"], self.relaxation_time())
         if self.kind == "periodic_box" and t_end < 3 * dt:
             raise InputError(f"time.t_end = {t_end:g} is out of range: must be >= 3 time.dt = {3 * dt:g} [s] "
                              "(the decay rate is fitted over the steps after the first)")

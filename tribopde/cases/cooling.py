@@ -34,7 +34,7 @@ from ..analytic import haff_theta
 from ..closures import kinetic
 from ..errors import InputError
 from ..io import run_model
-from .casefile import Key, as_case
+from .casefile import Key, as_case, time_span
 
 SCHEMA = {
     "domain": {"length": Key(1e-3, lo=0, lo_open=True, unit="m", doc="periodic extent"),
@@ -75,11 +75,7 @@ class Cooling:
         self.equation = granular_temperature_equation(self.theta, self.alpha, case.particle, self.g0,
                                                       conductivity=kappa, weight=weight)
         self.tau = kinetic.haff_time(case.state.alpha, case.particle.d, case.state.theta, case.particle.e, self.g0)
-        time = case["time"]
-        self.t_end = time["t_end"] if time["t_end"] is not None else time["t_end_tau"] * self.tau
-        self.dt0 = time["dt"] if time["dt"] is not None else self.tau / time["steps_per_tau"]
-        if self.dt0 > self.t_end:
-            raise InputError(f"time.dt = {self.dt0:g} is out of range: must be <= time.t_end = {self.t_end:g} [s]")
+        self.t_end, self.dt0 = time_span(case["time"], self.tau)
         self.solver = direct_solver()
         self.mass0 = self.solids_volume()
         self.times, self.history = [0.0], [self.mean_theta()]
