@@ -18,11 +18,12 @@ HERE = Path(__file__).resolve().parent
 
 
 def tribopde_cost(nx, ny, t_end):
+    import tribopde
     from tribopde.cases.bubbling_bed import build
     bed = build(HERE.parent / "models" / "bubbling_bed.toml",
                 [f"domain.nx={nx}", f"domain.ny={ny}", f"time.t_end={t_end}", "time.average_from=0"])
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    bed.solve()
+    tribopde.solve(bed)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     r = bed.results()
     return {"nx": nx, "ny": ny, "t_end": t_end, "wall_s": wall, "cpu_s": cpu, "cpu_per_step_s": cpu / r["steps"],

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from benchutil import machine
+import tribopde
 from tribopde.cases.column import build
 from tribopde.equations.vertical import drag_factor
 
@@ -46,7 +47,7 @@ def main():
         for f in FRACTIONS:
             col = build(ROOT / "models" / "column.toml", sets + [f"time.dt_per_tau={f}"])
             t0 = time.perf_counter()
-            col.solve()
+            tribopde.solve(col)
             runs[f] = (np.array(col.alpha.value), col.bed_height(), col.dt, col.drag_time, col.steps,
                        time.perf_counter() - t0)
             print(label, f, runs[f][1:], flush=True)

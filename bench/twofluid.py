@@ -18,7 +18,7 @@ from pathlib import Path
 
 from benchutil import machine
 from tribopde.cases import load_case
-from tribopde.cases.riser import solve
+from tribopde.cases.riser import build
 from tribopde.riser_bvp import base_case, solve_riser_path
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "riser.toml"
@@ -37,7 +37,7 @@ def main():
         case = load_case(MODEL, [f"wall.q_eq={q * 1e-15}", f"domain.cells={cells}",
                                  f"domain.symmetric={str(symmetric).lower()}"])
         t0 = time.perf_counter()
-        _, prof = solve(case)
+        prof = build(case).solve_steady()
         wall = time.perf_counter() - t0
         rows.append((q, cells, symmetric, wall, prof["newton_iterations"], prof["sweeps"],
                      prof["alpha_center"] / refs[q].center["alpha"] - 1))

@@ -17,6 +17,7 @@ shows makes the box relax 1.5 times faster at this volume fraction.
 import matplotlib.pyplot as plt
 import numpy as np
 
+import tribopde
 from tribopde.cases import load_case
 from tribopde.cases.charge import ChargeCase
 
@@ -30,7 +31,8 @@ colours = plt.cm.viridis(np.linspace(0, 0.9, 4))
 t_now = 0.0
 for t_show, c in zip((0.0, 0.01, 0.03, 0.09), colours):
     if t_show > t_now:
-        box.solve(t_end=t_show)
+        box.t_end = t_show
+        tribopde.solve(box)
         t_now = t_show
     ax.plot(box.x / L, box.Q.value / Q0, color=c, label=f"t = {t_show * 1e3:.0f} ms = {t_show / tstar:.1f} t*")
     ax.plot(box.x[::24] / L, box.exact_profile()[::24] / Q0, "o", ms=3, color=c)
@@ -39,7 +41,7 @@ ax.legend(fontsize=7)
 
 for conductivity, style in (("collisional", "-"), ("collisional+kinetic", "--")):
     run = ChargeCase(case.updated([f"closures.conductivity={conductivity!r}", "time.t_end=0.1"]))
-    run.solve()
+    tribopde.solve(run)
     t, a = np.asarray(run.mode_tracker.times), np.abs(run.mode_tracker.values)
     bx.semilogy(t / tstar, a / a[0], style,
                 label=f"{conductivity}: fitted {run.fitted_decay_rate():.2f} 1/s, exact {run.exact_decay_rate():.2f} 1/s")

@@ -17,11 +17,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 from pde import MemoryStorage
 
+import tribopde
 from tribopde.cases.column import build
 
 column = build("../models/column.toml", ["time.t_end=0.4", "time.dt=2e-3", "output.progress=false", "output.plots=false"])
 storage = MemoryStorage()
-column.solve(storage=storage, interval=0.08)
+tribopde.solve(column, storage=storage, interval=0.08)
 results = column.results()
 
 fig, axes = plt.subplots(1, 3, figsize=(11, 4), sharey=True)

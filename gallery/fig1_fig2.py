@@ -31,6 +31,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import tribopde
 from tribopde import analytic  # noqa: E402
 from tribopde.cases import case_from_dict  # noqa: E402
 from tribopde.closures.charging import kappa_q, kappa_star, number_density, sigma_collisional, sigma_q  # noqa: E402
@@ -67,7 +68,7 @@ def box_panel(ax, alpha, letter):
     eul = build(case.to_dict(), [f"state.g0={PAPER_G0[alpha]}", "closures.conductivity='collisional'",
                                  "closures.self_diffusion='mean-free-path'", f"time.t_end={max(TIMES[alpha]) * tstar}",
                                  f"time.dt={tstar / 4}", "domain.cells=384", "output.plots=false"])
-    eul.solve(interval=tstar)
+    tribopde.solve(eul, interval=tstar)
     colours = plt.cm.viridis(np.linspace(0, 0.9, len(TIMES[alpha])))
     x_fine = np.linspace(0, L, 400)
     for ts, c in zip(TIMES[alpha], colours):

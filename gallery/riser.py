@@ -32,7 +32,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from tribopde.cases import load_case  # noqa: E402
-from tribopde.cases.riser import solve  # noqa: E402
+from tribopde.cases.riser import build  # noqa: E402
 from tribopde.riser_bvp import base_case, solve_riser_path  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -41,8 +41,8 @@ MODEL = HERE.parent / "models" / "riser.toml"
 
 def riser_profiles():
     base = load_case(MODEL, ["domain.cells=240"])
-    _, uncharged = solve(base.updated(["wall.q_eq=0.0"]))
-    _, charged = solve(base)
+    uncharged = build(base.updated(["wall.q_eq=0.0"])).solve_steady()
+    charged = build(base).solve_steady()
     return uncharged, charged
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from tribopde import EPS0
 from tribopde.cases import load_case
-from tribopde.cases.riser import solve
+from tribopde.cases.riser import build
 from tribopde.riser_bvp import RiserPath, base_case
 
 START = Path("../tests/fixtures/riser_bvp_start.npz")
@@ -31,7 +31,7 @@ path = RiserPath(**parameters, start=START)
 charges = (0.0, 10e-15, 15.6e-15)
 solutions = path.solve_many(charges)
 case = load_case("../models/riser.toml", ["output.plots=false"])
-fipy = [solve(case.updated([f"wall.q_eq={q}"]))[1] for q in charges]
+fipy = [build(case.updated([f"wall.q_eq={q}"])).solve_steady() for q in charges]
 
 LABELS = {"alpha": "alpha [-]", "U_p": "U_p [m/s]", "U_g": "U_g [m/s]", "theta": "Theta [m2/s2]", "Q": "Q [fC]",
           "E": "E [kV/m]"}

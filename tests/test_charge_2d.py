@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from charge_exact import box_rate, coefficients, exact_wall_charge
+import tribopde
 from tribopde.cases.charge import build
 
 
@@ -10,7 +11,7 @@ def test_2d_box_mode_decays_at_the_2d_rate():
     # mode (1, 1) in a 192 d x 12 d box: k_y = 2 pi/W makes diffusion 36 % of the rate, so the 2-D part counts
     cc = build("models/periodic_box.toml", ["domain.cells=16", "domain.cells_y=32", "initial.shape=\"mode\"",
                                             "initial.mode_y=1", "time.dt=2.5e-4", "time.t_end=0.01"])
-    cc.solve()
+    tribopde.solve(cc)
     kx, ky = cc.wavenumber
     c = coefficients(cc.case)  # closures.md, computed in the test
     exact = box_rate(c, kx ** 2 + ky ** 2)

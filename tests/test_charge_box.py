@@ -19,7 +19,7 @@ BOX = "models/periodic_box.toml"
 def default_box():
     """The case file's defaults (grid, dt, t_end) solved once."""
     cc = build(BOX)
-    cc.solve()
+    tribopde.solve(cc)
     return cc
 
 
@@ -103,7 +103,7 @@ def test_default_step_follows_the_case_time_scale(particles):
     """Other particles with the file's time keys (steps_per_tau, t_end_tau): the stated accuracy (2e-4 of the
     exact rate) holds; their decay times are 0.26 and 10 times the shipped one."""
     cc = build(BOX, PARTICLES[particles] + ["domain.cells=96", "time.t_end_tau=1"])
-    cc.solve()
+    tribopde.solve(cc)
     assert cc.result.steps == 50
     assert abs(cc.fitted_decay_rate() / exact_rate(cc) - 1) < 2e-4
 
@@ -112,7 +112,7 @@ def _mode_rate(cells, dt, steps, mode=1, scheme="bdf2", length=0.048):
     cc = build(BOX, [f"domain.cells={cells}", f"domain.length={length}", f"time.dt={dt}",
                      f"time.t_end={steps * dt}", "initial.shape=\"mode\"", f"initial.mode={mode}",
                      f"numerics.scheme=\"{scheme}\""])
-    cc.solve()
+    tribopde.solve(cc)
     return cc, cc.fitted_decay_rate()
 
 
@@ -173,7 +173,7 @@ def test_maxwell_garnett_permittivity_slows_conduction():
     # alpha = 0.35, eps_p = 3, so the first mode decays at sigma_q/eps + kappa_eff k^2/n
     cc = build(BOX, ["electrostatics.permittivity=\"maxwell-garnett\"", "electrostatics.particle_permittivity=3",
                      "time.t_end=0.05"])
-    cc.solve()
+    tribopde.solve(cc)
     beta = 2 / 5
     eps = EPS0 * (1 + 2 * 0.35 * beta) / (1 - 0.35 * beta)
     exact = box_rate(coefficients(cc.case), (2 * np.pi / cc.L) ** 2, eps)

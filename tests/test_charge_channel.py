@@ -8,6 +8,7 @@ import scipy.sparse.linalg as spla
 
 from charge_exact import (channel_cell_averages, channel_profile_error, channel_slowest_rate, coefficients,
                           exact_wall_charge)
+import tribopde
 from tribopde.cases.charge import build
 from tribopde.equations.charge import ChargeTransport
 
@@ -26,7 +27,7 @@ def steady(cc, steps=6, dt=10.0):
 @pytest.fixture(scope="module")
 def default_channel():
     cc = build(CHANNEL)
-    cc.solve()
+    tribopde.solve(cc)
     return cc
 
 

@@ -3,6 +3,7 @@ import fipy as fp
 import numpy as np
 import pytest
 
+import tribopde
 from tribopde import Particle
 from tribopde.analytic import box_decay_rate
 from tribopde.closures import ClosureChoice
@@ -74,7 +75,7 @@ def test_column_keeps_a_uniform_charge_uniform_while_the_bed_settles():
            "charge": {"enabled": True, "wall_charging": False}, "time": {"t_end": 0.1, "dt": 2.5e-3},
            "output": {"plots": False, "progress": False}}
     col = build(case_from_dict(raw))
-    col.solve()
+    tribopde.solve(col)
     alpha = np.asarray(col.alpha.value)
     assert alpha[-1] < 0.2 * 0.1 and alpha[0] > 3 * 0.1  # the top emptied, the bottom packed: not vacuous
     assert np.ptp(col.Q.value) < 1e-13 * 1e-16

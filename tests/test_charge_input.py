@@ -11,6 +11,7 @@ import pde
 import pytest
 
 from charge_exact import box_rate, coefficients
+import tribopde
 from tribopde import DivergenceError, InputError, load_case
 from tribopde.cases.charge import build
 from tribopde.cli import main
@@ -73,7 +74,7 @@ def test_divergence_stops_and_keeps_last_good_state(tmp_path, bad):
     spoil = pde.CallbackTracker(lambda state, t: cc.transport.alpha.setValue(bad) if t > 0.005 else None,
                                 interrupts=1e-3)
     with pytest.raises(DivergenceError, match=r"n is not finite|n is negative|failed"):
-        cc.solve(tracker=[spoil], storage=tmp_path / "fields.h5", interval=2e-3)
+        tribopde.solve(cc, tracker=[spoil], storage=tmp_path / "fields.h5", interval=2e-3)
     stored = read_storage(tmp_path / "fields.h5")
     times = np.asarray(stored.times)
     last = stored[-1]

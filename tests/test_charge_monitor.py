@@ -3,6 +3,7 @@ import fipy as fp
 import numpy as np
 import pytest
 
+import tribopde
 from tribopde.monitor import FieldAdapter, TimeLoop, read_storage, to_fipy_values
 
 
@@ -67,7 +68,7 @@ def test_box_guards_stop_a_spoiled_run_with_the_last_good_state(tmp_path, spoil,
             spoil(cc)
     cc.transport.step = spoiled_step
     with pytest.raises(DivergenceError, match=message + r".* the last good state \(t = "):
-        cc.solve(storage=tmp_path / "fields.h5")
+        tribopde.solve(cc, storage=tmp_path / "fields.h5")
     stored = read_storage(tmp_path / "fields.h5")
     assert stored.times[-1] == pytest.approx(2 * cc.dt, rel=1e-9)
     assert np.array_equal(stored[-1]["Q"].data, cc.Q.value) and np.all(np.isfinite(cc.Q.value))

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import tribopde
 from tribopde import analytic
 from tribopde.cases import case_from_dict
 from tribopde.closures.charging import (KINETIC_TO_COLLISIONAL, kappa_q, kappa_star, number_density, screening_length,
@@ -132,7 +133,7 @@ def test_eulerian_solver_at_g0_eff_matches_the_box_fixture():
     cc = build(case.to_dict(), [f"state.g0={s['g0_eff']}", "closures.conductivity='collisional+kinetic'",
                                 "closures.self_diffusion='enskog'", "time.t_end=0.04", "time.dt=1e-3",
                                 "domain.cells=384", "output.plots=false"])
-    cc.solve()
+    tribopde.solve(cc)
     k1 = 2 * pi / case["domain"]["length"]
     D_E = kappa_star(case.particle, s["alpha"], s["theta"], s["g0_eff"], "enskog") / number_density(s["alpha"],
                                                                                                     case.particle.d)

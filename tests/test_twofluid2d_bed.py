@@ -5,6 +5,7 @@ import pytest
 
 pytest.importorskip("fipy")
 
+import tribopde
 from tribopde.cases.bubbling_bed import build  # noqa: E402
 from tribopde.closures import kinetic  # noqa: E402
 from tribopde.closures.friction import johnson_jackson_pressure  # noqa: E402
@@ -20,7 +21,7 @@ def settled():
     """A 4 cm bed at alpha = 0.55 without gas flow, 30 steps of 5 ms (0.15 s)."""
     bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0"])
     for _ in range(30):
-        bed.step(5e-3)
+        bed.step(bed.time(), 5e-3)
     return bed
 
 
@@ -69,7 +70,7 @@ def test_fluidized_run_conserves_solids_and_stays_bounded():
     bed = build(MODEL, ["domain.nx=4", "domain.ny=16", "domain.height=0.08", "domain.width=0.02",
                         "initial.bed_height=0.04", "time.t_end=0.03", "time.dt=1e-3", "time.average_from=0",
                         "output.plots=false"])
-    bed.solve()
+    tribopde.solve(bed)
     r = bed.results()
     assert r["solids_mass_drift"] < 1e-10
     assert 0 <= r["alpha_min"] and r["alpha_max_reached"] < bed.case.closures.alpha_max
@@ -146,5 +147,5 @@ def test_time_loop_stops_a_step_that_loses_solids(tmp_path):
 
     bed.step = leaking
     with pytest.raises(DivergenceError, match="solids volume"):
-        bed.solve(storage=tmp_path / "fields.h5")
+        tribopde.solve(bed, storage=tmp_path / "fields.h5")
     assert len(read_storage(tmp_path / "fields.h5")) >= 1

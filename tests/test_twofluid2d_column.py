@@ -10,6 +10,7 @@ import pytest
 
 pytest.importorskip("fipy")
 
+import tribopde
 from tribopde.cases.bubbling_bed import build  # noqa: E402
 from tribopde.cases.column import build as build_column  # noqa: E402
 
@@ -20,7 +21,7 @@ CELLS, T_END, DT = 20, 0.03, 1e-3
 def both():
     col = build_column("models/column.toml", ["charge.enabled=false", f"domain.cells={CELLS}", f"time.t_end={T_END}",
                                               f"time.dt={DT}"])
-    col.solve()
+    tribopde.solve(col)
     bed = build("models/bubbling_bed.toml", [
         "domain.nx=2", f"domain.ny={CELLS}", "domain.width=0.01", "domain.height=0.1", "domain.periodic=true",
         "initial.bed_height=0.04", "initial.bed_alpha=0.3", "flow.gas_inlet_velocity=0.0835582", "particle.d=75e-6",
@@ -28,7 +29,7 @@ def both():
         "closures.stresses=\"collisional+kinetic\"", "closures.drag=\"wen-yu\"", "friction.model=\"none\"",
         "state.alpha=0.3", "granular.theta_min=2e-3", f"time.t_end={T_END}", f"time.dt={DT}", "time.average_from=0"])
     for _ in range(round(T_END / DT)):
-        bed.step(DT)
+        bed.step(bed.time(), DT)
     return col, bed
 
 

@@ -16,10 +16,12 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, fsolve
 
+import tribopde
 from tribopde import EPS0
-from tribopde.cases.column import build, run
+from tribopde.cases.column import build
 from tribopde.errors import DivergenceError, InputError
 from tribopde.monitor import read_storage
+from tribopde.runner import run
 
 D, RHO_P, RHO_G, MU_G, G = 75e-6, 1500.0, 1.2, 1.8e-5, 9.81
 
@@ -66,7 +68,7 @@ def test_uniform_fluidized_state_is_held(alpha, u0_table):
     theta_min = 1e-8
     col = build(base(state={"alpha": alpha, "theta": 1e-6}, flow={"gas_superficial_velocity": u0},
                      granular={"theta_min": theta_min}))
-    col.solve()
+    tribopde.solve(col)
     assert np.max(np.abs(col.u_faces)) < 1e-13 * u0
     assert np.max(np.abs(col.alpha.value - alpha)) < 1e-14
     exact = -(alpha * RHO_P + (1 - alpha) * RHO_G) * G
@@ -114,7 +116,7 @@ def atmosphere(cells, Q0=None, dt=0.01):
                      closures={"stresses": "collisional"}, domain={"length": a["length"], "cells": cells},
                      granular={"solve": False}, charge=charge, initial={"Q0": Q0 or 0.0},
                      time={"t_end": 0.75, "dt": dt}))
-    col.solve()
+    tribopde.solve(col)
     return col
 
 
@@ -221,7 +223,7 @@ def test_shipped_bed_settles_at_its_uniform_height():
     14 s): the settled bed does not depend on the step (bed height at 0.8 s: 0.05999 m at tau, 0.05995 m at 2 ms,
     0.05996 m at 1 ms; bench/column_dt_results.md has the step study of the expansion)."""
     col = build(MODEL, ["time.t_end=0.8", "time.dt_per_tau=1.0", "output.progress=false"])
-    col.solve()
+    tribopde.solve(col)
     r = col.results()
     assert r["uniform_alpha"] == pytest.approx(0.2, abs=1e-6)
     assert r["bed_height_uniform"] == pytest.approx(0.06, rel=1e-5)
@@ -279,6 +281,6 @@ def test_time_loop_stops_a_leaking_step(tmp_path, leak, guard):
 
     col.step = leaking
     with pytest.raises(DivergenceError, match=guard):
-        col.solve(storage=tmp_path / "fields.h5")
+        tribopde.solve(col, storage=tmp_path / "fields.h5")
     stored = read_storage(tmp_path / "fields.h5")
     assert stored.times[-1] < 0.0076

@@ -7,12 +7,13 @@ import numpy as np
 import pde
 import pytest
 
+import tribopde
 from tribopde.analytic import haff_theta
 from tribopde.cases import load_case
-from tribopde.cases.cooling import run
 from tribopde.closures import kinetic
 from tribopde.errors import DivergenceError, InputError
 from tribopde.monitor import read_storage
+from tribopde.runner import run
 
 MODEL = "models/homogeneous_cooling.toml"
 
@@ -124,6 +125,6 @@ def test_temperature_above_its_start_stops_the_run(tmp_path):
             model.theta.setValue(1.5 * model.theta.value)
     model.step = heating_step
     with pytest.raises(DivergenceError, match=r"max Theta grew from 0.01 to"):
-        model.solve(storage=tmp_path / "fields.h5")
+        tribopde.solve(model, storage=tmp_path / "fields.h5")
     stored = read_storage(tmp_path / "fields.h5")
     assert stored.times[-1] == pytest.approx(model.times[1]) and np.all(stored[-1]["theta"].data < 0.01)

@@ -21,8 +21,9 @@ from math import pi
 import numpy as np
 import pytest
 
+import tribopde
 from tribopde.cases import load_case
-from tribopde.cases.riser import PROFILE_NAMES, Riser, run, solve
+from tribopde.cases.riser import PROFILE_NAMES, Riser, build
 from tribopde.errors import DivergenceError, InputError
 from tribopde.materials import EPS0, Wall
 from tribopde.monitor import read_storage
@@ -45,6 +46,18 @@ def reference():
     """solve_bvp solutions at q_eq = 0 and 10 fC (tol 1e-6), computed here, not cached across runs."""
     sols = solve_riser_path(q_eq_values=[0.0, 10e-15], cache=False, **base_case())
     return dict(zip((0.0, 10.0), sols))
+
+
+def solve(case, guess=None):
+    """Build and solve a riser case through the run layer; returns (model, profiles)."""
+    model = build(case, guess=guess)
+    tribopde.solve(model)
+    return model, model.solution
+
+
+def run(case, out, progress=False, guess=None, trackers=()):
+    """tribopde run of a riser case started from ``guess``."""
+    return tribopde.run(build(case, guess=guess), out=out, progress=progress, trackers=trackers)
 
 
 def guess_from(ref):
@@ -223,7 +236,7 @@ def test_charged_full_width_is_solved_by_the_mirrored_half_solution(fipy):
     model = Riser(case)
     model.set_guess({name: np.concatenate([half[name], half[name][::-1]]) for name in PROFILE_NAMES}
                     | {"pressure_gradient": half["pressure_gradient"]})
-    full = model.solve()
+    full = model.solve_steady()
     assert full["newton_iterations"] <= 2 and full["asymmetry"] < 1e-9
     for name in PROFILE_NAMES:
         scale = np.abs(half[name]).max()
@@ -290,7 +303,7 @@ def test_wall_charge_from_dphi_and_delta_c(fipy):
     _, f = solve(by_potential)
     model = Riser(case.updated(["wall.q_eq=" + repr(q_eq)]))
     model.set_guess({name: f[name] for name in PROFILE_NAMES} | {"pressure_gradient": f["pressure_gradient"]})
-    g = model.solve()
+    g = model.solve_steady()
     assert g["newton_iterations"] <= 2
     for name in ("alpha_wall", "alpha_center", "wall_charge", "pressure_gradient", "solids_flux"):
         assert g[name] == pytest.approx(f[name], rel=1e-9), name

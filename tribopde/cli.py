@@ -58,17 +58,18 @@ def cmd_keys(args):
 
 
 def _run(args, registry_name):
-    from . import cases, interrupts
+    from . import cases, interrupts, runner
     from .io import OutputFolder
     case = _case(args)
     _warn(case)
-    registry = getattr(cases, registry_name)
-    module = cases.kind_module(case.kind, registry)
-    if registry_name == "DEM_KINDS":
-        module.refuse_time_overrides(case, args.set)
-    runner = module.run if registry_name == "KINDS" else module.run_dem
+    cases.kind_module(case.kind, getattr(cases, registry_name))      # an unknown kind for this command: refused
+    if registry_name == "KINDS":
+        solve = runner.run
+    else:
+        cases.kind_module(case.kind, cases.DEM_KINDS).refuse_time_overrides(case, args.set)
+        solve = runner.run_dem
     with interrupts.handled():
-        summary = runner(case, out=OutputFolder(args.out, args.overwrite), progress=not args.no_progress)
+        summary = solve(case, out=OutputFolder(args.out, args.overwrite), progress=not args.no_progress)
     if summary.get("stop_reason"):
         print(f"tribopde: stopped early: {summary['stop_reason']}")
     print(f"tribopde: results written to {summary['out']}")

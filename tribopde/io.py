@@ -82,7 +82,8 @@ class OutputFolder:
 
 
 class RunDir(type(Path())):
-    """The Path of a prepared run folder: preparing it again (the riser, then run_model) is a no-op.
+    """The Path of a prepared run folder: preparing it again (e.g. by the run layer after its
+    caller) is a no-op.
     ``created``: whether the preparation made the folder."""
     created = False
 
@@ -290,39 +291,6 @@ def finish_summary(summary, results, status, wall0, flatten_results=False):
                    wall_clock_s=time.perf_counter() - wall0)
     if flatten_results:
         summary.update(results)
-    return summary
-
-
-def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flatten_results=False):
-    """Solve a built case model into a run folder and return its summary (also ``out/summary.json``).
-
-    ``model.solve(tracker=, storage=, progress=)`` runs with py-pde storage in ``out/fields.h5``;
-    ``model.results()`` gives the results; ``plot(model, out)`` writes PNGs and returns their names.
-    A :class:`~tribopde.errors.DivergenceError` is recorded in summary.json (status "diverged") and re-raised;
-    the last good state is already in fields.h5.  SIGINT/SIGTERM (:class:`~tribopde.errors.Interrupted`, or a
-    KeyboardInterrupt) is recorded as status "interrupted" with the time of the last stored state, and
-    re-raised.  ``flatten_results`` also puts the results at the top level.
-    """
-    wall0 = time.perf_counter()
-    out = prepare_output_dir(out, case.kind)
-    summary = {**base_summary(case, out), "files": {"fields": "fields.h5"}}
-    with recording_failures(summary, out, wall0, fields=out / "fields.h5"):
-        model.solve(tracker=trackers, storage=deferred_storage(out / "fields.h5"),
-                    progress=progress and case["output"]["progress"])
-    results = model.results()
-    finish_summary(summary, results, "ok", wall0, flatten_results)
-    reason = results.get("stop_reason", getattr(getattr(model, "result", None), "reason", None))
-    if reason not in (None, "t_end"):
-        summary["stop_reason"] = reason
-    try:
-        if plot is not None and case["output"]["plots"]:
-            summary["files"]["plots"] = plot(model, out)
-    except KeyboardInterrupt as exc:
-        record_interrupt(summary, exc, out / "fields.h5", wall0)
-        write_summary(out, summary)
-        raise
-    summary["wall_clock_s"] = time.perf_counter() - wall0
-    summary["summary_path"] = str(write_summary(out, summary))
     return summary
 
 

@@ -2,8 +2,8 @@
 
 A kind module provides ``SCHEMA`` (the tables and keys it adds to
 :data:`tribopde.cases.casefile.BASE_SCHEMA`), or ``SCHEMAS = {kind: schema}`` when it solves several kinds, and
-``run(case, out=None, trackers=(), **options)``, which solves the case and returns its summary dict (also
-written as ``out/summary.json``).  The registry (:data:`KINDS`, :data:`DEM_KINDS`) lives in
+its model class (a :class:`tribopde.cases.model.Model`): ``MODEL``, or ``MODELS = {kind: class}``.  The run
+layer (:mod:`tribopde.runner`) builds, solves and runs it into a folder.  The registry (:data:`KINDS`, :data:`DEM_KINDS`) lives in
 :mod:`tribopde.cases.casefile`, which validates against it.  The DEM's extra keys (:data:`tribopde.cases.dem.SCHEMA`) are accepted in every case file that the DEM can run.
 """
 from .casefile import (BASE_SCHEMA, DEM_KINDS, KINDS, REQUIRED, Case, Key, as_case, case_from_dict, kind_module,

@@ -17,9 +17,9 @@ first step ``dt``); a step whose alpha leaves [0, alpha_max) is undone and retri
 
 Python API::
 
-    from tribopde.cases.bubbling_bed import build
-    bed = build("models/bubbling_bed.toml", ["domain.nx=10", "domain.ny=40", "time.t_end=0.05"])
-    result = bed.solve(tracker=["progress"], storage="out/fields.h5")
+    import tribopde
+    bed = tribopde.build("models/bubbling_bed.toml", ["domain.nx=10", "domain.ny=40", "time.t_end=0.05"])
+    result = tribopde.solve(bed, tracker=["progress"], storage="out/fields.h5")
     bed.fields()["alpha"], bed.results()
 
 summary.json results (time averages over t >= ``[time] average_from``, one sample per step, weighted by
@@ -39,9 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import run_model
-from ..monitor import Conserved, TimeLoop, read_storage
 from .casefile import REQUIRED, Key
+from .model import Conserved, Model
 
 POS = dict(lo=0, lo_open=True)
 
@@ -96,9 +95,14 @@ def check_inputs(case):
             raise InputError(message)
 
 
-class BubblingBed:
+class BubblingBed(Model):
     """A built bubbling-bed case: the :class:`~tribopde.equations.twofluid2d.TwoFluid2D` model, its sampling of
-    the time averages, and the run surface (fields, step, results, plot, solve)."""
+    the time averages, and the model surface (:class:`~tribopde.cases.model.Model`: fields, step, guards,
+    results, plot)."""
+
+    kind = "bubbling_bed"
+    flatten_results = True
+    nonnegative = ("alpha", "theta")
 
     def __init__(self, case):
         import fipy as fp
@@ -130,6 +134,7 @@ class BubblingBed:
         self.alpha_extremes = [float(alpha0.min()), float(alpha0.max())]
         self.wall_clock = 0.0
         self.result = None
+        self.periodic = [d["periodic"], False]
 
     # -- the model surface ----------------------------------------------------------------------------
     def fields(self):
@@ -138,8 +143,8 @@ class BubblingBed:
         return {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
                 "P": m.P, "theta": m.theta}
 
-    def step(self, dt):
-        """Advance by dt [s] (rejected tries are retried in halves down to [time] dt_min) and sample."""
+    def step(self, t, dt):
+        """Advance from t by dt [s] (rejected tries are retried in halves down to [time] dt_min) and sample."""
         wall0 = time.perf_counter()
         self.model.step(dt, self.dt_min)
         self.wall_clock += time.perf_counter() - wall0
@@ -155,25 +160,21 @@ class BubblingBed:
             return self.dt_first
         return self.model.courant_step(self.case["time"]["courant"], self.dt_max)
 
-    def solve(self, t_end=None, tracker=(), storage=None, interval=None, progress=False):
-        """Run to t_end (default [time] t_end) through :class:`tribopde.monitor.TimeLoop` with the adaptive
-        step (py-pde trackers, HDF5 storage every ``interval``, default [output] interval or t_end/50)."""
-        t_end = self.case["time"]["t_end"] if t_end is None else t_end
-        if interval is None:
-            interval = self.case["output"]["interval"] or (t_end - self.model.t) / 50
-        user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
+    def time(self):
+        return self.model.t
+
+    def time_span(self):
+        """(``[time] t_end``, :meth:`next_dt`) [s]."""
+        return self.case["time"]["t_end"], self.next_dt
+
+    def guards(self):
+        """The walls, the distributor and the screened outlet keep the solids in: the solids volume is conserved
+        (measured drift ~1e-14; the guard allows 1e-10 of it)."""
         volumes = np.asarray(self.mesh.cellVolumes)
 
         def solids_volume(values):
             return float(np.sum(values["alpha"] * volumes))
-
-        # the walls, the distributor and the screened outlet keep the solids in (measured drift ~1e-14)
-        guard = Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))
-        loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("alpha", "theta"),
-                        periodic=[self.case["domain"]["periodic"], False], guards=[guard])
-        self.result = loop.run(t_end, self.next_dt, t_start=self.model.t, tracker=user, storage=storage,
-                               interval=interval, progress=progress)
-        return self.result
+        return [Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))]
 
     # -- diagnostics ----------------------------------------------------------------------------------
     def rows(self, values):
@@ -276,7 +277,8 @@ def _plot(bed, out):
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
     out = Path(out)
-    storage = read_storage(out / "fields.h5")
+    import pde
+    storage = pde.FileStorage(out / "fields.h5", write_mode="readonly")
     times = np.asarray(storage.times)
     extent = [0, bed.width, 0, bed.height]
     amax = bed.case.closures.alpha_max
@@ -330,9 +332,6 @@ def _plot(bed, out):
     return files
 
 
-def run(case, out=None, trackers=(), progress=True):
-    """Solve a bubbling-bed case; write summary.json, fields.h5 (py-pde FileStorage) and the plots."""
-    return run_model(case, BubblingBed(case), out, trackers, progress, plot=_plot, flatten_results=True)
+MODEL = BubblingBed
 
-
-__all__ = ["SCHEMA", "BubblingBed", "build", "run", "check_inputs"]
+__all__ = ["SCHEMA", "MODEL", "BubblingBed", "build", "check_inputs"]

@@ -15,14 +15,15 @@ steady wall charge and the profile error against the cosh solution (closures.md 
 Time: the step and the run length follow the case's own time scale tau (box: 1/lambda of the tracked mode;
 channel: eps/sigma_q): dt = tau/``[time] steps_per_tau``, t_end = ``[time] t_end_tau`` tau, unless ``[time] dt``
 or ``t_end`` [s] are given.  Every run is guarded (:meth:`ChargeCase.guards`): a diverging one stops with
-DivergenceError and its last good state in fields.h5.
+DivergenceError and its last good state in fields.h5.  The channel declares its steady criterion
+(``stop_when_steady`` = ``[time] steady_rtol`` on Q); the run layer checks it every output interval.
 
 ``[domain] cells_y`` makes the grid 2-D (cells across the periodic width).  Python API::
 
-    from tribopde.cases.charge import build
-    case = build("models/periodic_box.toml", ["time.t_end=0.05"])   # a file, a Case, or a dict
-    result = case.solve(tracker=["progress"])                         # py-pde trackers, storage=..., ...
-    case.results()["decay_rate_mode1"], case.Q, result.state["Q"]
+    import tribopde
+    box = tribopde.build("models/periodic_box.toml", ["time.t_end=0.05"])   # a ChargeCase
+    result = tribopde.solve(box, tracker=["progress"])                     # py-pde trackers, storage=..., ...
+    box.results()["decay_rate_mode1"], box.Q, result.state["Q"]
 """
 from pathlib import Path
 
@@ -30,12 +31,10 @@ import numpy as np
 
 from .. import analytic
 from ..errors import InputError
-from ..io import run_model
-from ..monitor import Bounded, Conserved, SteadyStateTracker, TimeLoop, TotalChargeTracker, read_storage
-from ..monitor.trackers import IntegralTracker
 from ..equations.charge import SCHEMES, SOLVERS
 from ..equations.electrostatics import PERMITTIVITY_MODELS
 from .casefile import REQUIRED, Key, as_case, load_case, time_span
+from .model import Bounded, Conserved, Model, Series
 
 POS = dict(lo=0, lo_open=True)
 BOUNDARY_TYPES = ("wall", "symmetry")
@@ -81,14 +80,19 @@ CHANNEL_SCHEMA = {
 SCHEMAS = {"periodic_box": BOX_SCHEMA, "channel": CHANNEL_SCHEMA}
 
 
-class ChargeCase:
-    """A periodic_box or channel case built into a :class:`tribopde.equations.charge.ChargeTransport`.
+class ChargeCase(Model):
+    """A periodic_box or channel case built into a :class:`tribopde.equations.charge.ChargeTransport` (a
+    :class:`~tribopde.cases.model.Model`).
 
     Attributes: ``case`` (the validated :class:`~tribopde.cases.casefile.Case`), ``mesh``, ``transport``,
-    ``Q``, ``phi`` (FiPy CellVariables), ``x`` (cell centres along the length [m]); after :meth:`solve`:
-    ``result`` (:class:`tribopde.monitor.RunResult`), ``charge_tracker``, ``mode_tracker`` (box),
-    ``steady_tracker`` (channel).
+    ``Q``, ``phi`` (FiPy CellVariables), ``x`` (cell centres along the length [m]), ``t_end``, ``dt`` (the span
+    of the next solve [s], from :meth:`span`), the records of every step ``charge_tracker`` (total charge) and
+    ``mode_tracker`` (box: the tracked mode's amplitude) (:class:`~tribopde.cases.model.Series`); after a solve
+    ``result`` (``t_final``, ``steps``, ``reason``) and, for the channel, ``steady`` (``steady``, ``t_steady``,
+    ``last_change``).
     """
+
+    nonnegative = ("n",)
 
     def __init__(self, case):
         import fipy as fp
@@ -127,10 +131,17 @@ class ChargeCase:
         self.x = centres[0]
         self.y = centres[1] if self.dim == 2 else None
         self.L = L
-        self.t_end, self.dt = self.time_span()
+        self.t_end, self.dt = self.span()
         self.Q.setValue(self.initial_charge())
         self.transport.solve_potential()
-        self.result = self.charge_tracker = self.mode_tracker = self.steady_tracker = None
+        if self.kind == "channel":
+            self.stop_when_steady, self.steady_fields = case["time"]["steady_rtol"], ["Q"]
+        self.result = self.steady = None
+        volume = np.asarray(self.mesh.cellVolumes)
+        self.charge_tracker = Series(lambda: np.sum(self.transport.n.value * self.Q.value * volume),
+                                     scale=lambda: np.sum(self.transport.n.value * np.abs(self.Q.value) * volume))
+        self.mode_tracker = Series(self.mode_amplitude) if self.kind == "periodic_box" else None
+        self._record()
 
     @classmethod
     def from_file(cls, path, overrides=()):
@@ -142,9 +153,10 @@ class ChargeCase:
             return 1.0 / self.exact_decay_rate()
         return self.coefficient("eps") / self.coefficient("sigma")
 
-    def time_span(self):
-        """(t_end, dt) [s]: ``[time] t_end`` and ``dt`` if given, else t_end_tau tau and tau/steps_per_tau;
-        dt > t_end (and, for a box, t_end < 3 dt) is refused (InputError) before anything is solved."""
+    def span(self):
+        """(t_end, dt) [s] of the case: ``[time] t_end`` and ``dt`` if given, else t_end_tau tau and
+        tau/steps_per_tau; dt > t_end (and, for a box, t_end < 3 dt) is refused (InputError) before anything is
+        solved."""
         t_end, dt = time_span(self.case["time"], self.relaxation_time())
         if self.kind == "periodic_box" and t_end < 3 * dt:
             raise InputError(f"time.t_end = {t_end:g} is out of range: must be >= 3 time.dt = {3 * dt:g} [s] "
@@ -224,43 +236,31 @@ class ChargeCase:
         return self.case.q_eq * float(analytic.channel_wall_ratio(L, self.case.state.alpha, self.case.particle.d,
                                                                   c("sigma"), c("kappa_eff"), c("n"), c("eps")))
 
-    # -- running ---------------------------------------------------------------------------------------
-    def solve(self, t_end=None, dt=None, tracker=(), storage=None, interval=None, progress=False):
-        """Run to ``t_end`` [s] with steps ``dt`` [s] (defaults: :meth:`time_span`) through
-        :class:`tribopde.monitor.TimeLoop`.
+    # -- the model surface ----------------------------------------------------------------------------
+    def fields(self):
+        """Q, phi and n (FiPy CellVariables): watched, stored and guarded."""
+        return self.transport.fields()
 
-        tracker: py-pde trackers (names, objects or a list) fed with the FieldCollection of Q, phi, n;
-        storage: HDF5 path or py-pde storage, written every ``interval`` (default: [output] interval or
-        t_end/50).  The case adds its own trackers: total charge (every step), the box's mode amplitude
-        (every step) or the channel's steady-state tracker (every interval, ends the run); and its guards
-        (:meth:`guards`).  Returns the :class:`tribopde.monitor.RunResult` (also kept as ``self.result``);
-        raises DivergenceError (after saving the last good state) on a non-finite field, a negative density,
-        a failed linear solve or a broken guard.
-        """
-        t_end = self.t_end if t_end is None else t_end
-        self.dt = dt = self.dt if dt is None else dt
-        if interval is None:
-            interval = self.case["output"]["interval"] or (t_end - self.transport.t) / 50
-        user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
-        self.charge_tracker = TotalChargeTracker(interrupts=dt)
-        own = [self.charge_tracker]
-        if self.kind == "periodic_box":
-            self.mode_tracker = IntegralTracker(lambda s: self.mode_amplitude(s["Q"].data.T.ravel()
-                                                                              if self.dim == 2 else s["Q"].data),
-                                                interrupts=dt)
-            own.append(self.mode_tracker)
-        else:
-            self.steady_tracker = SteadyStateTracker(interrupts=interval, rtol=self.case["time"]["steady_rtol"],
-                                                     fields=["Q"])
-            own.append(self.steady_tracker)
-        loop = TimeLoop(self.transport.fields(), lambda t, h: self.transport.step(h), nonnegative=("n",),
-                        guards=self.guards())
-        self.result = loop.run(t_end, dt, t_start=self.transport.t, tracker=own + user, storage=storage,
-                               interval=interval, progress=progress)
-        return self.result
+    def time(self):
+        return self.transport.t
+
+    def time_span(self):
+        """(``t_end``, ``dt``) [s] of the next solve (:meth:`span` of the case unless set)."""
+        return self.t_end, self.dt
+
+    def step(self, t, dt):
+        """One coupled charge-and-Gauss step of ``dt`` [s]; then the records of every step."""
+        self.transport.step(dt)
+        self._record()
+
+    def _record(self):
+        t = self.transport.t
+        self.charge_tracker.record(t)
+        if self.mode_tracker is not None:
+            self.mode_tracker.record(t)
 
     def guards(self):
-        """What the physics of the kind forbids, checked after every step (tribopde.monitor.Conserved, Bounded).
+        """What the physics of the kind forbids, checked after every step (Conserved, Bounded).
 
         Box (no walls): the total charge is conserved to round-off (~1e-14 of the integral of n|Q| per step;
         the guard allows 1e-8 of it), and neither max|Q| nor the electric energy W = (1/2) sum (nQ - <nQ>) phi V
@@ -302,8 +302,12 @@ class ChargeCase:
         exact = self.exact_profile()
         return float(np.max(np.abs(self.Q.value - exact)) / np.max(np.abs(exact)))
 
+    def plot(self, out):
+        """profiles.png and, for the box, mode_decay.png (see :func:`_plot`)."""
+        return _plot(self, out)
+
     def results(self):
-        """The kind's results after :meth:`solve` (what summary.json records under ``results``)."""
+        """The kind's results after a solve (what summary.json records under ``results``)."""
         out = {"t_final": self.result.t_final, "steps": self.result.steps, "stop_reason": self.result.reason}
         if self.kind == "periodic_box":
             out["total_charge_drift"] = self.charge_tracker.drift
@@ -313,19 +317,22 @@ class ChargeCase:
                         "profile_error": self.profile_error()})
             return out
         exact = self.exact_wall_charge()
-        steady = bool(self.steady_tracker.steady)
+        steady = bool(self.steady.steady)
         out.update({"total_charge": self.transport.total_charge(), "wall_charge": self.transport.wall_charge(), "mean_charge": self.mean_charge(), "steady": steady,
-                    "t_steady": self.steady_tracker.t_steady, "wall_charge_exact": exact,
+                    "t_steady": self.steady.t_steady, "wall_charge_exact": exact,
                     "wall_charge_rel_error": self.transport.wall_charge() / exact - 1,
                     "wall_charge_per_q_eq": self.transport.wall_charge() / self.case.q_eq,
                     "profile_error": self.profile_error(),
-                    "last_relative_change": self.steady_tracker.last_change})
+                    "last_relative_change": self.steady.last_change})
         return out
 
 
 def build(case, overrides=()):
     """A :class:`ChargeCase` from a case-file path, a :class:`Case` or a nested dict (plus ``--set`` overrides)."""
     return ChargeCase(as_case(case, overrides))
+
+
+MODELS = {"periodic_box": ChargeCase, "channel": ChargeCase}
 
 
 def _plot(cc, out):
@@ -335,7 +342,8 @@ def _plot(cc, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from ..closures import screening_length
-    storage = read_storage(Path(out) / "fields.h5")
+    import pde
+    storage = pde.FileStorage(Path(out) / "fields.h5", write_mode="readonly")
     times = np.asarray(storage.times)
     picks = np.unique(np.linspace(0, len(times) - 1, min(8, len(times))).round().astype(int))
     d = cc.case.particle.d
@@ -379,9 +387,4 @@ def _plot(cc, out):
     return ["profiles.png"] + (["mode_decay.png"] if cc.kind == "periodic_box" else [])
 
 
-def run(case, out=None, trackers=(), progress=True):
-    """Solve a periodic_box or channel case; write summary.json, fields.h5 (py-pde FileStorage) and PNG plots."""
-    return run_model(case, ChargeCase(case), out, trackers, progress, plot=_plot)
-
-
-__all__ = ["ChargeCase", "build", "run", "BOX_SCHEMA", "CHANNEL_SCHEMA"]
+__all__ = ["ChargeCase", "build", "BOX_SCHEMA", "CHANNEL_SCHEMA", "SCHEMAS", "MODELS"]

@@ -24,9 +24,9 @@ state is written to fields.h5), as does a non-finite or negative field.
 
 Python API::
 
-    from tribopde.cases.column import build
-    col = build("models/column.toml", ["time.t_end=0.5"])      # path, Case or dict (+ overrides)
-    result = col.solve(tracker=["progress"], storage="out/fields.h5")
+    import tribopde
+    col = tribopde.build("models/column.toml", ["time.t_end=0.5"])      # a Column
+    result = tribopde.solve(col, tracker=["progress"], storage="out/fields.h5")
     col.alpha, col.theta, col.Q, col.phi, col.u_faces, col.results()
 
 summary.json results: ``bed_height`` [m] (where alpha falls through half its maximum, counted from the top),
@@ -47,10 +47,8 @@ from scipy.sparse.linalg import spsolve
 
 from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
-from ..io import run_model
-from ..monitor import Conserved, TimeLoop, TotalChargeTracker, read_storage
-from ..monitor.trackers import IntegralTracker
 from .casefile import REQUIRED, Key, as_case
+from .model import Conserved, Model, Series
 
 POS = dict(lo=0, lo_open=True)
 
@@ -102,16 +100,22 @@ def uniform_fluidization_alpha(u_gs, particle, gas, choice, gravity):
     return brentq(excess, lo, hi, xtol=1e-15, rtol=1e-14)
 
 
-class Column:
-    """A built column case: FiPy mesh and variables, the charge transport, and the stepping.
+class Column(Model):
+    """A built column case (a :class:`~tribopde.cases.model.Model`): FiPy mesh and variables, the charge
+    transport, and the stepping.
 
     Attributes: ``case``, ``mesh``, ``z`` (cell centres), ``dz``, ``alpha``, ``theta``, ``g0``, ``Q``, ``phi``
     (CellVariables; Q/phi None when ``[charge] enabled = false``), ``u_faces`` (U_p at the N+1 faces),
     ``U_p`` (its cell average, a CellVariable for monitoring), ``pressure`` (gas pressure relative to the top,
     cells), ``pressure_gradient`` (dP/dz at the interior faces), ``transport``
     (:class:`~tribopde.equations.charge.ChargeTransport` or None), ``drag_time`` (tau [s]), ``dt`` (the default
-    step [s]), ``t``, ``steps``.
+    step [s]), ``t``, ``steps``; the records of every step ``mass_tracker`` (int alpha dz) and ``charge_tracker``
+    (int n Q dz) (:class:`~tribopde.cases.model.Series`).
     """
+
+    kind = "column"
+    flatten_results = True
+    nonnegative = ("alpha", "theta")
 
     def __init__(self, case):
         import fipy as fp
@@ -181,15 +185,26 @@ class Column:
             self.Q, self.phi = self.transport.Q, self.transport.phi
             self.Q.setValue(ini["Q0"])
         self.t, self.steps = 0.0, 0
-        self.result = self.charge_tracker = self.mass_tracker = None
+        self.result = self.charge_tracker = None
         self._update_pressure()
+        self.mass_tracker = Series(self.solids_volume)
+        if self.transport is not None:
+            self.charge_tracker = Series(
+                lambda: np.sum(self.transport.n.value * self.Q.value) * self.dz,
+                scale=lambda: np.sum(self.transport.n.value * np.abs(self.Q.value)) * self.dz)
+        self._record()
 
     def _g0(self, alpha):
         alpha = np.asarray(alpha, dtype=float)
         return self.choice.g0_of(alpha) * np.ones_like(alpha)
 
     # -- one step ------------------------------------------------------------------------------------
-    def step(self, dt):
+    def step(self, t, dt):
+        """One time step from t by ``dt`` [s] (:meth:`advance`), then the records of every step."""
+        self.advance(dt)
+        self._record()
+
+    def advance(self, dt):
         """Advance every field by ``dt`` [s] (momentum -> continuity -> granular energy -> charge)."""
         v, p = self.vertical, self.p
         if self.transport is not None and self.steps == 0:
@@ -282,26 +297,21 @@ class Column:
         """int alpha dz [m] (solids volume per unit cross-section)."""
         return float(np.sum(self.alpha.value) * self.dz)
 
-    def solve(self, t_end=None, dt=None, tracker=(), storage=None, interval=None, progress=False):
-        """Run to ``t_end`` (default [time] t_end) with steps ``dt`` (default ``self.dt``: [time] dt, or
-        [time] dt_per_tau x ``self.drag_time``) through :class:`tribopde.monitor.TimeLoop`
-        (py-pde trackers, HDF5 ``storage`` every ``interval``, default [output] interval or t_end/50).  The solids
-        volume and total charge are tracked every step.  Returns the RunResult."""
-        t_end = self.case["time"]["t_end"] if t_end is None else t_end
-        dt = self.dt if dt is None else dt
-        if interval is None:
-            interval = self.case["output"]["interval"] or (t_end - self.t) / 50
-        user = list(tracker) if isinstance(tracker, (list, tuple)) else ([tracker] if tracker else [])
-        self.mass_tracker = IntegralTracker(lambda s: s["alpha"].integral, interrupts=dt)
-        own = [self.mass_tracker]
-        if self.transport is not None:
-            self.charge_tracker = TotalChargeTracker(interrupts=dt)
-            own.append(self.charge_tracker)
-        loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("alpha", "theta"),
-                        guards=self.guards())
-        self.result = loop.run(t_end, dt, t_start=self.t, tracker=own + user, storage=storage, interval=interval,
-                               progress=progress)
-        return self.result
+    def time(self):
+        return self.t
+
+    def time_span(self):
+        """(``[time] t_end``, ``dt``) [s]: dt is ``[time] dt`` or ``[time] dt_per_tau`` x ``drag_time``."""
+        return self.case["time"]["t_end"], self.dt
+
+    def _record(self):
+        self.mass_tracker.record(self.t)
+        if self.charge_tracker is not None:
+            self.charge_tracker.record(self.t)
+
+    def plot(self, out):
+        """profiles.png: the stored profiles at up to 8 times."""
+        return _plot(self, out)
 
     # -- diagnostics ---------------------------------------------------------------------------------
     def bed_height(self):
@@ -345,7 +355,8 @@ def _plot(col, out):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    storage = read_storage(Path(out) / "fields.h5")
+    import pde
+    storage = pde.FileStorage(Path(out) / "fields.h5", write_mode="readonly")
     times = np.asarray(storage.times)
     picks = np.unique(np.linspace(0, len(times) - 1, min(8, len(times))).round().astype(int))
     labels = {"alpha": "alpha [-]", "U_p": "U_p [m/s]", "theta": "Theta [m2/s2]",
@@ -369,9 +380,6 @@ def _plot(col, out):
     return ["profiles.png"]
 
 
-def run(case, out=None, trackers=(), progress=True):
-    """Solve a column case; write summary.json, fields.h5 (py-pde FileStorage) and profiles.png."""
-    return run_model(case, Column(case), out, trackers, progress, plot=_plot, flatten_results=True)
+MODEL = Column
 
-
-__all__ = ["SCHEMA", "Column", "build", "run", "drag_relaxation_time", "uniform_fluidization_alpha"]
+__all__ = ["SCHEMA", "MODEL", "Column", "build", "drag_relaxation_time", "uniform_fluidization_alpha"]

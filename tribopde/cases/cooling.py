@@ -11,8 +11,8 @@ steps_per_tau`` and t_end = ``[time] t_end_tau`` tau follow the case's own Haff 
 ``t_end`` [s] are given.  Every run is guarded: the solids volume is conserved and Theta may not rise above
 Theta0 (:meth:`Cooling.guards`).
 
-One run goes through :class:`tribopde.monitor.TimeLoop` (adaptive dt as the callable ``dt(t)``) and
-:func:`tribopde.io.run_model`: fields.h5 (py-pde FileStorage of ``theta`` and ``alpha`` every ``[output]
+One run goes through the run layer (:func:`tribopde.runner.run`; a TimeLoop with the adaptive dt as the
+callable ``dt(t)``): fields.h5 (py-pde FileStorage of ``theta`` and ``alpha`` every ``[output]
 interval``, default t_end/50, with the initial and the final state), user trackers, summary.json, theta.png.
 A step whose Theta turns non-positive or non-finite raises DivergenceError with the last good state in
 fields.h5.
@@ -23,9 +23,9 @@ summary.json (results, also at the top level): ``theta`` (Theta at t_end), ``the
 
 Python API::
 
-    from tribopde.cases.cooling import Cooling
-    model = Cooling(case)                                # a Case (tribopde.cases.load_case)
-    result = model.solve(tracker=[pde.CallbackTracker(f, interrupts=1e-3)], storage="out/fields.h5")
+    import tribopde
+    model = tribopde.build("models/homogeneous_cooling.toml")   # a Cooling
+    result = tribopde.solve(model, tracker=[pde.CallbackTracker(f, interrupts=1e-3)], storage="out/fields.h5")
     model.results(), model.times, model.history          # every step's t and mean Theta
 """
 import numpy as np
@@ -33,8 +33,8 @@ import numpy as np
 from ..analytic import haff_theta
 from ..closures import kinetic
 from ..errors import InputError
-from ..io import run_model
 from .casefile import Key, as_case, time_span
+from .model import Bounded, Conserved, Model
 
 SCHEMA = {
     "domain": {"length": Key(1e-3, lo=0, lo_open=True, unit="m", doc="periodic extent"),
@@ -51,10 +51,14 @@ SCHEMA = {
 }
 
 
-class Cooling:
-    """A built cooling case: ``mesh``, ``theta``, ``alpha`` (CellVariables), ``equation``, ``tau``, ``g0``;
-    after :meth:`solve`: ``result`` (the :class:`tribopde.monitor.RunResult`), ``times`` and ``history``
-    (mean Theta after every step, from t = 0)."""
+class Cooling(Model):
+    """A built cooling case (a :class:`~tribopde.cases.model.Model`): ``mesh``, ``theta``, ``alpha``
+    (CellVariables), ``equation``, ``tau``, ``g0``, ``times`` and ``history`` (mean Theta after every step, from
+    t = 0); after a solve ``result`` (``t_final``, ``steps``, ``reason``)."""
+
+    kind = "homogeneous_cooling"
+    flatten_results = True
+    nonnegative = ("theta", "alpha")
 
     def __init__(self, case):
         from fipy import CellVariable, PeriodicGrid1D
@@ -102,26 +106,25 @@ class Cooling:
         cooling time grows as Theta^(-1/2))."""
         return self.dt0 * (self.case.state.theta / self.mean_theta()) ** 0.5
 
-    def solve(self, tracker=(), storage=None, progress=False):
-        """March to ``[time] t_end`` through :class:`tribopde.monitor.TimeLoop`, watching ``theta`` and
-        ``alpha`` (py-pde trackers, HDF5 ``storage`` every ``[output] interval`` or t_end/50).  Returns the
-        RunResult."""
-        from ..monitor import TimeLoop
-        loop = TimeLoop({"theta": self.theta, "alpha": self.alpha}, self.step, nonnegative=("theta", "alpha"),
-                        guards=self.guards())
-        self.result = loop.run(self.t_end, self.adaptive_step if self.case["time"]["adapt"] else self.dt0,
-                               tracker=tracker, storage=storage,
-                               interval=self.case["output"]["interval"] or self.t_end / 50, progress=progress)
-        return self.result
+    def fields(self):
+        """``theta`` and ``alpha``: watched, stored and guarded."""
+        return {"theta": self.theta, "alpha": self.alpha}
+
+    def time_span(self):
+        """(``[time] t_end``, the adaptive step :meth:`adaptive_step` with ``[time] adapt``, else dt0) [s]."""
+        return self.t_end, (self.adaptive_step if self.case["time"]["adapt"] else self.dt0)
 
     def guards(self):
         """Checked after every step: the solids volume is conserved (alpha is not solved: to round-off, 1e-12
         allowed), and Theta must not exceed its start value anywhere (a gas-free suspension only dissipates)."""
-        from ..monitor import Bounded, Conserved
         volume = np.asarray(self.mesh.cellVolumes)
         return [Conserved("solids volume", lambda v: np.sum(v["alpha"] * volume),
                           tolerance=1e-12 * self.solids_volume()),
                 Bounded("max Theta", lambda v: np.max(v["theta"]), rtol=1e-12)]
+
+    def plot(self, out):
+        """theta.png: mean Theta against 1 + t/tau with Haff's law."""
+        return _plot(self, out)
 
     def results(self):
         """The results recorded in summary.json (see the module docstring)."""
@@ -140,9 +143,7 @@ def build(case, overrides=()):
     return Cooling(as_case(case, overrides))
 
 
-def run(case, out=None, trackers=(), progress=True):
-    """March Eq. 2.26 to t_end; write summary.json, fields.h5 and theta.png; return the summary."""
-    return run_model(case, Cooling(case), out, trackers, progress, plot=_plot, flatten_results=True)
+MODEL = Cooling
 
 
 def _plot(model, out):

@@ -1,13 +1,15 @@
 """The DEM versions of the kinds ``periodic_box`` and ``channel`` as runs (``tribopde dem CASE``): their case-file
-keys (:data:`SCHEMA`, the ``[dem]`` table, merged over the Eulerian kinds' schemas) and :func:`run_dem`, which
-checks the case and the output folder, calls the DEM (:func:`tribopde.dem.cases.simulate`) and writes the files.
-The run layer calls the DEM; the DEM (:mod:`tribopde.dem`) uses only materials, closures and errors.
+keys (:data:`SCHEMA`, the ``[dem]`` table, merged over the Eulerian kinds' schemas), the checks before a run
+(:func:`check_memory`, :func:`refuse_time_overrides`) and the plot (:func:`plot`).  The run layer
+(:func:`tribopde.runner.run_dem`) checks the case and the output folder, calls the DEM
+(:func:`tribopde.dem.cases.simulate`) and writes the files; the DEM (:mod:`tribopde.dem`) uses only materials,
+closures and errors.
 
 The DEM also reads [domain] length and width (box Lx x width x width) and [initial] Q0 (and shape/mode for the
 box), declared by the Eulerian kinds (:mod:`tribopde.cases.charge`).  Times in [dem] are in units of
 t* = d / sqrt(Theta) (the paper's scaled time), the field in V/m.
 
-Files (:func:`run_dem`): ``summary.json`` with the schema of ``tribopde run`` (kind, inputs, closures, results,
+Files (:func:`tribopde.runner.run_dem`): ``summary.json`` with the schema of ``tribopde run`` (kind, inputs, closures, results,
 units, status "ok" or "interrupted", files, wall_clock_s; the results also at the top level, as before);
 ``series.npz``, the samples every ``dem.sample_interval``: ``t`` [s], ``mode1`` [C] (first Fourier mode of
 Q(x)), ``profile`` [C] (Q in the slabs between ``profile_edges`` [m], one row per sample), ``msd`` [m2],
@@ -16,16 +18,12 @@ Q(x)), ``profile`` [C] (Q in the slabs between ``profile_edges`` [m], one row pe
 [time] t_end is not used (the run lasts ``dem.run``): ``--set time.*`` is refused.  The kernels are compiled once
 and cached in ``$NUMBA_CACHE_DIR`` (default ~/.cache/tribopde/numba).
 """
-import sys
-import time
 from math import pi, sqrt
 
 import numpy as np
 
 from ..closures.charging import time_scale
 from ..errors import InputError
-from ..io import (base_summary, discard_output_dir, finish_summary, prepare_output_dir, record_interrupt,
-                  recording_failures, write_summary)
 from .casefile import Key, check_memory as refuse_beyond_memory
 
 SCHEMA = {
@@ -89,40 +87,6 @@ def kernels_compiled():
     return any(CACHE_DIR.rglob("kernels.*.nbi"))
 
 
-def run_dem(case, out=None, progress=True):
-    """Run the DEM of a case; write summary.json (the schema of ``tribopde run``), series.npz and dem.png into
-    ``out`` (checked and made before the run); return the summary.  SIGINT/SIGTERM stop it after the current
-    chunk of steps: the files are written for the part that ran (status "interrupted") and the interrupt is
-    re-raised."""
-    wall0 = time.perf_counter()
-    check_memory(case)
-    out = prepare_output_dir(out, f"dem-{case.kind}")
-    summary = {**base_summary(case, out), "files": {"series": "series.npz"}}
-    from ..dem.cases import CACHE_DIR, simulate
-    if case["dem"]["backend"] == "numba" and not kernels_compiled():
-        print(f"tribopde: compiling DEM kernels (once, about 30 s; cached in {CACHE_DIR})", file=sys.stderr,
-              flush=True)
-    try:
-        with recording_failures(summary, out, wall0, passthrough=(InputError,)):  # an interrupt here: in the melt
-            res = simulate(case, progress=progress)
-    except InputError:                 # the time-step check after the melt
-        discard_output_dir(out)
-        raise
-    np.savez_compressed(out / "series.npz", **res["series"])
-    results = {k: v for k, v in res["summary"].items() if k != "kind"}
-    finish_summary(summary, results, "ok", wall0, flatten_results=True)
-    if res["interrupted"] is not None:
-        record_interrupt(summary, res["interrupted"], None, wall0)
-        summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
-    elif case["output"]["plots"]:
-        _plot(res, case, out)
-        summary["files"]["plots"] = ["dem.png"]
-    summary["summary_path"] = str(write_summary(out, summary))
-    if res["interrupted"] is not None:
-        raise res["interrupted"]
-    return summary
-
-
 def _eulerian(case, s):
     """The Eulerian prediction of the case's closures at the DEM's measured g0: the box's first-mode rate
     sigma_q/eps0 + kappa_eff k1^2/n, the channel's steady cosh profile and mean charge (closures.md 3.6)."""
@@ -142,7 +106,9 @@ def _eulerian(case, s):
     return out
 
 
-def _plot(res, case, out):
+def plot(res, case, out):
+    """dem.png: the charge profile, the first mode (box) or the mean charge (channel) against the Eulerian
+    prediction, and the impact-speed histogram against the Rayleigh law; returns ["dem.png"]."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -184,3 +150,4 @@ def _plot(res, case, out):
     fig.tight_layout()
     fig.savefig(out / "dem.png", dpi=110)
     plt.close(fig)
+    return ["dem.png"]

@@ -53,24 +53,29 @@ the slip condition, and the charge and field of the charge solver's wall closure
 even quadratic a + b (x - H)^2 through the last two cells (half width) or the cubic through the four
 cells around x = H (full width).
 
+The run layer (:func:`tribopde.runner.run`) writes the last good state of a failed solve
+(:meth:`Riser.last_good_state`) as last_state.npz, the converged profiles (:meth:`Riser.arrays`) as
+profiles.npz, and fields.h5 with the Newton iterates (the "time" being the iteration count).
+
 Python API::
 
-    from tribopde.cases.riser import Riser, solve, run
-    model = Riser.from_file("models/riser.toml", ["wall.q_eq=0"])   # or Riser(case)
-    profiles = model.solve()            # dict: x, alpha, U_g, U_p, theta, Q, phi, E, ... and scalars
-    model, profiles = solve(case, guess=None)                   # the same in one call
-    summary = run(case, out="runs/riser")                       # files + summary.json (tribopde run)
+    import tribopde
+    from tribopde.cases.riser import build
+    model = build("models/riser.toml", ["wall.q_eq=0"], guess=None)   # a Riser (guess: see build)
+    tribopde.solve(model)                  # Newton; or tribopde.run(model, out="runs/riser") with the files
+    model.profiles()                       # dict: x, alpha, U_g, U_p, theta, Q, phi, E, ... and scalars
 """
 from math import pi
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
 
 from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
-from ..io import prepare_output_dir, run_model, write_summary
 from ..materials import EPS0
-from .casefile import Key
+from .casefile import Key, as_case
+from .model import Model
 
 _IGNORED = "ignored by the Newton solver; accepted so that older case files load"
 SCHEMA = {
@@ -133,14 +138,20 @@ def _faces(cell_values):
     return np.concatenate([[v[0]], 0.5 * (v[1:] + v[:-1]), [v[-1]]])
 
 
-class Riser:
-    """The riser model of a validated case: mesh, FiPy variables, the discrete system and its Newton solve.
+class Riser(Model):
+    """The riser model of a validated case: mesh, FiPy variables, the discrete system and its Newton solve
+    (a steady :class:`~tribopde.cases.model.Model`).
 
-    ``Riser(case).solve()`` returns the profiles as a dict of arrays (cell centres ``x``) and the scalar
-    results; :func:`run` wraps it with output files.  The unknown vector ``z`` (:meth:`unknowns`) holds per
+    :meth:`solve_steady` solves it; :meth:`profiles` gives the profiles as a dict of arrays (cell centres ``x``)
+    and the scalar results.  The unknown vector ``z`` (:meth:`unknowns`) holds per
     cell [U_g/U_gs, U_p/U_gs, ln Theta, ln alpha, Q/Q_s, phi/phi_s] (the last two only when q_eq != 0) and
     then G/G_s; :meth:`residual` is the discrete system in the same order.
     """
+
+    kind = "riser"
+    transient = False
+    flatten_results = True
+    coordinate = "index"    # a stretched grid: py-pde sees it on the grid of its cell indices
 
     @classmethod
     def from_file(cls, path, overrides=()):
@@ -152,7 +163,6 @@ class Riser:
         from fipy import CellVariable, Grid1D
 
         from ..equations.charge import ChargeTransport
-        from ..monitor import FieldAdapter
 
         self.case = case
         dom, flow = case["domain"], case["flow"]
@@ -197,10 +207,10 @@ class Riser:
         self.relaxation_rate = 3 * flow["mean_alpha"] * p.rho / tau_p  # 3 beta_ref [kg/(m3 s)]
         self.iterations = self.sweeps = 0
         self._guessed = self._progress = False
-        # py-pde sees the stretched grid through its cell index; the centres x make the stored file self-describing
-        self.watched = FieldAdapter({"x": CellVariable(mesh=mesh, value=self.x), "alpha": self.alpha, "U_g": self.ug,
-                                     "U_p": self.up, "theta": self.theta, "Q": self.Q, "phi": self.phi},
-                                    coordinate="index")
+        self.solution = self._last_good = None
+        # the centres x make the stored file (on the grid of the cell index) self-describing
+        self._fields = {"x": CellVariable(mesh=mesh, value=self.x), "alpha": self.alpha, "U_g": self.ug,
+                        "U_p": self.up, "theta": self.theta, "Q": self.Q, "phi": self.phi}
 
     # --- unknowns -------------------------------------------------------------------------------------
     def unknowns(self):
@@ -459,29 +469,58 @@ class Riser:
                     raise exc
         return z
 
-    def solve(self, out=None, progress=False, monitor=None, t0=0):
-        """Solve the steady riser; return :meth:`profiles`.
+    # --- the model surface ----------------------------------------------------------------------------
+    def fields(self):
+        """x (the cell centres), alpha, U_g, U_p, theta, Q, phi: stored after every Newton iteration."""
+        return self._fields
+
+    def time_span(self):
+        """(the largest Newton iteration count, 1): 4 x [solver] newton_iterations."""
+        return 4 * self.case["solver"]["newton_iterations"], 1
+
+    def results(self):
+        """The scalar results of the solution (see the module docstring)."""
+        return {k: v for k, v in self.solution.items() if not isinstance(v, np.ndarray)}
+
+    def arrays(self):
+        """The converged profiles (cell arrays), written as profiles.npz."""
+        return {k: v for k, v in self.solution.items() if isinstance(v, np.ndarray)}
+
+    def last_good_state(self):
+        """The profiles of the last good state of a failed solve (the last converged continuation step, or the
+        last accepted Newton iterate), written as last_state.npz; None before a failure."""
+        return self._last_good
+
+    def plot(self, out):
+        """profiles.png: the six profiles of the solution (:func:`plot_profiles`)."""
+        plot_profiles([(self.solution, f"q_eq = {self.q_eq * 1e15:g} fC")], Path(out) / "profiles.png")
+        return ["profiles.png"]
+
+    def solve_steady(self, monitor=None):
+        """Solve the steady riser; return :meth:`profiles` (also kept as ``solution``).
 
         From a guess (:meth:`set_guess`): one Newton solve of the target.  Otherwise the uncharged state by
         Newton from the uniform start, or, when that fails, by the Theta-relaxation homotopy of
         :meth:`_uncharged` (on the flow unknowns only: at zero force they do not see Q, phi); then the charge
         (force t^2 nQE, t = 0 -> 1, one step if it converges) from the steady charge of the uncharged state.
         Each Newton solve stops when the largest correction of the scaled unknowns is below [solver] tolerance.
-        Raises DivergenceError (after saving the last good state, ``last_state.npz``, in ``out``) when a solve does
-        not converge, when the converged Theta is below [solver] theta_floor, or when a tracker ends the solve
+        Raises DivergenceError (the last good state kept for :meth:`last_good_state`) when a solve does not
+        converge, when the converged Theta is below [solver] theta_floor, or when a tracker ends the solve
         before convergence.
 
-        ``monitor``: a started :class:`tribopde.monitor.Monitor`, handed :attr:`watched` after every Newton
-        iteration at "time" t0 + the iteration count (kept in :attr:`iterations`)."""
+        ``monitor``: None, or a started monitor (:class:`tribopde.monitor.Monitor`), told of the current
+        :meth:`fields` after every Newton iteration at "time" = the iteration count (kept in ``iterations``);
+        ``monitor.progress`` prints a line per converged continuation step."""
         sol, flow = self.case["solver"], self.case["flow"]
         target = flow["gas_viscosity_ratio"]
         self.sweeps = self.iterations = 0
-        self._progress = progress
+        self._progress = bool(getattr(monitor, "progress", False))
+        self.solution = self._last_good = None
 
         def observe():
             self.iterations += 1
             if monitor is not None:
-                monitor.observe(self.watched.state, t0 + self.iterations)
+                monitor.observe(None, self.iterations)
 
         z = self.unknowns()
         self._stage_wall_pressure = self.wall_pressure()
@@ -490,13 +529,13 @@ class Riser:
                 try:
                     z = self._newton(z, (target, 1.0, 0.0), observe)
                 except _NoConvergence as exc:
-                    self._fail(out, f"the steady riser did not converge from the given guess at mu~_g = {target:g}"
+                    self._fail(f"the steady riser did not converge from the given guess at mu~_g = {target:g}"
                                f" ({exc}){self._limit_hint()}")
             elif self.per_cell == 4:
-                z = self._uncharged(z, target, observe, out)
+                z = self._uncharged(z, target, observe)
             else:                    # the flow rows do not see Q, phi at force 0: solve them without
                 self.per_cell = 4
-                self._uncharged(self.unknowns(), target, observe, out)
+                self._uncharged(self.unknowns(), target, observe)
                 self.per_cell = 6
                 self.charge.solve_steady()
                 z = self.unknowns()
@@ -504,16 +543,17 @@ class Riser:
                 try:
                     z = self._march(z, lambda t: (target, t * t, 0.0), 1.0, observe)
                 except _NoConvergence as exc:
-                    self._fail(out, f"the continuation in the charge stalled at q = {exc.reached * self.q_eq:.3g} C "
+                    self._fail(f"the continuation in the charge stalled at q = {exc.reached * self.q_eq:.3g} C "
                                f"({exc}){self._limit_hint()}")
         except StopIteration as stop:
-            self._fail(out, f"a tracker ended the solve before convergence ({stop or 'no reason given'})")
+            self._fail(f"a tracker ended the solve before convergence ({stop or 'no reason given'})")
         if self.theta.value.min() < sol["theta_floor"]:
-            self._fail(out, f"Theta = {self.theta.value.min():.3g} m2/s2 fell below solver.theta_floor = "
+            self._fail(f"Theta = {self.theta.value.min():.3g} m2/s2 fell below solver.theta_floor = "
                        f"{sol['theta_floor']:g} at x = {self.x[self.theta.value.argmin()]:.4g} m{self._limit_hint()}")
-        return self.profiles()
+        self.solution = self.profiles()
+        return self.solution
 
-    def _uncharged(self, z, target, observe, out):
+    def _uncharged(self, z, target, observe):
         """The uncharged state (force 0) at mu~_g = ``target``: Newton from z; when that fails, a continuation
         from energy rows with a relaxation S 3 beta_ref (theta_guess - Theta) to the model's rows, its
         strength S (1 - t)^3 for t = 0 -> 1, with the first S of 1, 10, 100, 1000 for which Newton converges
@@ -536,7 +576,7 @@ class Riser:
             except _NoConvergence as exc:
                 failure = exc
                 break
-        self._fail(out, f"the uncharged riser did not converge at mu~_g = {target:g} ({failure})")
+        self._fail(f"the uncharged riser did not converge at mu~_g = {target:g} ({failure})")
 
     def _limit_hint(self):
         if not self.q_eq:
@@ -576,10 +616,8 @@ class Riser:
         nbar = charging.number_density(abar, p.d)
         return (1 + 3 * abar * 2 * self.H / (2 * p.d)) * (2 * EPS0 * self._stage_wall_pressure) ** 0.5 / (nbar * self.H)
 
-    def _fail(self, out, message):
-        if out is not None:
-            np.savez(out / "last_state.npz", **{k: v for k, v in self.profiles().items() if isinstance(v, np.ndarray)})
-            message += f"; last state written to {out / 'last_state.npz'}"
+    def _fail(self, message):
+        self._last_good = {k: v for k, v in self.profiles().items() if isinstance(v, np.ndarray)}
         raise DivergenceError(message)
 
     def _wall_slip(self, i, a, th, g0, mu_p):
@@ -655,65 +693,20 @@ def _lagrange(nodes, values, at):
 PROFILE_NAMES = ("alpha", "U_g", "U_p", "theta", "Q", "phi")
 
 
-def solve(case, out=None, guess=None, progress=False, tracker=(), storage=None):
-    """Build and solve a riser case; returns (Riser, profiles).
+def build(case, overrides=(), guess=None):
+    """A :class:`Riser` from a case-file path, a :class:`Case` or a nested dict (plus ``--set`` overrides).
 
     ``guess``: profiles {name: array on the cells, or callable of x on the half width 0 <= x <= W/2, which
     the full width mirrors} to start from (see :meth:`Riser.set_guess`); without one the solve starts
-    uniform and continues as :meth:`Riser.solve` describes.
-
-    ``tracker`` (py-pde tracker data) and ``storage`` (an HDF5 path or a py-pde storage) watch the Newton
-    iterations through a :class:`tribopde.monitor.Monitor`: the fields x, alpha, U_g, U_p, theta, Q, phi on
-    py-pde's grid of the cell index, the "time" being the iteration count; the last stored state is the
-    converged one."""
-    from ..monitor import Monitor
-    model = Riser(case)
+    uniform and continues as :meth:`Riser.solve_steady` describes."""
+    model = Riser(as_case(case, overrides))
     if guess is not None:
         mirrored = np.minimum(model.x, 2 * model.H - model.x)   # callables are profiles on W/2
         model.set_guess({k: (v(mirrored) if callable(v) else v) for k, v in guess.items()})
-    monitor = Monitor(tracker=tracker, storage=storage, interval=1)
-    monitor.start(model.watched.state, 0, 4 * case["solver"]["newton_iterations"])
-    try:
-        state = model.solve(out=out, progress=progress, monitor=monitor)
-    except BaseException:
-        monitor.finish(model.watched.state, model.iterations, successful=False)
-        raise
-    monitor.finish(model.watched.state, model.iterations)
-    return model, state
+    return model
 
 
-class RiserRun:
-    """A riser case as :func:`tribopde.io.run_model` drives it: :func:`solve` into the run folder ``out``
-    (``profiles.npz`` with the converged profiles, ``last_state.npz`` on failure), then the scalar results."""
-
-    def __init__(self, case, out, guess=None):
-        self.case, self.out, self.guess = case, out, guess
-
-    def solve(self, tracker=(), storage=None, progress=False):
-        self.model, self.profiles = solve(self.case, out=self.out, guess=self.guess, progress=progress,
-                                          tracker=tracker, storage=storage)
-        np.savez(self.out / "profiles.npz", **{k: v for k, v in self.profiles.items() if isinstance(v, np.ndarray)})
-
-    def results(self):
-        return {k: v for k, v in self.profiles.items() if not isinstance(v, np.ndarray)}
-
-
-def run(case, out=None, trackers=(), progress=True, guess=None):
-    """Solve the steady riser into a run folder: summary.json (status, every scalar result, also at the top
-    level), fields.h5 (the iterations, last the converged state; see :func:`solve`), profiles.npz and
-    profiles.png; returns the summary.  A DivergenceError is recorded in summary.json and re-raised."""
-    Riser(case)                  # InputError here, before the output folder exists
-    out = prepare_output_dir(out, case.kind)
-
-    def plot(riser_run, folder):
-        plot_profiles([(riser_run.profiles, f"q_eq = {case.q_eq * 1e15:g} fC")], folder / "profiles.png")
-        return ["profiles.png"]
-
-    summary = run_model(case, RiserRun(case, out, guess), out=out, trackers=trackers, progress=progress, plot=plot,
-                        flatten_results=True)
-    summary["files"]["profiles"] = "profiles.npz"
-    write_summary(out, summary)
-    return summary
+MODEL = Riser
 
 
 def plot_profiles(labelled, path):

@@ -57,13 +57,13 @@ is::
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Union
 
 import numpy as np
 import pde
 from pde.storage.base import StorageTracker
 from pde.trackers.base import TrackerCollection
 
+from ..cases.model import Bounded, Conserved  # noqa: F401  (the guards are declared by the models; re-exported)
 from ..errors import DivergenceError
 from ..interrupts import deferred
 from .fields import FieldAdapter
@@ -222,45 +222,6 @@ class Monitor:
         return reason
 
 
-@dataclass(frozen=True)
-class Conserved:
-    """A conserved integral: ``quantity(values)`` (values: ``{name: cell array}`` of the watched fields) must stay
-    within ``tolerance`` of its start value; ``tolerance`` is absolute (the quantity's unit) or a callable of the
-    start values (e.g. a fraction of the integral of |n Q|, so that a neutral box has a meaningful bound)."""
-    name: str
-    quantity: Callable
-    tolerance: Union[float, Callable]
-
-    def start(self, values):
-        """(start value, absolute tolerance) from the start values."""
-        tol = self.tolerance(values) if callable(self.tolerance) else self.tolerance
-        return float(self.quantity(values)), float(tol)
-
-    def violation(self, values, start):
-        value, tol = float(self.quantity(values)), start[1]
-        if not abs(value - start[0]) <= tol:
-            return f"{self.name} drifted from {start[0]:.6g} to {value:.6g} (tolerance {tol:.2g})"
-        return None
-
-
-@dataclass(frozen=True)
-class Bounded:
-    """A quantity that physics forbids to grow: ``quantity(values)`` must stay <= its start value times
-    (1 + ``rtol``) (``rtol`` absorbs round-off; a discrete scheme may oscillate below the start value)."""
-    name: str
-    quantity: Callable
-    rtol: float = 1e-8
-
-    def start(self, values):
-        return float(self.quantity(values)), None
-
-    def violation(self, values, start):
-        value = float(self.quantity(values))
-        if not value <= start[0] * (1 + self.rtol):
-            return f"{self.name} grew from {start[0]:.6g} to {value:.6g}, which the physics forbids"
-        return None
-
-
 class TimeLoop:
     """Advance FiPy variables with ``step(t, dt)`` from ``t_start`` to ``t_end`` and feed py-pde trackers.
 
@@ -268,7 +229,8 @@ class TimeLoop:
     :class:`~tribopde.monitor.fields.FieldAdapter` (e.g. ``coordinate="index"`` for a stretched grid);
     step: callable ``step(t, dt)`` that advances the variables from t to t + dt;
     nonnegative: names of fields that must stay >= 0 (a negative value is a divergence);
-    guards: :class:`Conserved` integrals and :class:`Bounded` quantities checked after every step.
+    guards: :class:`~tribopde.cases.model.Conserved` integrals and :class:`~tribopde.cases.model.Bounded`
+    quantities checked after every step.
     """
 
     def __init__(self, fields, step, nonnegative=(), periodic=None, guards=()):
