@@ -25,6 +25,10 @@ def test_the_package_keeps_its_layers():
     ("closures/kinetic.py", "from ..equations import granular", "tribopde.closures.kinetic -> tribopde.equations"),
     ("dem/kernels.py", "from .. import io", "tribopde.dem.kernels -> tribopde.io"),
     ("cases/uniform.py", "from .. import riser_bvp", "tribopde.cases.uniform -> tribopde.riser_bvp"),
+    # the run layer sits above the cases: a model may not import io, monitor or the runner
+    ("cases/cooling.py", "from .. import io", "tribopde.cases.cooling -> tribopde.io"),
+    ("cases/model.py", "from ..monitor import TimeLoop", "tribopde.cases.model -> tribopde.monitor"),
+    ("monitor/trackers.py", "from .. import runner", "tribopde.monitor.trackers -> tribopde.runner"),
 ])
 def test_a_wrong_import_breaks_the_contract(tmp_path, module, wrong_import, reported):
     shutil.copytree(ROOT / "tribopde", tmp_path / "tribopde", ignore=shutil.ignore_patterns("__pycache__"))

@@ -1,0 +1,142 @@
+"""Every registered kind through the one model interface (tribopde.cases.model.Model) and the run layer
+(tribopde.runner): build, solve with the same signature, results, and the full run on the same tiny case.
+
+For each transient kind: the guards the model declares are the ones the time loop checks (a spy guard
+appended to them sees the start state and every step), fields.h5 stores exactly the model's fields() up
+to the final time, every result key has a declared unit, and `run` (folder, summary.json) gives the same
+results as `solve` of a freshly built model (bit for bit: the solves are deterministic).  The steady riser
+(uncharged, 40 cells) converges from the uniform start, its results satisfy the two prescribed integrals
+(mean alpha, and the solids flux recomputed from the profiles) and equal those of `run`; a riser that
+cannot converge leaves the run layer's last_state.npz.  The uniform kind stores nothing.
+The DEM runs through run_dem, which refuses --set time.* before any folder is made.
+"""
+import json
+
+import numpy as np
+import pde
+import pytest
+
+from tribopde import io
+from tribopde.cases import KINDS, case_from_dict
+from tribopde.cases.model import Conserved, Model
+from tribopde.errors import DivergenceError, InputError
+from tribopde.io import RESULT_UNITS
+from tribopde.runner import build, run, run_dem, solve
+
+TRANSIENT = {
+    "periodic_box": ("models/periodic_box.toml", ["domain.cells=16", "time.t_end_tau=0.2"]),
+    "channel": ("models/channel.toml", ["domain.cells=48", "time.t_end_tau=1"]),
+    "homogeneous_cooling": ("models/homogeneous_cooling.toml", ["time.t_end_tau=0.2"]),
+    "column": ("models/column.toml", ["domain.cells=10", "time.dt=1e-3", "time.t_end=4e-3"]),
+    "bubbling_bed": ("models/bubbling_bed.toml", ["domain.nx=2", "domain.ny=8", "domain.height=0.04",
+                                                 "domain.width=0.01", "initial.bed_height=0.02", "time.t_end=6e-3",
+                                                 "time.dt=2e-3", "time.average_from=0"]),
+}
+RISER = ("models/riser.toml", ["domain.cells=40", "wall.q_eq=0.0"])
+WALL_CLOCK = {"wall_clock_s", "cell_steps_per_second"}   # results that measure the machine, not the model
+
+
+def plain(results):
+    """Results as summary.json stores them (numpy made plain, non-finite numbers null)."""
+    return json.loads(json.dumps(io._plain({k: v for k, v in results.items() if k not in WALL_CLOCK})))
+
+
+def test_every_registered_kind_is_covered():
+    assert set(KINDS) == set(TRANSIENT) | {"riser", "uniform"}
+
+
+@pytest.mark.parametrize("kind", list(TRANSIENT))
+def test_transient_kind_through_the_interface(kind, tmp_path):
+    path, overrides = TRANSIENT[kind]
+    model = build(path, overrides)
+    assert isinstance(model, Model) and model.kind == kind and model.transient
+    seen = []
+    declared = model.guards
+    model.guards = lambda: declared() + [Conserved("spy", lambda v: seen.append(sorted(v)) or 0.0, tolerance=1.0)]
+    result = solve(model, storage=tmp_path / "fields.h5")
+    assert result.steps >= 3
+    assert len(seen) == result.steps + 1                    # the start state and every step
+    assert all(names == sorted(model.fields()) for names in seen)
+    stored = pde.FileStorage(tmp_path / "fields.h5", write_mode="readonly")
+    assert [f.label for f in stored[-1]] == list(model.fields())
+    assert stored.times[-1] == pytest.approx(result.t_final, rel=1e-12)
+    for name in model.fields():
+        np.testing.assert_array_equal(np.sort(stored[-1][name].data.ravel()), np.sort(model.fields()[name].value))
+    results = model.results()
+    assert set(results) <= set(RESULT_UNITS), set(results) - set(RESULT_UNITS)
+
+    summary = run(path, out=tmp_path / "run", overrides=overrides + ["output.plots=false"], progress=False)
+    assert summary["status"] == "ok" and summary["files"]["fields"] == "fields.h5"
+    written = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert plain(written["results"]) == plain(results)
+    assert written["units"] == {k: RESULT_UNITS[k] for k in written["results"]}
+    if model.flatten_results:
+        assert all(written[k] == v for k, v in written["results"].items() if k not in WALL_CLOCK)
+
+
+def test_steady_riser_through_the_interface(tmp_path):
+    path, overrides = RISER
+    model = build(path, overrides)
+    assert isinstance(model, Model) and model.kind == "riser" and not model.transient
+    result = solve(model, storage=tmp_path / "fields.h5")
+    assert result.reason == "t_end" and result.steps == model.iterations > 0
+    res = model.results()
+    contract = {"pressure_gradient", "alpha_wall", "alpha_center", "solids_flux", "theta_wall", "theta_center",
+                "U_p_wall", "U_p_center", "wall_shear", "wall_charge", "newton_iterations", "sweeps"}
+    assert contract <= set(res) and set(res) <= set(RESULT_UNITS)
+    prof, case = model.arrays(), model.case
+    dx = model.dx
+    # the two prescribed integrals, recomputed from the profiles: mean alpha and (1/L) int rho_p alpha U_p dx
+    assert np.sum(prof["alpha"] * dx) / dx.sum() == pytest.approx(case["flow"]["mean_alpha"], rel=1e-9)
+    flux = np.sum(case.particle.rho * prof["alpha"] * prof["U_p"] * dx) / dx.sum()
+    assert res["solids_flux"] == pytest.approx(flux, rel=1e-9)
+    assert res["wall_charge"] == 0.0 and np.all(prof["theta"] > 0)
+    stored = pde.FileStorage(tmp_path / "fields.h5", write_mode="readonly")
+    assert [f.label for f in stored[-1]] == list(model.fields())
+    assert stored.times[-1] == model.iterations          # the iteration count is the "time"
+    np.testing.assert_array_equal(stored[-1]["alpha"].data, prof["alpha"])
+    assert model.last_good_state() is None
+
+    summary = run(path, out=tmp_path / "run", overrides=overrides + ["output.plots=false"], progress=False)
+    assert plain(summary["results"]) == plain(res) and summary["files"]["profiles"] == "profiles.npz"
+    with np.load(tmp_path / "run" / "profiles.npz") as written:
+        assert sorted(written.files) == sorted(prof)
+        np.testing.assert_array_equal(written["theta"], prof["theta"])
+
+
+def test_a_failed_steady_solve_leaves_its_last_good_state(tmp_path):
+    """A tolerance below round-off cannot be met: DivergenceError, status "diverged", the model's last good
+    state in last_state.npz (named in the message), the iterations so far in fields.h5."""
+    path, overrides = RISER
+    out = tmp_path / "failed"
+    with pytest.raises(DivergenceError, match="last state written to .*last_state.npz"):
+        run(path, out=out, overrides=overrides + ["solver.newton_iterations=5", "solver.tolerance=1e-300"], progress=False)
+    assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+    with np.load(out / "last_state.npz") as last:
+        assert {"x", "alpha", "theta", "U_p", "U_g"} <= set(last.files) and np.all(last["alpha"] > 0)
+    assert len(pde.FileStorage(out / "fields.h5", write_mode="readonly")) >= 1
+
+
+def test_uniform_kind_stores_nothing(tmp_path):
+    case = case_from_dict({"case": {"kind": "uniform"}})
+    model = build(case)
+    assert model.fields() == {} and not model.transient
+    summary = run(case, out=tmp_path / "u", progress=False)
+    assert summary["status"] == "ok" and summary["results"] == {} and summary["files"] == {}
+    assert sorted(p.name for p in (tmp_path / "u").iterdir()) == ["summary.json"]
+    assert summary["closures"]["g0"] == pytest.approx(case.g0)
+
+
+TINY_DEM = ["domain.length=0.0025", "domain.width=0.0025", "dem.melt=1", "dem.run=1", "output.plots=false"]
+
+
+def test_dem_through_run_dem(tmp_path):
+    with pytest.raises(InputError, match="dem.run"):
+        run_dem("models/periodic_box.toml", out=tmp_path / "refused", overrides=TINY_DEM + ["time.t_end=1"])
+    assert not (tmp_path / "refused").exists()
+    summary = run_dem("models/periodic_box.toml", out=tmp_path / "dem", overrides=TINY_DEM)
+    assert summary["status"] == "ok" and summary["kind"] == "periodic_box"
+    assert set(summary["results"]) <= set(RESULT_UNITS)
+    assert abs(summary["results"]["energy_drift"]) < 1e-12     # elastic hard spheres: energy to round-off
+    with np.load(tmp_path / "dem" / "series.npz") as series:
+        assert len(series["t"]) == 3                           # samples at 0, 0.5, 1 t*
