@@ -140,8 +140,8 @@ def test_time_loop_stops_a_step_that_loses_solids(tmp_path):
     bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0", "time.t_end=0.01"])
     step = bed.step
 
-    def leaking(dt):
-        step(dt)
+    def leaking(t, dt):
+        step(t, dt)
         if bed.model.steps >= 3:
             bed.model.alpha.setValue(bed.model.alpha.value * (1 - 1e-6))
 

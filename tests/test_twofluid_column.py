@@ -273,8 +273,8 @@ def test_time_loop_stops_a_leaking_step(tmp_path, leak, guard):
                      time={"t_end": 0.02, "dt": 2.5e-3}, output={"plots": False, "progress": False}))
     step = col.step
 
-    def leaking(dt):
-        step(dt)
+    def leaking(t, dt):
+        step(t, dt)
         if col.t > 0.006:
             var = getattr(col, leak)
             var.setValue(var.value * (1 - 1e-6))

@@ -112,6 +112,8 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
     """Solve a case (a path, a dict of tables, a :class:`~tribopde.cases.Case`, or a model built by :func:`build`)
     into the run folder ``out``; return the summary (also ``out/summary.json``).  See the module docstring."""
     wall0 = time.perf_counter()
+    if isinstance(case, Model) and overrides:
+        raise ValueError("overrides apply to a case, not to a built model: give them to build(case, overrides)")
     model = case if isinstance(case, Model) else build(case, overrides)
     case = model.case
     out = io.prepare_output_dir(out, case.kind)

@@ -271,14 +271,14 @@ class Column(Model):
 
     # -- running -------------------------------------------------------------------------------------
     def fields(self):
-        """Cell fields watched, stored and checked by :meth:`solve`."""
+        """Cell fields watched, stored and checked by the run layer."""
         out = {"alpha": self.alpha, "U_p": self.U_p, "theta": self.theta, "P": self.pressure}
         if self.transport is not None:
             out.update(Q=self.Q, phi=self.phi, n=self.transport.n)
         return out
 
     def guards(self):
-        """What the time loop checks every step (monitor.Conserved): the solids volume (the plates keep the
+        """What the time loop checks every step (Conserved): the solids volume (the plates keep the
         solids in; measured drift ~1e-15 relative, bound 1e-10) and, without wall charging, the total charge
         (bound 1e-8 of int n |Q| dz at the start)."""
         def volume(v):
