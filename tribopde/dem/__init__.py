@@ -6,7 +6,7 @@
 * :class:`~tribopde.dem.poisson.FieldMesh`: spectral Poisson with cloud-in-cell deposition;
 * :mod:`~tribopde.dem.diagnostics`: collision frequency, g0_eff, g(r), currents, modes, profiles, MSD;
 * :func:`~tribopde.dem.cases.simulate`: the DEM versions of the ``periodic_box`` and ``channel`` cases; the run
-  layer (:func:`tribopde.cases.dem.run_dem`, ``tribopde dem CASE``) calls it and writes the files.
+  layer (:func:`tribopde.runner.run_dem`, ``tribopde dem CASE``) calls it and writes the files.
 """
 from .cases import prepare, simulate
 from .poisson import FieldMesh

@@ -6,7 +6,7 @@ walls at x = 0 and x = L, periodic across W; the charges start at ``[initial] Q0
 particles toward q_eq.  In both, N = alpha L W^2/V_p spheres start from a melted lattice (``[dem]`` keys, see
 :data:`tribopde.cases.dem.SCHEMA`) and t = 0 is the end of the melt.
 
-The run layer (:mod:`tribopde.cases.dem`: ``tribopde dem``, ``run_dem``) calls :func:`simulate` and writes the
+The run layer (:func:`tribopde.runner.run_dem`: ``tribopde dem``) calls :func:`simulate` and writes the
 files; this module reads a validated Case and uses only materials, closures and errors.  The kernels are
 compiled once and cached in ``$NUMBA_CACHE_DIR`` (default ~/.cache/tribopde/numba).
 
@@ -14,7 +14,7 @@ Python API::
 
     from tribopde.cases import load_case
     from tribopde.dem import simulate
-    from tribopde.cases.dem import run_dem
+    from tribopde.runner import run_dem
     res = simulate(load_case("models/periodic_box.toml", ["dem.run=20"]))   # dict: summary + series
     run_dem(case, out="runs/box")                                           # files, plots, summary.json
 """
