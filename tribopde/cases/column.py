@@ -17,7 +17,7 @@ transport with convection by U_p and Gauss's law (:class:`tribopde.equations.cha
 Euler; its number flux is the continuity equation's upwind solids flux times 6/(pi d^3), so a uniform Q
 stays uniform under convection).
 
-One step (dt): solids momentum (scipy tridiagonal solve at the faces) -> continuity (FiPy) -> granular
+One step (dt): solids momentum (FiPy, at the faces) -> continuity (FiPy) -> granular
 energy (FiPy, ``[numerics] sweeps`` sweeps) -> charge & Gauss (FiPy, one coupled solve).  The model has no
 frictional stress: a step that packs alpha to ``[closures] alpha_max`` raises DivergenceError (the last good
 state is written to fields.h5), as does a non-finite or negative field.
@@ -43,7 +43,6 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
-from scipy.sparse.linalg import spsolve
 
 from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
@@ -180,6 +179,9 @@ class Column:
                 wall_conductivity_factor=1.0 if case["charge"]["wall_charging"] else 0.0)
             self.Q, self.phi = self.transport.Q, self.transport.phi
             self.Q.setValue(ini["Q0"])
+        charge = (None, None) if self.transport is None else (self.transport.n * self.Q, self.phi)
+        self.momentum = vertical.SolidsMomentum(self.alpha, self.theta, self.g0, *charge, self.u_gs, self.gravity,
+                                                self.p, self.gas, self.choice)
         self.t, self.steps = 0.0, 0
         self.result = self.charge_tracker = self.mass_tracker = None
         self._update_pressure()
@@ -194,14 +196,8 @@ class Column:
         v, p = self.vertical, self.p
         if self.transport is not None and self.steps == 0:
             self.transport.restart()  # the charge's old value n Q is taken before alpha moves
-        alpha, theta, g0 = (np.array(self.alpha.value), np.array(self.theta.value), np.array(self.g0.value))
-        if self.transport is not None:
-            nq, phi = np.asarray((self.transport.n * self.Q).value), np.asarray(self.phi.value)
-        else:
-            nq, phi = np.zeros_like(alpha), np.zeros_like(alpha)
-        A, b = v.momentum_system(self.u_faces, alpha, theta, g0, nq, phi, self.dz, dt, self.u_gs, self.gravity,
-                                 p, self.gas, self.choice)
-        self.u_faces[1:-1] = spsolve(A, b)
+        alpha = np.asarray(self.alpha.value)
+        self.u_faces = self.momentum.solve(self.u_faces, v.upwind_face_fraction(alpha, self.u_faces), dt, self.solver)
         self.velocity.setValue(self.u_faces[np.newaxis, :])
         self.U_p.setValue(v.face_mean(self.u_faces))
 

@@ -70,6 +70,7 @@ from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
 from ..io import prepare_output_dir, run_model, write_summary
 from ..materials import EPS0
+from ..equations.newton import NewtonFailure, SparseJacobian, continuation, newton
 from .casefile import Key
 
 _IGNORED = "ignored by the Newton solver; accepted so that older case files load"
@@ -104,10 +105,6 @@ MARCH_ITERATIONS = 12
 """Newton iterations allowed in one continuation step (converging steps take 4-7): a step that needs more
 is halved rather than iterated on."""
 SMALLEST_CONTINUATION_STEP = 1 / 32
-
-
-class _NoConvergence(Exception):
-    """One Newton solve (one continuation step) failed; the continuation may retry a shorter step."""
 
 
 def stretched_widths(length, cells, wall_cell, center_cell):
@@ -193,6 +190,7 @@ class Riser:
         self.Q.setValue(self.q_eq / spread)
         self.per_cell = 6 if self.q_eq else 4         # unknowns per cell; 4 while the charge is off
         self._patterns = {}
+        self._charge_matrix = (None, None)    # (z, ChargeTransport's matrix there) of the last residual
         tau_p = p.rho * p.d ** 2 / (18 * self.gas.mu)                  # Stokes relaxation time of a particle
         self.relaxation_rate = 3 * flow["mean_alpha"] * p.rho / tau_p  # 3 beta_ref [kg/(m3 s)]
         self.iterations = self.sweeps = 0
@@ -302,24 +300,27 @@ class Riser:
 
     def residual(self, z, force=1.0):
         """The discrete system at z (rows ordered like z), with the electric force scaled by ``force``."""
-        return self._residual(z, (self.case["flow"]["gas_viscosity_ratio"], force, 0.0))[0]
+        return self._residual(z, (self.case["flow"]["gas_viscosity_ratio"], force, 0.0))
 
     def _residual(self, z, params):
-        """(residual, charge matrix) at z; params = (mu_ratio, force, relaxation) of :meth:`flow_rows`."""
+        """The residual at z; params = (mu_ratio, force, relaxation) of :meth:`flow_rows`.  The charge matrix
+        of the last call is kept (with its z) for the Jacobian's exact block."""
         self.sweeps += 1
         s = self._state(z)
         rows, flux_row = self.flow_rows(s, *params)
         M, charge = self.charge_rows(s) if self.per_cell == 6 else (None, None)
         out = self._rows_vector(rows, charge)
         out[-1] = flux_row
-        return out, M
+        self._charge_matrix = (z, M)
+        return out
 
     # --- Jacobian -----------------------------------------------------------------------------------
     def _jacobian_pattern(self):
-        """(rows, cols, group) of the local entries: row variable r of cell i against column variable v of
-        cells i-1, i, i+1; columns grouped by (cell mod 3, v), so a group's columns never share a row.  Left
-        out: the charge rows against U_g, U_p (no coupling) and against Q, phi (ChargeTransport's matrix),
-        and the mean-alpha row of the last cell (exact, in :meth:`_jacobian`)."""
+        """(rows, cols, group) of the finite-difference entries: row variable r of cell i against column
+        variable v of cells i-1, i, i+1, columns grouped by (cell mod 3, v), so a group's columns never share a
+        row; then the momentum rows against G, a group of its own.  Left out: the charge rows against U_g, U_p
+        (no coupling) and against Q, phi (ChargeTransport's matrix), and the rows of the two means (exact, in
+        :meth:`_exact_entries`)."""
         n, m = len(self.x), self.per_cell
         cell = np.arange(n)
         rows, cols, groups = [], [], []
@@ -335,7 +336,9 @@ class Riser:
                     groups.append((j % 3) * m + v)
         rows, cols, groups = (np.concatenate(a) for a in (rows, cols, groups))
         keep = rows != (n - 1) * m + 3
-        return rows[keep], cols[keep], groups[keep]
+        g_rows = np.concatenate([cell * m, cell * m + 1])
+        return (np.concatenate([rows[keep], g_rows]), np.concatenate([cols[keep], np.full(g_rows.size, n * m)]),
+                np.concatenate([groups[keep], np.full(g_rows.size, 3 * m)]))
 
     def _rows_vector(self, flow, charge=None):
         """Residual vector in z's order from flow rows (N, 4) and, if given, the charge rows (2N)."""
@@ -347,117 +350,82 @@ class Riser:
             cells[:, 4], cells[:, 5] = np.split(charge, 2)
         return out
 
-    def _jacobian(self, z, r0, M0, params):
-        """Sparse dR/dz at z (r0, M0: the residual and the charge matrix there)."""
-        from scipy import sparse
+    def _exact_entries(self, z):
+        """(rows, cols, values) of dR/dz known in closed form at z: the rows of the two means
+        (d/d ln alpha of sum alpha dx/L; d/d(U_g/U_gs, ln alpha) of sum (1 - alpha) U_g dx/L) and the charge rows
+        against Q, phi (ChargeTransport's matrix M, scaled)."""
         n, m = len(self.x), self.per_cell
-        if self.per_cell not in self._patterns:
-            self._patterns[self.per_cell] = self._jacobian_pattern()
-        rows, cols, groups = self._patterns[self.per_cell]
-        values = np.zeros(len(rows))
-        for g in range(3 * m):
-            in_group = groups == g
-            perturbed = z.copy()
-            perturbed[np.unique(cols[in_group])] += FD_STEP
-            s = self._state(perturbed)
-            self.sweeps += 1
-            charge = self.charge_rows(s)[1] if m == 6 and g % m in (2, 3) else None
-            changed = self._rows_vector(self.flow_rows(s, *params)[0], charge)
-            values[in_group] = (changed[rows[in_group]] - r0[rows[in_group]]) / FD_STEP
-        perturbed = z.copy()                              # G's column: the momentum rows
-        perturbed[-1] += FD_STEP
-        self.sweeps += 1
-        changed = self._rows_vector(self.flow_rows(self._state(perturbed), *params)[0])
         idx = np.arange(n) * m
-        g_rows = np.concatenate([idx, idx + 1])
         s = self._state(z)
         a, ug, w = s["alpha"], s["U_g"], self.dx / self.length
-        # exact rows of the means: d/d ln alpha of sum alpha dx/L; d/d(U_g/U_gs, ln alpha) of sum (1 - alpha) U_g dx/L
-        extra_rows = [g_rows, np.full(n, (n - 1) * m + 3), np.full(n, n * m), np.full(n, n * m)]
-        extra_cols = [np.full(g_rows.size, n * m), idx + 3, idx, idx + 3]
-        extra_vals = [(changed[g_rows] - r0[g_rows]) / FD_STEP, a * w, (1 - a) * w * self.U, -a * ug * w]
-        if m == 6:                                        # charge rows against Q, phi: M itself, scaled
-            Mc = M0.tocoo()
-            extra_rows.append((Mc.row % n) * m + 4 + Mc.row // n)
-            extra_cols.append((Mc.col % n) * m + 4 + Mc.col // n)
-            extra_vals.append(Mc.data * np.where(Mc.col < n, self.Q_scale, self.phi_scale))
-        all_rows = np.concatenate([rows] + extra_rows)
-        all_cols = np.concatenate([cols] + extra_cols)
-        return sparse.csc_matrix((np.concatenate([values] + extra_vals), (all_rows, all_cols)), shape=(z.size, z.size))
+        rows = [np.full(n, (n - 1) * m + 3), np.full(n, n * m), np.full(n, n * m)]
+        cols = [idx + 3, idx, idx + 3]
+        vals = [a * w, (1 - a) * w * self.U, -a * ug * w]
+        if m == 6:
+            at, M = self._charge_matrix
+            if at is None or not np.array_equal(at, z):
+                M = self.charge_rows(s)[0]
+            Mc = M.tocoo()
+            rows.append((Mc.row % n) * m + 4 + Mc.row // n)
+            cols.append((Mc.col % n) * m + 4 + Mc.col // n)
+            vals.append(Mc.data * np.where(Mc.col < n, self.Q_scale, self.phi_scale))
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+    def _jacobian(self, params):
+        """The :class:`~tribopde.equations.newton.SparseJacobian` of the system with ``params``: finite
+        differences on :meth:`_jacobian_pattern` (each group evaluating only the rows it needs: the charge rows
+        only for the ln Theta, ln alpha columns), exact entries from :meth:`_exact_entries`."""
+        n, m = len(self.x), self.per_cell
+        if m not in self._patterns:
+            self._patterns[m] = self._jacobian_pattern()
+        rows, cols, groups = self._patterns[m]
+
+        def evaluate(z, needed):
+            self.sweeps += 1
+            s = self._state(z)
+            charge_rows = (needed < n * m) & (needed % m >= 4)
+            charge = self.charge_rows(s)[1] if m == 6 and charge_rows.any() else None
+            return self._rows_vector(self.flow_rows(s, *params)[0], charge)
+        return SparseJacobian(rows, cols, n * m + 1, groups=groups, step=FD_STEP, evaluate=evaluate,
+                              exact=self._exact_entries)
 
     # --- Newton and continuation --------------------------------------------------------------------
     def _newton(self, z, params, observe, iterations=None):
-        """Damped Newton on the whole system (params: see :meth:`_residual`) from z, at most ``iterations``
-        (default [solver] newton_iterations) steps; returns the converged z, or raises _NoConvergence."""
-        from scipy.sparse import diags
-        from scipy.sparse.linalg import splu
+        """Damped Newton (:func:`tribopde.equations.newton.newton`) on the whole system with ``params`` (see
+        :meth:`_residual`) from z, at most ``iterations`` (default [solver] newton_iterations) steps, ln Theta and
+        ln alpha changing by at most 1 per step; returns the converged z, or raises NewtonFailure with the
+        state set to the last accepted iterate."""
         sol = self.case["solver"]
-        logs = np.zeros(z.size, bool)
-        logs[:-1].reshape(len(self.x), self.per_cell)[:, 2:4] = True
+        bounded = np.zeros(z.size, bool)
+        bounded[:-1].reshape(len(self.x), self.per_cell)[:, 2:4] = True
+
+        def accepted(x):
+            self._set(x)
+            observe()
         try:
-            with np.errstate(all="ignore"):
-                r, M = self._residual(z, params)
-                damping = 1.0
-                iterations = iterations or sol["newton_iterations"]
-                for _ in range(iterations):
-                    if not np.all(np.isfinite(r)):
-                        raise _NoConvergence("non-finite residual")
-                    J = self._jacobian(z, r, M, params)
-                    equilibrate = diags(1 / abs(J).max(axis=1).toarray().ravel())
-                    try:
-                        lu = splu((equilibrate @ J).tocsc())
-                    except RuntimeError as exc:          # singular Jacobian
-                        raise _NoConvergence(str(exc)) from None
-                    step = -lu.solve(equilibrate @ r)
-                    size = np.linalg.norm(step)
-                    if not np.isfinite(size):
-                        raise _NoConvergence("non-finite Newton step")
-                    if np.abs(step).max() < sol["tolerance"]:
-                        z = z + step
-                        self._set(z)
-                        observe()
-                        if self._progress:
-                            print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
-                                  f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)",
-                                  flush=True)
-                        return z
-                    damping = min(1.0, 2 * damping, 1.0 / max(np.abs(step[logs]).max(), 1e-300))
-                    while True:           # natural monotonicity test: the simplified correction must shrink
-                        trial = z + damping * step
-                        r_trial, M_trial = self._residual(trial, params)
-                        if np.all(np.isfinite(r_trial)):
-                            simplified = lu.solve(equilibrate @ r_trial)
-                            if np.linalg.norm(simplified) <= (1 - damping / 4) * size:
-                                break
-                        damping /= 2
-                        if damping < SMALLEST_DAMPING:
-                            raise _NoConvergence(f"damping below {SMALLEST_DAMPING:g}")
-                    z, r, M = trial, r_trial, M_trial
-                    self._set(z)
-                    observe()
-            raise _NoConvergence(f"no convergence in {iterations} Newton iterations")
-        except _NoConvergence:
-            self._set(z)  # the last accepted iterate: residual and Jacobian evaluations leave trial values behind
+            z = newton(lambda x: self._residual(x, params), z, self._jacobian(params), sol["tolerance"],
+                       iterations or sol["newton_iterations"], bounded=bounded, observe=accepted,
+                       smallest_damping=SMALLEST_DAMPING)
+        except NewtonFailure as exc:
+            self._set(exc.z)  # residual and Jacobian evaluations leave trial values behind
             raise
+        if self._progress:
+            print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
+                  f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)", flush=True)
+        return z
 
     def _march(self, z, parameters, first_step, observe):
-        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``: steps
-        double after a success and halve after a failure (a step's Newton solve fails after MARCH_ITERATIONS).
-        Returns z at t = 1; raises _NoConvergence with the last t reached (attribute ``reached``) and z restored
-        to that state."""
-        t, step = 0.0, first_step
-        while t < 1:
-            target = min(1.0, t + step)
+        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``
+        (:func:`tribopde.equations.newton.continuation`; a step's Newton solve fails after MARCH_ITERATIONS).
+        Returns z at t = 1; raises NewtonFailure with the last t reached (attribute ``reached``) and the state
+        restored to it."""
+        def solve_at(start, t):
             try:
-                z = self._newton(z, parameters(target), observe, MARCH_ITERATIONS)
-                t, step = target, 2 * step
-            except _NoConvergence as exc:
-                self._set(z)
-                step /= 2
-                if step < SMALLEST_CONTINUATION_STEP:
-                    exc.reached = t
-                    raise exc
-        return z
+                return self._newton(start, parameters(t), observe, MARCH_ITERATIONS)
+            except NewtonFailure:
+                self._set(start)
+                raise
+        return continuation(solve_at, z, first_step, SMALLEST_CONTINUATION_STEP)
 
     def solve(self, out=None, progress=False, monitor=None, t0=0):
         """Solve the steady riser; return :meth:`profiles`.
@@ -489,7 +457,7 @@ class Riser:
             if self._guessed:
                 try:
                     z = self._newton(z, (target, 1.0, 0.0), observe)
-                except _NoConvergence as exc:
+                except NewtonFailure as exc:
                     self._fail(out, f"the steady riser did not converge from the given guess at mu~_g = {target:g}"
                                f" ({exc}){self._limit_hint()}")
             elif self.per_cell == 4:
@@ -503,7 +471,7 @@ class Riser:
                 self._stage_wall_pressure = self.wall_pressure()
                 try:
                     z = self._march(z, lambda t: (target, t * t, 0.0), 1.0, observe)
-                except _NoConvergence as exc:
+                except NewtonFailure as exc:
                     self._fail(out, f"the continuation in the charge stalled at q = {exc.reached * self.q_eq:.3g} C "
                                f"({exc}){self._limit_hint()}")
         except StopIteration as stop:
@@ -522,18 +490,18 @@ class Riser:
         start = z.copy()
         try:
             return self._newton(z, (target, 0.0, 0.0), observe)
-        except _NoConvergence:
+        except NewtonFailure:
             pass
         for strength in RELAXATION_STRENGTHS:
             self._set(start)
             try:
                 z = self._newton(start, (target, 0.0, strength), observe)
-            except _NoConvergence as exc:
+            except NewtonFailure as exc:
                 failure = exc
                 continue
             try:
                 return self._march(z, lambda t: (target, 0.0, strength * (1 - t) ** 3), 0.25, observe)
-            except _NoConvergence as exc:
+            except NewtonFailure as exc:
                 failure = exc
                 break
         self._fail(out, f"the uncharged riser did not converge at mu~_g = {target:g} ({failure})")

@@ -8,13 +8,11 @@ import numpy as np
 
 
 def _where(cond, a, b):
-    try:
-        from fipy.variables.variable import Variable
-    except ImportError:  # pragma: no cover - fipy is a dependency
-        Variable = ()
+    """a where cond, else b.  For FiPy Variables as the lazy cond a + (1 - cond) b (both branches are finite
+    here): FiPy's numerix.where evaluates once and would freeze the coefficient at its construction values."""
+    from fipy import Variable
     if any(isinstance(x, Variable) for x in (cond, a, b)):
-        from fipy.tools import numerix
-        return numerix.where(cond, a, b)
+        return cond * a + (1 - cond) * b
     return np.where(cond, a, b)
 
 

@@ -24,7 +24,8 @@ from (G) substituted::
                                          - alpha (rho_p - rho_g) g + K (U_gs - U_p) + n Q E,
     K = beta(alpha, |U_gs - U_p|/alpha_g) / alpha_g^2.                                     (M)
 
-Discretised at the interior faces, one tridiagonal scipy solve per step (:func:`momentum_system`): implicit
+Discretised at the interior faces as FiPy terms on the dual mesh, one coupled solve per step
+(:class:`SolidsMomentum`): implicit
 in U_p are inertia, upwind advection linearised about the old U_p, viscous stress, drag and the granular
 pressure's response to the step's own compression, P_p^{n+1} ~ P_p^n + (dP_p/dalpha)_Theta (alpha^{n+1} -
 alpha^n) with alpha^{n+1} - alpha^n = -dt d(alpha_up U_p^{n+1})/dz (without it P_p acts as an explicit
@@ -49,7 +50,6 @@ coefficients, all proportional to Theta^(1/2), degenerate; Theta_min changes P_p
 Theta is never clipped.  Zero energy flux at the ends.
 """
 import numpy as np
-from scipy.sparse import diags
 
 from ..closures import kinetic
 from .twofluid import drag_coefficient_beta
@@ -74,34 +74,99 @@ def drag_factor(alpha, u_p, u_gs, particle, gas, choice):
     return drag_coefficient_beta(alpha, (u_gs - u_p) / alpha_g, particle, gas, choice) / alpha_g ** 2
 
 
-def momentum_system(u_old, alpha, theta, g0, charge_density, phi, dz, dt, u_gs, gravity, particle, gas, choice):
-    """Matrix (scipy CSR, N-1 square) and right-hand side of (M) at the interior faces for one implicit step.
+class SolidsMomentum:
+    r"""(M) at the N-1 interior faces as FiPy terms, one implicit step per :meth:`solve`.
 
-    u_old: U_p at all N+1 faces (the end values are 0); alpha, theta, g0, charge_density (n Q), phi: the N cell
-    values.  Returns (A, b); the new interior U_p solves A u = b.
+    FiPy's terms act on cell variables, so U_p lives on the *dual* mesh: N-1 cells of width dz centred at the
+    column's interior faces (dual cell j is face f = j + 1); its N faces lie at the column's cell centres and
+    carry the cell quantities.  With C = dt (dP_p/dalpha)_Theta (the granular pressure's response to the step's
+    compression, see (M) above) the step is, per unit volume of a dual cell::
+
+        alpha_f rho_p (U - U^n)/dt                                                    TransientTerm
+      + alpha_f rho_p [max(U^n, 0) (U_f - U_f-1) + min(U^n, 0) (U_f+1 - U_f)]/dz        UpwindConvectionTerm x 2
+                                                                                       - U div(...)
+      - d/dz[(lambda_p + 4/3 mu_p) dU/dz]                                              DiffusionTerm
+      - d/dz[C d(alpha_up U)/dz]                                                       DiffusionTerm + Central-
+      + K U                                                                           DifferenceConvectionTerm
+      = -dP_p/dz + n_f Q_f E_f - alpha_f (rho_p - rho_g) g + K U_gs                   ImplicitSourceTerm, source
+
+    with K = :func:`drag_factor` (alpha_f, U^n) and E = -dphi/dz.  The advection is the upwind difference of the
+    advective form: each dual cell lends its alpha_f rho_p U^n to the face it looks upstream through, and the
+    convection of that face flux minus U times its divergence leaves exactly the one-sided difference.  The
+    compression term uses the identity a_n U_n - a_j U_j = abar_f (U_n - U_j) + (a_n - a_j) Ubar_f at each face:
+    d/dz[C d(a U)/dz] = d/dz[C abar dU/dz] + d/dz[(C da/dz) U] with the face mean of U, a diffusion plus a
+    central-difference convection.  The closed end faces (U_p = 0) lie a distance dz beyond the end unknowns, where
+    FiPy's boundary faces (the end cell centres, dz/2 away) carry no flux: their couplings
+    (lambda_p + 4/3 mu_p)/dz^2 and C alpha_up/dz^2 enter as implicit sources of the end cells.  The matrix is
+    the one the scipy tridiagonal of earlier versions held; the column's results agree with it to round-off.
+
+    Lazy (FiPy expressions, built once): the viscosity, P_p, its slope and the explicit force on the column's mesh,
+    and K, the inertia, the weight and the wall couplings on the dual mesh.  Copied per step (:meth:`solve`):
+    the column's cell and face values onto the dual mesh (FiPy does not couple two meshes), and the upwind
+    quantities alpha_up and the advective face coefficients (FiPy has no upwind face value of a cell quantity).
     """
-    rho_p, rho_g = particle.rho, gas.rho
-    a_f = face_mean(alpha)
-    u_f = u_old[1:-1]
-    mu = normal_viscosity(alpha, theta, g0, particle, choice.dilute)
-    K = drag_factor(a_f, u_f, u_gs, particle, gas, choice)
-    pressure = kinetic.granular_pressure(alpha, rho_p, theta, particle.e, g0)
-    inertia = a_f * rho_p / dt
-    advect = a_f * rho_p * np.abs(u_f) / dz
-    diag = inertia + K + advect + (mu[:-1] + mu[1:]) / dz ** 2
-    lower = -mu[1:-1] / dz ** 2 - np.where(u_f > 0, a_f * rho_p * u_f / dz, 0.0)[1:]      # coefficient of U_{f-1}
-    upper = -mu[1:-1] / dz ** 2 + np.where(u_f < 0, a_f * rho_p * u_f / dz, 0.0)[:-1]     # coefficient of U_{f+1}
-    field = -np.diff(phi) / dz
-    b = (inertia * u_f - np.diff(pressure) / dz - a_f * (rho_p - rho_g) * gravity + K * u_gs
-         + face_mean(charge_density) * field)
-    # implicit granular pressure: -(dP_f - dP_f-1)/dz with dP_i = -c_i dt (F_i+1 - F_i)/dz, F_f = alpha_up,f U_f
-    c = dt * pressure_slope(alpha, theta, particle, choice) / dz ** 2
-    a_up = upwind_face_fraction(alpha, u_old)[1:-1]
-    diag = diag + (c[:-1] + c[1:]) * a_up
-    lower = lower - c[1:-1] * a_up[:-1]
-    upper = upper - c[1:-1] * a_up[1:]
-    A = diags([lower, diag, upper], [-1, 0, 1], format="csr")
-    return A, b
+
+    def __init__(self, alpha, theta, g0, charge_density, phi, u_gs, gravity, particle, gas, choice):
+        """alpha, theta, g0: the column's CellVariables; charge_density (n Q) and phi: CellVariables or
+        expressions, or None without charge; u_gs [m/s], gravity [m/s2] (magnitude, pointing to -z)."""
+        from fipy import (CellVariable, CentralDifferenceConvectionTerm, DiffusionTerm, FaceVariable, Grid1D,
+                          TransientTerm, UpwindConvectionTerm)
+
+        from .boundaries import AlwaysImplicitSourceTerm
+        mesh = alpha.mesh
+        dz = float(mesh.cellCenters.value[0, 1] - mesh.cellCenters.value[0, 0])
+        n = mesh.numberOfCells
+        dual = self.mesh = Grid1D(nx=n - 1, dx=dz) + ((dz / 2,),)
+        self.U = CellVariable(mesh=dual, value=0.0, name="U_p", hasOld=True)
+        rho_p = self.rho_p = particle.rho
+        # on the column's mesh
+        self.viscosity_cells = normal_viscosity(alpha, theta, g0, particle, choice.dilute)
+        self.slope_cells = pressure_slope(alpha, theta, particle, choice)
+        force = -kinetic.granular_pressure(alpha, rho_p, theta, particle.e, g0).faceGrad[0]
+        if charge_density is not None:
+            force = force - charge_density.arithmeticFaceValue * phi.faceGrad[0]
+        self.alpha_faces, self.force_faces = alpha.arithmeticFaceValue, force
+        # on the dual mesh: copies of the column's values ...
+        self.alpha_f = CellVariable(mesh=dual, value=0.0)
+        self.force = CellVariable(mesh=dual, value=0.0)
+        self.a_up = CellVariable(mesh=dual, value=0.0)
+        self.viscosity = FaceVariable(mesh=dual, value=0.0)
+        self.stiffness = FaceVariable(mesh=dual, value=0.0)
+        self.forward = FaceVariable(mesh=dual, rank=1, value=0.0)
+        self.backward = FaceVariable(mesh=dual, rank=1, value=0.0)
+        # ... and expressions of them
+        K = drag_factor(self.alpha_f, self.U.old, u_gs, particle, gas, choice)
+        ends = dual.exteriorFaces * dual.faceNormals  # (c ends).divergence = c_end A/V in the end cells
+
+        def wall(coeff):
+            return (coeff * ends).divergence / dz
+        advect = self.forward + self.backward
+        self.equation = (TransientTerm(coeff=self.alpha_f * rho_p, var=self.U)
+                         + UpwindConvectionTerm(coeff=self.forward, var=self.U)
+                         + UpwindConvectionTerm(coeff=self.backward, var=self.U)
+                         - CentralDifferenceConvectionTerm(coeff=self.stiffness * self.a_up.faceGrad, var=self.U)
+                         - DiffusionTerm(coeff=self.viscosity + self.stiffness * self.a_up.arithmeticFaceValue,
+                                         var=self.U)
+                         + AlwaysImplicitSourceTerm(coeff=K + wall(self.viscosity) + wall(self.stiffness) * self.a_up
+                                                    - advect.divergence, var=self.U)
+                         == self.force - self.alpha_f * (rho_p - gas.rho) * gravity + K * u_gs)
+
+    def solve(self, u_faces, a_up, dt, solver):
+        """One implicit step from U^n = ``u_faces`` (all N+1 faces, the ends 0) with the upwind face fraction
+        ``a_up`` (N+1 faces) of the current alpha; returns the new U_p at the N+1 faces."""
+        self.U.setValue(u_faces[1:-1])
+        self.U.updateOld()
+        alpha_f = np.asarray(self.alpha_faces.value)[1:-1]
+        self.alpha_f.setValue(alpha_f)
+        self.force.setValue(np.asarray(self.force_faces.value)[1:-1])
+        self.a_up.setValue(a_up[1:-1])
+        self.viscosity.setValue(np.asarray(self.viscosity_cells.value))
+        self.stiffness.setValue(dt * np.asarray(self.slope_cells.value))
+        c = self.rho_p * alpha_f * u_faces[1:-1]      # dual cell j lends c+ to its left face, c- to its right
+        self.forward.setValue(np.append(np.maximum(c, 0.0), 0.0)[np.newaxis])
+        self.backward.setValue(np.insert(np.minimum(c, 0.0), 0, 0.0)[np.newaxis])
+        self.equation.solve(dt=dt, solver=solver)
+        return np.concatenate([[0.0], np.asarray(self.U.value), [0.0]])
 
 
 def pressure_slope(alpha, theta, particle, choice, step=1e-7):
@@ -155,5 +220,5 @@ def energy_equation(theta, alpha, g0, particle, conductivity, heat_flux, product
     return eq + UpwindConvectionTerm(coeff=heat_flux) - AlwaysImplicitSourceTerm(coeff=heat_flux.divergence)
 
 
-__all__ = ["face_mean", "normal_viscosity", "drag_factor", "momentum_system", "gas_pressure_gradient",
+__all__ = ["face_mean", "normal_viscosity", "drag_factor", "SolidsMomentum", "gas_pressure_gradient",
            "upwind_face_fraction", "pressure_slope", "continuity_equation", "energy_equation"]
