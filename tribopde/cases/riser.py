@@ -24,8 +24,8 @@ times the cell width; tests/test_twofluid_riser.py checks the rows against FiPy'
   Q(0) = q_eq + (pi eps0 d^2/2) E(0) of two-fluid.md 3.
 
 The whole discrete system (6 unknowns per cell and G; 4 per cell uncharged, where Q = phi = 0) is solved by
-Newton's method with a sparse Jacobian: the riser's own rows by finite differences over 3 x 6 + 1 column
-groups (every row couples a cell to its neighbours only, the two mean constraints are differentiated
+Newton's method with a sparse Jacobian (the generic solver :mod:`tribopde.equations.newton`): the riser's own
+rows by finite differences over 3 x 6 + 1 column groups (every row couples a cell to its neighbours only, the two mean constraints are differentiated
 exactly), the charge rows by ChargeTransport's matrix in Q, phi and finite differences of its assembly in
 alpha, Theta.  Steps are damped by the natural monotonicity test (Deuflhard): a step lambda dz is taken
 when the simplified Newton correction at the new point is below (1 - lambda/4) |dz|.  Continuation only
@@ -40,6 +40,10 @@ declared [solver] theta_floor (the fold near q_eq = 17.5 fC is Theta(H) -> 0), r
 :class:`~tribopde.errors.DivergenceError` after writing its last good state (``last_state.npz``: the last
 converged continuation step, or the last accepted Newton iterate).
 Nothing is clipped.
+The Newton rows (:meth:`Riser.flow_rows`, :meth:`Riser.coefficients`, the finite differences) are numpy on z by
+design: ~580 evaluations per solve at 0.2 ms each, where FiPy expressions of mu_p, kappa_p, gamma, P_p alone
+cost 1.5 ms per evaluation (measured, 120 cells); the FiPy variables carry the state to the charge rows
+(ChargeTransport's lazy coefficients), the monitor and the profiles (g0, P_p, mu_p as FiPy expressions).
 
 summary.json results: ``alpha_wall``, ``alpha_center``, ``wall_charge``, ``center_charge``,
 ``solids_flux`` (G_s = (1/L) int rho_p alpha U_p dx), ``pressure_gradient`` (G), ``wall_field``,
@@ -181,6 +185,10 @@ class Riser:
         self.G = -(flow["mean_alpha"] * p.rho + (1 - flow["mean_alpha"]) * self.gas.rho) * self.gravity
         self.G_scale = abs(self.G) or 1.0
         self.g0 = self.choice.g0_of(self.alpha)
+        # FiPy expressions of the state, evaluated by the profiles
+        self.granular_pressure = kinetic.granular_pressure(self.alpha, p.rho, self.theta, p.e, self.g0)
+        self.solids_viscosity = kinetic.shear_viscosity(self.alpha, p.rho, p.d, self.theta, p.e, self.g0,
+                                                        self.choice.dilute)
         self.charge = ChargeTransport(mesh, p, self.alpha, self.theta, self.choice, g0=self.g0,
                                       walls=[(side, self.wall) for side in sides], scheme="steady")
         self.Q, self.phi = self.charge.Q, self.charge.phi
@@ -534,8 +542,7 @@ class Riser:
 
     def wall_pressure(self):
         """P_p in the wall cell [Pa] of the current state."""
-        p, a, th = self.particle, self.alpha.value[0], self.theta.value[0]
-        return float(kinetic.granular_pressure(a, p.rho, th, p.e, self.choice.g0_of(a)))
+        return float(self.granular_pressure.value[0])
 
     def existence_limit_estimate(self):
         """q* = (1 + 3 abar W/(2d)) sqrt(2 eps0 P_p,w)/(nbar H) [C] (two-fluid.md 5), with P_p,w of the
@@ -559,13 +566,13 @@ class Riser:
     def profiles(self):
         """Profiles on the cell centres (arrays) and the scalar results of the current state."""
         p, x, dx = self.particle, self.x, self.dx
-        a, th, up, ug, q, phi = (v.value.copy() for v in (self.alpha, self.theta, self.up, self.ug, self.Q, self.phi))
-        g0 = self.choice.g0_of(a)
+        a, th, up, ug, q, phi, g0, pp, mu_p = (np.array(v.value) for v in (
+            self.alpha, self.theta, self.up, self.ug, self.Q, self.phi, self.g0, self.granular_pressure,
+            self.solids_viscosity))
         wall_field = [float(np.asarray(w.field.value)[w.faces][0]) for w in self.charge.walls]  # E.k, k into the flow
         field_faces = np.concatenate([[wall_field[0]], -np.diff(phi) / np.diff(x),
                                       [0.0 if self.symmetric else -wall_field[1]]])
         e_cells = 0.5 * (field_faces[1:] + field_faces[:-1])
-        pp = kinetic.granular_pressure(a, p.rho, th, p.e, g0)
         maxwell = pp - EPS0 * e_cells ** 2 / 2
 
         def wall(v):
@@ -577,7 +584,6 @@ class Riser:
             m = len(x) // 2
             return _lagrange(x[m - 2:m + 2], v[m - 2:m + 2], self.H)
 
-        mu_p = kinetic.shear_viscosity(a, p.rho, p.d, th, p.e, g0, self.choice.dilute)
         c_s, u_wall = self._wall_slip(0, a, th, g0, mu_p)
         q_w = self.charge.wall_charge("left")
         gas_shear = self.case["flow"]["gas_viscosity_ratio"] * self.gas.mu * ug[0] / x[0]

@@ -25,25 +25,12 @@ The plain half-cell gradient would put E_w at delta/2 instead of at the wall, an
 the wall charge (1 % at delta = 0.05 d in the paper's channel, lambda = 1.43 d).
 """
 import numpy as np
-from fipy import FaceVariable, ImplicitSourceTerm
-from fipy.tools import numerix
+from fipy import FaceVariable
 
 from ..errors import InputError
+from .fipy_access import AlwaysImplicitSourceTerm  # noqa: F401 (its home; imported from here by charge, electrostatics)
 
 SIDES = {"left": "facesLeft", "right": "facesRight", "bottom": "facesBottom", "top": "facesTop"}
-
-
-class AlwaysImplicitSourceTerm(ImplicitSourceTerm):
-    """An ImplicitSourceTerm that is implicit whatever its sign.
-
-    FiPy's ImplicitSourceTerm moves a term to the right-hand side (lagging it at the current value) when its
-    sign differs from the diagonal's; the coupling blocks of the charge/potential system (e.g. n Q in Gauss's
-    law, the wall terms in phi of the charge equation) must stay in the matrix for the solve to be coupled.
-    """
-
-    def _getWeight(self, var, transientGeomCoeff=None, diffusionGeomCoeff=None):
-        return {"diagonal": numerix.ones(var.shape, bool), "old value": numerix.zeros(var.shape, "d"),
-                "b vector": numerix.zeros(var.shape, "d"), "new value": numerix.zeros(var.shape, "d")}
 
 
 def side_faces(mesh, side):

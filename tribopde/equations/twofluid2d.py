@@ -116,7 +116,7 @@ def momentum_component_equations(component, u_gas, u_solids, inertia_gas, inerti
     body force, div E_c)."""
     from fipy import DiffusionTerm, TransientTerm, UpwindConvectionTerm
 
-    from .boundaries import AlwaysImplicitSourceTerm as Implicit
+    from .fipy_access import AlwaysImplicitSourceTerm as Implicit
 
     def phase(u, other, inertia, flux, stiffness, source):
         return (TransientTerm(coeff=inertia, var=u) + UpwindConvectionTerm(coeff=flux, var=u)
@@ -476,7 +476,8 @@ class TwoFluid2D:
     def courant_step(self, courant, dt_max):
         """The step with max over faces of |u_n| dt / h = courant for both phases (h the distance between the
         face's cells), at most dt_max [s]."""
-        h = np.asarray(self.mesh._cellDistances)  # FiPy offers no public face-to-face distance
+        from .fipy_access import cell_distances
+        h = np.asarray(cell_distances(self.mesh))
         speed = np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h
         top = speed.max()
         return dt_max if top <= 0 else min(dt_max, courant / top)

@@ -112,7 +112,7 @@ class SolidsMomentum:
         from fipy import (CellVariable, CentralDifferenceConvectionTerm, DiffusionTerm, FaceVariable, Grid1D,
                           TransientTerm, UpwindConvectionTerm)
 
-        from .boundaries import AlwaysImplicitSourceTerm
+        from .fipy_access import AlwaysImplicitSourceTerm
         mesh = alpha.mesh
         dz = float(mesh.cellCenters.value[0, 1] - mesh.cellCenters.value[0, 0])
         n = mesh.numberOfCells
@@ -212,7 +212,7 @@ def energy_equation(theta, alpha, g0, particle, conductivity, heat_flux, product
     The advective form c U dTheta/dz is div(c U Theta) - Theta div(c U), both implicit (upwind)."""
     from fipy import UpwindConvectionTerm
 
-    from .boundaries import AlwaysImplicitSourceTerm
+    from .fipy_access import AlwaysImplicitSourceTerm
     from .granular import granular_temperature_equation
     eq = granular_temperature_equation(theta, alpha, particle, g0, conductivity=conductivity, production=production,
                                        drag=beta, extra_sink=compression_sink,
