@@ -179,3 +179,20 @@ def test_continuation_halves_steps_and_reports_how_far_it_got():
         continuation(lambda z, t: solve(z, t, 0.4), np.zeros(1), 0.25, smallest_step=1 / 64)
     assert 0.4 - 1 / 64 <= failure.value.reached <= 0.4
     assert failure.value.z[0] == pytest.approx(20 * failure.value.reached, abs=1e-10)
+
+
+def test_scaled_tolerance_is_relative_to_each_unknowns_scale():
+    """Unknowns of sizes 1e6 and 1e-6 (roots 3^(1/3) 1e6 and 2e-6 of (z/s)^3 = 3, 8): with their scales the
+    criterion max |dz/s| < 1e-12 returns both to 1e-12 relative; the unscaled max |dz| < 1e-12 is out of reach for
+    the large unknown (its round-off is ~1e-10) and the solve fails."""
+    s = np.array([1e6, 1e-6])
+
+    def residual(z):
+        return (z / s) ** 3 - np.array([3.0, 8.0])
+
+    def jacobian(z, r):
+        return sparse.csc_matrix(np.diag(3 * z ** 2 / s ** 3))
+    z = newton(residual, np.array([3e6, 5e-6]), jacobian, tolerance=1e-12, iterations=40, scale=s)
+    assert z == pytest.approx([3 ** (1 / 3) * 1e6, 2e-6], rel=1e-12)
+    with pytest.raises(NewtonFailure):
+        newton(residual, np.array([3e6, 5e-6]), jacobian, tolerance=1e-12, iterations=40)
