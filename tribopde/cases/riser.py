@@ -24,8 +24,8 @@ times the cell width; tests/test_twofluid_riser.py checks the rows against FiPy'
   Q(0) = q_eq + (pi eps0 d^2/2) E(0) of two-fluid.md 3.
 
 The whole discrete system (6 unknowns per cell and G; 4 per cell uncharged, where Q = phi = 0) is solved by
-Newton's method with a sparse Jacobian: the riser's own rows by finite differences over 3 x 6 + 1 column
-groups (every row couples a cell to its neighbours only, the two mean constraints are differentiated
+Newton's method with a sparse Jacobian (the generic solver :mod:`tribopde.equations.newton`): the riser's own
+rows by finite differences over 3 x 6 + 1 column groups (every row couples a cell to its neighbours only, the two mean constraints are differentiated
 exactly), the charge rows by ChargeTransport's matrix in Q, phi and finite differences of its assembly in
 alpha, Theta.  Steps are damped by the natural monotonicity test (Deuflhard): a step lambda dz is taken
 when the simplified Newton correction at the new point is below (1 - lambda/4) |dz|.  Continuation only
@@ -40,6 +40,10 @@ declared [solver] theta_floor (the fold near q_eq = 17.5 fC is Theta(H) -> 0), r
 :class:`~tribopde.errors.DivergenceError` after writing its last good state (``last_state.npz``: the last
 converged continuation step, or the last accepted Newton iterate).
 Nothing is clipped.
+The Newton rows (:meth:`Riser.flow_rows`, :meth:`Riser.coefficients`, the finite differences) are numpy on z by
+design: ~580 evaluations per solve at 0.2 ms each, where FiPy expressions of mu_p, kappa_p, gamma, P_p alone
+cost 1.5 ms per evaluation (measured, 120 cells); the FiPy variables carry the state to the charge rows
+(ChargeTransport's lazy coefficients), the monitor and the profiles (g0, P_p, mu_p as FiPy expressions).
 
 summary.json results: ``alpha_wall``, ``alpha_center``, ``wall_charge``, ``center_charge``,
 ``solids_flux`` (G_s = (1/L) int rho_p alpha U_p dx), ``pressure_gradient`` (G), ``wall_field``,
@@ -74,6 +78,7 @@ from scipy.optimize import brentq
 from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
 from ..materials import EPS0
+from ..equations.newton import NewtonFailure, SparseJacobian, continuation, newton
 from .casefile import Key, as_case
 from .model import Model
 
@@ -109,10 +114,6 @@ MARCH_ITERATIONS = 12
 """Newton iterations allowed in one continuation step (converging steps take 4-7): a step that needs more
 is halved rather than iterated on."""
 SMALLEST_CONTINUATION_STEP = 1 / 32
-
-
-class _NoConvergence(Exception):
-    """One Newton solve (one continuation step) failed; the continuation may retry a shorter step."""
 
 
 def stretched_widths(length, cells, wall_cell, center_cell):
@@ -194,6 +195,10 @@ class Riser(Model):
         self.G = -(flow["mean_alpha"] * p.rho + (1 - flow["mean_alpha"]) * self.gas.rho) * self.gravity
         self.G_scale = abs(self.G) or 1.0
         self.g0 = self.choice.g0_of(self.alpha)
+        # FiPy expressions of the state, evaluated by the profiles
+        self.granular_pressure = kinetic.granular_pressure(self.alpha, p.rho, self.theta, p.e, self.g0)
+        self.solids_viscosity = kinetic.shear_viscosity(self.alpha, p.rho, p.d, self.theta, p.e, self.g0,
+                                                        self.choice.dilute)
         self.charge = ChargeTransport(mesh, p, self.alpha, self.theta, self.choice, g0=self.g0,
                                       walls=[(side, self.wall) for side in sides], scheme="steady")
         self.Q, self.phi = self.charge.Q, self.charge.phi
@@ -203,6 +208,7 @@ class Riser(Model):
         self.Q.setValue(self.q_eq / spread)
         self.per_cell = 6 if self.q_eq else 4         # unknowns per cell; 4 while the charge is off
         self._patterns = {}
+        self._charge_matrix = (None, None)    # (z, ChargeTransport's matrix there) of the last residual
         tau_p = p.rho * p.d ** 2 / (18 * self.gas.mu)                  # Stokes relaxation time of a particle
         self.relaxation_rate = 3 * flow["mean_alpha"] * p.rho / tau_p  # 3 beta_ref [kg/(m3 s)]
         self.iterations = self.sweeps = 0
@@ -312,24 +318,27 @@ class Riser(Model):
 
     def residual(self, z, force=1.0):
         """The discrete system at z (rows ordered like z), with the electric force scaled by ``force``."""
-        return self._residual(z, (self.case["flow"]["gas_viscosity_ratio"], force, 0.0))[0]
+        return self._residual(z, (self.case["flow"]["gas_viscosity_ratio"], force, 0.0))
 
     def _residual(self, z, params):
-        """(residual, charge matrix) at z; params = (mu_ratio, force, relaxation) of :meth:`flow_rows`."""
+        """The residual at z; params = (mu_ratio, force, relaxation) of :meth:`flow_rows`.  The charge matrix
+        of the last call is kept (with its z) for the Jacobian's exact block."""
         self.sweeps += 1
         s = self._state(z)
         rows, flux_row = self.flow_rows(s, *params)
         M, charge = self.charge_rows(s) if self.per_cell == 6 else (None, None)
         out = self._rows_vector(rows, charge)
         out[-1] = flux_row
-        return out, M
+        self._charge_matrix = (z, M)
+        return out
 
     # --- Jacobian -----------------------------------------------------------------------------------
     def _jacobian_pattern(self):
-        """(rows, cols, group) of the local entries: row variable r of cell i against column variable v of
-        cells i-1, i, i+1; columns grouped by (cell mod 3, v), so a group's columns never share a row.  Left
-        out: the charge rows against U_g, U_p (no coupling) and against Q, phi (ChargeTransport's matrix),
-        and the mean-alpha row of the last cell (exact, in :meth:`_jacobian`)."""
+        """(rows, cols, group) of the finite-difference entries: row variable r of cell i against column
+        variable v of cells i-1, i, i+1, columns grouped by (cell mod 3, v), so a group's columns never share a
+        row; then the momentum rows against G, a group of its own.  Left out: the charge rows against U_g, U_p
+        (no coupling) and against Q, phi (ChargeTransport's matrix), and the rows of the two means (exact, in
+        :meth:`_exact_entries`)."""
         n, m = len(self.x), self.per_cell
         cell = np.arange(n)
         rows, cols, groups = [], [], []
@@ -345,7 +354,9 @@ class Riser(Model):
                     groups.append((j % 3) * m + v)
         rows, cols, groups = (np.concatenate(a) for a in (rows, cols, groups))
         keep = rows != (n - 1) * m + 3
-        return rows[keep], cols[keep], groups[keep]
+        g_rows = np.concatenate([cell * m, cell * m + 1])
+        return (np.concatenate([rows[keep], g_rows]), np.concatenate([cols[keep], np.full(g_rows.size, n * m)]),
+                np.concatenate([groups[keep], np.full(g_rows.size, 3 * m)]))
 
     def _rows_vector(self, flow, charge=None):
         """Residual vector in z's order from flow rows (N, 4) and, if given, the charge rows (2N)."""
@@ -357,117 +368,82 @@ class Riser(Model):
             cells[:, 4], cells[:, 5] = np.split(charge, 2)
         return out
 
-    def _jacobian(self, z, r0, M0, params):
-        """Sparse dR/dz at z (r0, M0: the residual and the charge matrix there)."""
-        from scipy import sparse
+    def _exact_entries(self, z):
+        """(rows, cols, values) of dR/dz known in closed form at z: the rows of the two means
+        (d/d ln alpha of sum alpha dx/L; d/d(U_g/U_gs, ln alpha) of sum (1 - alpha) U_g dx/L) and the charge rows
+        against Q, phi (ChargeTransport's matrix M, scaled)."""
         n, m = len(self.x), self.per_cell
-        if self.per_cell not in self._patterns:
-            self._patterns[self.per_cell] = self._jacobian_pattern()
-        rows, cols, groups = self._patterns[self.per_cell]
-        values = np.zeros(len(rows))
-        for g in range(3 * m):
-            in_group = groups == g
-            perturbed = z.copy()
-            perturbed[np.unique(cols[in_group])] += FD_STEP
-            s = self._state(perturbed)
-            self.sweeps += 1
-            charge = self.charge_rows(s)[1] if m == 6 and g % m in (2, 3) else None
-            changed = self._rows_vector(self.flow_rows(s, *params)[0], charge)
-            values[in_group] = (changed[rows[in_group]] - r0[rows[in_group]]) / FD_STEP
-        perturbed = z.copy()                              # G's column: the momentum rows
-        perturbed[-1] += FD_STEP
-        self.sweeps += 1
-        changed = self._rows_vector(self.flow_rows(self._state(perturbed), *params)[0])
         idx = np.arange(n) * m
-        g_rows = np.concatenate([idx, idx + 1])
         s = self._state(z)
         a, ug, w = s["alpha"], s["U_g"], self.dx / self.length
-        # exact rows of the means: d/d ln alpha of sum alpha dx/L; d/d(U_g/U_gs, ln alpha) of sum (1 - alpha) U_g dx/L
-        extra_rows = [g_rows, np.full(n, (n - 1) * m + 3), np.full(n, n * m), np.full(n, n * m)]
-        extra_cols = [np.full(g_rows.size, n * m), idx + 3, idx, idx + 3]
-        extra_vals = [(changed[g_rows] - r0[g_rows]) / FD_STEP, a * w, (1 - a) * w * self.U, -a * ug * w]
-        if m == 6:                                        # charge rows against Q, phi: M itself, scaled
-            Mc = M0.tocoo()
-            extra_rows.append((Mc.row % n) * m + 4 + Mc.row // n)
-            extra_cols.append((Mc.col % n) * m + 4 + Mc.col // n)
-            extra_vals.append(Mc.data * np.where(Mc.col < n, self.Q_scale, self.phi_scale))
-        all_rows = np.concatenate([rows] + extra_rows)
-        all_cols = np.concatenate([cols] + extra_cols)
-        return sparse.csc_matrix((np.concatenate([values] + extra_vals), (all_rows, all_cols)), shape=(z.size, z.size))
+        rows = [np.full(n, (n - 1) * m + 3), np.full(n, n * m), np.full(n, n * m)]
+        cols = [idx + 3, idx, idx + 3]
+        vals = [a * w, (1 - a) * w * self.U, -a * ug * w]
+        if m == 6:
+            at, M = self._charge_matrix
+            if at is None or not np.array_equal(at, z):
+                M = self.charge_rows(s)[0]
+            Mc = M.tocoo()
+            rows.append((Mc.row % n) * m + 4 + Mc.row // n)
+            cols.append((Mc.col % n) * m + 4 + Mc.col // n)
+            vals.append(Mc.data * np.where(Mc.col < n, self.Q_scale, self.phi_scale))
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+    def _jacobian(self, params):
+        """The :class:`~tribopde.equations.newton.SparseJacobian` of the system with ``params``: finite
+        differences on :meth:`_jacobian_pattern` (each group evaluating only the rows it needs: the charge rows
+        only for the ln Theta, ln alpha columns), exact entries from :meth:`_exact_entries`."""
+        n, m = len(self.x), self.per_cell
+        if m not in self._patterns:
+            self._patterns[m] = self._jacobian_pattern()
+        rows, cols, groups = self._patterns[m]
+
+        def evaluate(z, needed):
+            self.sweeps += 1
+            s = self._state(z)
+            charge_rows = (needed < n * m) & (needed % m >= 4)
+            charge = self.charge_rows(s)[1] if m == 6 and charge_rows.any() else None
+            return self._rows_vector(self.flow_rows(s, *params)[0], charge)
+        return SparseJacobian(rows, cols, n * m + 1, groups=groups, step=FD_STEP, evaluate=evaluate,
+                              exact=self._exact_entries)
 
     # --- Newton and continuation --------------------------------------------------------------------
     def _newton(self, z, params, observe, iterations=None):
-        """Damped Newton on the whole system (params: see :meth:`_residual`) from z, at most ``iterations``
-        (default [solver] newton_iterations) steps; returns the converged z, or raises _NoConvergence."""
-        from scipy.sparse import diags
-        from scipy.sparse.linalg import splu
+        """Damped Newton (:func:`tribopde.equations.newton.newton`) on the whole system with ``params`` (see
+        :meth:`_residual`) from z, at most ``iterations`` (default [solver] newton_iterations) steps, ln Theta and
+        ln alpha changing by at most 1 per step; returns the converged z, or raises NewtonFailure with the
+        state set to the last accepted iterate."""
         sol = self.case["solver"]
-        logs = np.zeros(z.size, bool)
-        logs[:-1].reshape(len(self.x), self.per_cell)[:, 2:4] = True
+        bounded = np.zeros(z.size, bool)
+        bounded[:-1].reshape(len(self.x), self.per_cell)[:, 2:4] = True
+
+        def accepted(x):
+            self._set(x)
+            observe()
         try:
-            with np.errstate(all="ignore"):
-                r, M = self._residual(z, params)
-                damping = 1.0
-                iterations = iterations or sol["newton_iterations"]
-                for _ in range(iterations):
-                    if not np.all(np.isfinite(r)):
-                        raise _NoConvergence("non-finite residual")
-                    J = self._jacobian(z, r, M, params)
-                    equilibrate = diags(1 / abs(J).max(axis=1).toarray().ravel())
-                    try:
-                        lu = splu((equilibrate @ J).tocsc())
-                    except RuntimeError as exc:          # singular Jacobian
-                        raise _NoConvergence(str(exc)) from None
-                    step = -lu.solve(equilibrate @ r)
-                    size = np.linalg.norm(step)
-                    if not np.isfinite(size):
-                        raise _NoConvergence("non-finite Newton step")
-                    if np.abs(step).max() < sol["tolerance"]:
-                        z = z + step
-                        self._set(z)
-                        observe()
-                        if self._progress:
-                            print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
-                                  f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)",
-                                  flush=True)
-                        return z
-                    damping = min(1.0, 2 * damping, 1.0 / max(np.abs(step[logs]).max(), 1e-300))
-                    while True:           # natural monotonicity test: the simplified correction must shrink
-                        trial = z + damping * step
-                        r_trial, M_trial = self._residual(trial, params)
-                        if np.all(np.isfinite(r_trial)):
-                            simplified = lu.solve(equilibrate @ r_trial)
-                            if np.linalg.norm(simplified) <= (1 - damping / 4) * size:
-                                break
-                        damping /= 2
-                        if damping < SMALLEST_DAMPING:
-                            raise _NoConvergence(f"damping below {SMALLEST_DAMPING:g}")
-                    z, r, M = trial, r_trial, M_trial
-                    self._set(z)
-                    observe()
-            raise _NoConvergence(f"no convergence in {iterations} Newton iterations")
-        except _NoConvergence:
-            self._set(z)  # the last accepted iterate: residual and Jacobian evaluations leave trial values behind
+            z = newton(lambda x: self._residual(x, params), z, self._jacobian(params), sol["tolerance"],
+                       iterations or sol["newton_iterations"], bounded=bounded, observe=accepted,
+                       smallest_damping=SMALLEST_DAMPING)
+        except NewtonFailure as exc:
+            self._set(exc.z)  # residual and Jacobian evaluations leave trial values behind
             raise
+        if self._progress:
+            print(f"riser: solved at force {params[1]:.3g} x nQE, Theta relaxation {params[2]:.3g} "
+                  f"({self.iterations} Newton iterations, {self.sweeps} residual evaluations so far)", flush=True)
+        return z
 
     def _march(self, z, parameters, first_step, observe):
-        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``: steps
-        double after a success and halve after a failure (a step's Newton solve fails after MARCH_ITERATIONS).
-        Returns z at t = 1; raises _NoConvergence with the last t reached (attribute ``reached``) and z restored
-        to that state."""
-        t, step = 0.0, first_step
-        while t < 1:
-            target = min(1.0, t + step)
+        """Continue the solution z along t = 0 -> 1 of ``parameters(t) = (mu_ratio, force, relaxation)``
+        (:func:`tribopde.equations.newton.continuation`; a step's Newton solve fails after MARCH_ITERATIONS).
+        Returns z at t = 1; raises NewtonFailure with the last t reached (attribute ``reached``) and the state
+        restored to it."""
+        def solve_at(start, t):
             try:
-                z = self._newton(z, parameters(target), observe, MARCH_ITERATIONS)
-                t, step = target, 2 * step
-            except _NoConvergence as exc:
-                self._set(z)
-                step /= 2
-                if step < SMALLEST_CONTINUATION_STEP:
-                    exc.reached = t
-                    raise exc
-        return z
+                return self._newton(start, parameters(t), observe, MARCH_ITERATIONS)
+            except NewtonFailure:
+                self._set(start)
+                raise
+        return continuation(solve_at, z, first_step, SMALLEST_CONTINUATION_STEP)
 
     # --- the model surface ----------------------------------------------------------------------------
     def fields(self):
@@ -528,7 +504,7 @@ class Riser(Model):
             if self._guessed:
                 try:
                     z = self._newton(z, (target, 1.0, 0.0), observe)
-                except _NoConvergence as exc:
+                except NewtonFailure as exc:
                     self._fail(f"the steady riser did not converge from the given guess at mu~_g = {target:g}"
                                f" ({exc}){self._limit_hint()}")
             elif self.per_cell == 4:
@@ -542,7 +518,7 @@ class Riser(Model):
                 self._stage_wall_pressure = self.wall_pressure()
                 try:
                     z = self._march(z, lambda t: (target, t * t, 0.0), 1.0, observe)
-                except _NoConvergence as exc:
+                except NewtonFailure as exc:
                     self._fail(f"the continuation in the charge stalled at q = {exc.reached * self.q_eq:.3g} C "
                                f"({exc}){self._limit_hint()}")
         except StopIteration as stop:
@@ -562,18 +538,18 @@ class Riser(Model):
         start = z.copy()
         try:
             return self._newton(z, (target, 0.0, 0.0), observe)
-        except _NoConvergence:
+        except NewtonFailure:
             pass
         for strength in RELAXATION_STRENGTHS:
             self._set(start)
             try:
                 z = self._newton(start, (target, 0.0, strength), observe)
-            except _NoConvergence as exc:
+            except NewtonFailure as exc:
                 failure = exc
                 continue
             try:
                 return self._march(z, lambda t: (target, 0.0, strength * (1 - t) ** 3), 0.25, observe)
-            except _NoConvergence as exc:
+            except NewtonFailure as exc:
                 failure = exc
                 break
         self._fail(f"the uncharged riser did not converge at mu~_g = {target:g} ({failure})")
@@ -606,8 +582,7 @@ class Riser(Model):
 
     def wall_pressure(self):
         """P_p in the wall cell [Pa] of the current state."""
-        p, a, th = self.particle, self.alpha.value[0], self.theta.value[0]
-        return float(kinetic.granular_pressure(a, p.rho, th, p.e, self.choice.g0_of(a)))
+        return float(self.granular_pressure.value[0])
 
     def existence_limit_estimate(self):
         """q* = (1 + 3 abar W/(2d)) sqrt(2 eps0 P_p,w)/(nbar H) [C] (two-fluid.md 5), with P_p,w of the
@@ -629,13 +604,13 @@ class Riser(Model):
     def profiles(self):
         """Profiles on the cell centres (arrays) and the scalar results of the current state."""
         p, x, dx = self.particle, self.x, self.dx
-        a, th, up, ug, q, phi = (v.value.copy() for v in (self.alpha, self.theta, self.up, self.ug, self.Q, self.phi))
-        g0 = self.choice.g0_of(a)
+        a, th, up, ug, q, phi, g0, pp, mu_p = (np.array(v.value) for v in (
+            self.alpha, self.theta, self.up, self.ug, self.Q, self.phi, self.g0, self.granular_pressure,
+            self.solids_viscosity))
         wall_field = [float(np.asarray(w.field.value)[w.faces][0]) for w in self.charge.walls]  # E.k, k into the flow
         field_faces = np.concatenate([[wall_field[0]], -np.diff(phi) / np.diff(x),
                                       [0.0 if self.symmetric else -wall_field[1]]])
         e_cells = 0.5 * (field_faces[1:] + field_faces[:-1])
-        pp = kinetic.granular_pressure(a, p.rho, th, p.e, g0)
         maxwell = pp - EPS0 * e_cells ** 2 / 2
 
         def wall(v):
@@ -647,7 +622,6 @@ class Riser(Model):
             m = len(x) // 2
             return _lagrange(x[m - 2:m + 2], v[m - 2:m + 2], self.H)
 
-        mu_p = kinetic.shear_viscosity(a, p.rho, p.d, th, p.e, g0, self.choice.dilute)
         c_s, u_wall = self._wall_slip(0, a, th, g0, mu_p)
         q_w = self.charge.wall_charge("left")
         gas_shear = self.case["flow"]["gas_viscosity_ratio"] * self.gas.mu * ug[0] / x[0]
