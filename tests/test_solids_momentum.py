@@ -38,7 +38,7 @@ def column():
     """A charged 16-cell column a few steps into its expansion: alpha, Theta, Q, phi all non-uniform."""
     col = build("models/column.toml", ["domain.cells=16", "time.t_end=0.01", "charge.wall_charging=true"])
     for _ in range(4):
-        col.step(col.dt)
+        col.advance(col.dt)
     return col
 
 
