@@ -43,7 +43,7 @@ RESULT_UNITS = {
     # bubbling_bed
     "pressure_drop_weight_ratio": "-", "wall_shear_share": "-", "bubble_diameter": "m", "alpha_min": "-",
     "alpha_max_reached": "-", "rejected_steps": "-", "mean_dt": "s", "wall_clock_s": "s",
-    "cell_steps_per_second": "1/s",
+    "cell_steps_per_second": "1/s", "wall_alpha": "-",
     # riser
     "pressure_gradient": "Pa/m", "alpha_wall": "-", "alpha_center": "-", "theta_wall": "m2/s2",
     "theta_center": "m2/s2", "U_p_wall": "m/s", "U_p_center": "m/s", "wall_shear": "Pa",

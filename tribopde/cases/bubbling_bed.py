@@ -53,7 +53,11 @@ SCHEMA = {
              "gravity": Key(9.81, lo=0, unit="m/s2")},
     "initial": {"bed_height": Key(0.5, **POS, unit="m"),
                 "bed_alpha": Key(0.55, **POS, hi=1, hi_open=True, doc="alpha of the initial bed"),
-                "freeboard_alpha": Key(1e-6, **POS, hi=1, hi_open=True, doc="alpha above the bed")},
+                "freeboard_alpha": Key(1e-6, **POS, hi=1, hi_open=True, doc="alpha above the bed"),
+                "Q0": Key(0.0, unit="C", doc="initial uniform charge per particle (with charge.enabled)")},
+    "charge": {"enabled": Key(False, bool, doc="transport the particle charge (Gauss's law, n Q E on the solids)"),
+               "wall_charging": Key(True, bool, doc="the side walls charge the particles toward wall.q_eq (false: "
+                                    "no charge exchange at the walls)")},
     "time": {"t_end": Key(REQUIRED, **POS, unit="s"), "dt": Key(REQUIRED, **POS, unit="s", doc="first step"),
              "courant": Key(0.5, **POS, hi=1, doc="Courant number of the adaptive step"),
              "dt_max": Key(None, **POS, unit="s", doc="largest step (default 10 dt)"),
@@ -88,6 +92,10 @@ def check_inputs(case):
          f"closures.alpha_max = {ch.alpha_max}"),
         (t["average_from"] < t["t_end"], f"time.average_from = {t['average_from']} is out of range: must be < "
          f"time.t_end = {t['t_end']} [s]"),
+        (not case["charge"]["enabled"] or case["domain"]["periodic"] or ini["Q0"] != 0
+         or (case["charge"]["wall_charging"] and case.q_eq != 0),
+         "wall.q_eq is missing: a charged bed (charge.enabled) without initial.Q0 needs wall.q_eq [C] (or wall.dphi "
+         "and wall.delta_c) and charge.wall_charging = true, or no charge ever appears"),
         (case.gas.rho < case.particle.rho, f"gas.rho = {case.gas.rho} is out of range: must be < particle.rho = "
          f"{case.particle.rho} [kg/m3]"),
     ]
@@ -104,6 +112,7 @@ class BubblingBed:
         import fipy as fp
 
         from ..closures.friction import Friction
+        from ..equations.charged2d import ChargedTwoFluid2D
         from ..equations.twofluid2d import TwoFluid2D
         check_inputs(case)
         self.case = case
@@ -116,11 +125,19 @@ class BubblingBed:
         friction = Friction(model=fr["model"], phi=fr["phi"], alpha_min=fr["alpha_min"],
                             alpha_max=case.closures.alpha_max, Fr=fr["Fr"], eta=fr["eta"], p=fr["p"],
                             alpha_delta_min=fr["alpha_delta_min"], A=fr["A"], n=fr["n"])
-        self.model = TwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
-                                case.state.theta, inlet_velocity=case["flow"]["gas_inlet_velocity"],
-                                gravity=case["flow"]["gravity"], shear_rate_floor=fr["shear_rate_floor"],
-                                theta_min=case["granular"]["theta_min"],
-                                outer=case["numerics"]["outer_iterations"], solve_theta=case["granular"]["solve"])
+        flow = dict(inlet_velocity=case["flow"]["gas_inlet_velocity"], gravity=case["flow"]["gravity"],
+                    shear_rate_floor=fr["shear_rate_floor"], theta_min=case["granular"]["theta_min"],
+                    outer=case["numerics"]["outer_iterations"], solve_theta=case["granular"]["solve"])
+        self.charged = case["charge"]["enabled"]
+        if self.charged:
+            self.model = ChargedTwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
+                                           case.state.theta, wall=case.wall, Q0=ini["Q0"],
+                                           wall_charging=case["charge"]["wall_charging"], **flow)
+            self.charge0, self.charge_drift, self.charge_scale = self.model.total_charge(), 0.0, 0.0
+        else:
+            self.model = TwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
+                                    case.state.theta, **flow)
+        self.charge_series = []
         t = case["time"]
         self.dt_first = t["dt"]
         self.dt_max = t["dt_max"] or 10 * t["dt"]
@@ -133,10 +150,14 @@ class BubblingBed:
 
     # -- the model surface ----------------------------------------------------------------------------
     def fields(self):
-        """The cell fields by name (FiPy CellVariables): alpha, U_gx, U_gy, U_sx, U_sy, P, theta."""
+        """The cell fields by name (FiPy CellVariables): alpha, U_gx, U_gy, U_sx, U_sy, P, theta, and for a charged
+        bed Q [C] and phi [V]."""
         m = self.model
-        return {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
-                "P": m.P, "theta": m.theta}
+        out = {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
+               "P": m.P, "theta": m.theta}
+        if self.charged:
+            out.update(Q=m.Q, phi=m.phi)
+        return out
 
     def step(self, dt):
         """Advance by dt [s] (rejected tries are retried in halves down to [time] dt_min) and sample."""
@@ -146,8 +167,23 @@ class BubblingBed:
         a = np.asarray(self.model.alpha.value)
         self.alpha_extremes = [min(self.alpha_extremes[0], float(a.min())), max(self.alpha_extremes[1], float(a.max()))]
         self.mass_drift = max(self.mass_drift, abs(self.model.solids_volume() - self.mass0) / self.mass0)
+        if self.charged:
+            self._charge_balance()
         if self.model.t >= self.case["time"]["average_from"] - 1e-12:
             self.samples.append((dt,) + self.sample())
+
+    def _charge_balance(self):
+        """After a step: the charge not explained by the wall exchange, |C(t) - C(0) - X(t)| (X the time integral
+        of the wall current, :meth:`ChargedTwoFluid2D.wall_current`), its running maximum over the largest
+        int n |Q| dV so far (``charge_drift``), and the (t, wall charge, mean charge) series."""
+        m = self.model
+        nQ = np.asarray((m.charge.n * m.Q).value) * np.asarray(self.mesh.cellVolumes)
+        self.charge_scale = max(self.charge_scale, float(np.sum(np.abs(nQ))))
+        unexplained = abs(m.total_charge() - self.charge0 - m.wall_exchange)
+        if self.charge_scale > 0:
+            self.charge_drift = max(self.charge_drift, unexplained / self.charge_scale)
+        wall = m.charge.wall_charge() if m.charge.walls else 0.0
+        self.charge_series.append((m.t, wall, m.mean_charge()))
 
     def next_dt(self, t):
         """The adaptive step: the first step [time] dt, then the Courant step."""
@@ -168,9 +204,15 @@ class BubblingBed:
             return float(np.sum(values["alpha"] * volumes))
 
         # the walls, the distributor and the screened outlet keep the solids in (measured drift ~1e-14)
-        guard = Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))
+        guards = [Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))]
+        if self.charged and not self.case["charge"]["wall_charging"]:
+            # no wall exchange: the total charge is conserved (bound 1e-8 of int n |Q| dV at the start)
+            def charge(v):
+                return float(np.sum(v["Q"] * np.asarray(self.model.charge.n.value) * volumes))
+            guards.append(Conserved("total charge", charge, tolerance=lambda v: max(
+                1e-8 * float(np.sum(np.abs(v["Q"] * np.asarray(self.model.charge.n.value)) * volumes)), 1e-300)))
         loop = TimeLoop(self.fields(), lambda t, h: self.step(h), nonnegative=("alpha", "theta"),
-                        periodic=[self.case["domain"]["periodic"], False], guards=[guard])
+                        periodic=[self.case["domain"]["periodic"], False], guards=guards)
         self.result = loop.run(t_end, self.next_dt, t_start=self.model.t, tracker=user, storage=storage,
                                interval=interval, progress=progress)
         return self.result
@@ -228,13 +270,21 @@ class BubblingBed:
             force -= np.sum((mu_s[:, col] * u_s[:, col] + mu_g[:, col] * u_g[:, col]) / half * dy)
         return float(force)
 
+    def wall_alpha(self):
+        """Mean alpha of the wall cells [-]: the first and last cell columns over the full height (with periodic
+        sides, the edge columns).  The solids volume is conserved, so its change measures the solids moved
+        to or away from the walls."""
+        alpha = self.rows(self.model.alpha.value)
+        return float(np.mean(alpha[:, [0, -1]]))
+
     def sample(self):
-        """(pressure drop [Pa], wall shear force [N/m], bed height [m], mean bubble diameter [m]) now."""
+        """(pressure drop [Pa], wall shear force [N/m], bed height [m], mean bubble diameter [m], wall-cell
+        alpha [-]) now."""
         P = self.rows(self.model.P.value)
         height = self.bed_height()
         bubbles = self.bubble_diameters(height)
         return (float(P[0].mean() - P[-1].mean()), self.wall_shear_force(), height,
-                float(bubbles.mean()) if len(bubbles) else 0.0)
+                float(bubbles.mean()) if len(bubbles) else 0.0, self.wall_alpha())
 
     def results(self):
         """The summary scalars (see the module docstring) with their units under ``units``."""
@@ -245,18 +295,28 @@ class BubblingBed:
         if self.samples:
             s = np.asarray(self.samples)
             w = s[:, 0] / s[:, 0].sum()
-            dp, shear, height, bubble = (float(np.sum(w * s[:, k])) for k in range(1, 5))
+            dp, shear, height, bubble, wall_alpha = (float(np.sum(w * s[:, k])) for k in range(1, 6))
         else:
-            dp, shear, height, bubble = self.sample()
+            dp, shear, height, bubble, wall_alpha = self.sample()
         steps = self.model.steps
         return {"pressure_drop": dp, "pressure_drop_weight_ratio": (dp - gas_column) * self.width / weight,
                 "wall_shear_share": shear / weight, "bed_height": height, "bubble_diameter": bubble,
+                "wall_alpha": wall_alpha,
                 "solids_mass_drift": self.mass_drift, "alpha_min": self.alpha_extremes[0],
                 "alpha_max_reached": self.alpha_extremes[1], "steps": steps,
                 "rejected_steps": self.model.rejected, "mean_dt": self.model.t / steps if steps else None,
                 "wall_clock_s": self.wall_clock,
                 "cell_steps_per_second": steps * self.nx * self.ny / self.wall_clock if self.wall_clock else None,
-                "t_final": self.model.t}
+                "t_final": self.model.t, **self.charge_results()}
+
+    def charge_results(self):
+        """Charged bed: ``wall_charge`` [C] (mean Q_w over the wall faces, at the end), ``mean_charge`` [C]
+        (particle-averaged, at the end), ``charge_drift`` (see :meth:`_charge_balance`); {} uncharged."""
+        if not self.charged:
+            return {}
+        m = self.model
+        return {"wall_charge": m.charge.wall_charge() if m.charge.walls else None,
+                "mean_charge": m.mean_charge(), "charge_drift": self.charge_drift}
 
     def plot(self, out):
         """alpha snapshots side by side (alpha.png), an animation (alpha.gif), the pressure-drop series

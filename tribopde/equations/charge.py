@@ -72,6 +72,9 @@ API for reuse (e.g. by the two-fluid model)::
   its continuity equation's solids volume flux times 6/(pi d^3), so that a uniform Q stays uniform.
   ``U`` and ``number_flux`` are exclusive.
 - ``scheme``: one of :data:`SCHEMES` (time schemes) or :data:`STEADY`.
+- ``sources``: optional (s_Q [C/(m3 s)], s_phi [C/m3]) cell sources on the right-hand sides,
+  d(n Q)/dt + div(n Q U) = -div J + s_Q and div(eps grad phi) = -n Q + s_phi (a manufactured solution's;
+  numbers or CellVariables, watched like alpha by the reused assembly).
 - Attributes: ``Q``, ``phi``, ``n``, ``sigma``, ``kappa_eff``, ``eps`` (CellVariables), ``equation`` (the
   coupled FiPy equation), ``E`` (face field), ``walls`` (:class:`ConductingWall`: ``.charge`` Q_w, ``.field``
   E_w.k at the faces), ``t``, ``backward_error`` (of the last solve); methods :meth:`step`,
@@ -146,7 +149,7 @@ class ChargeTransport:
 
     def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, number_flux=None,
                  walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="auto",
-                 Q=None, phi=None, wall_conductivity_factor=1.0):
+                 Q=None, phi=None, wall_conductivity_factor=1.0, sources=None):
         if scheme not in SCHEMES + (STEADY,):
             raise InputError(f"scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES + (STEADY,))}")
         if scheme == STEADY and not walls:
@@ -212,8 +215,10 @@ class ChargeTransport:
         self.number_flux = number_flux
         if number_flux is not None:
             lhs_Q = lhs_Q + UpwindConvectionTerm(coeff=number_flux, var=self.Q)
-        self.charge_equation = lhs_Q - rhs_Q == 0
-        self.gauss_equation = gauss() == 0
+        self.sources = None if sources is None else [_cell(mesh, s, "source") for s in sources]
+        s_Q, s_phi = (0, 0) if sources is None else self.sources
+        self.charge_equation = lhs_Q - rhs_Q == s_Q
+        self.gauss_equation = gauss() == s_phi
         # unknowns ordered [Q, phi] so the diagonal blocks are the charge and Gauss operators
         self.equation = (self.charge_equation & self.gauss_equation)([self.Q, self.phi])
         self.potential_equation = gauss() == 0  # its own terms: FiPy binds a coupled term to its unknowns

@@ -212,7 +212,8 @@ class ReusedAssembly:
 
     def _current_inputs(self):
         t = self.transport
-        fields = [t.alpha, t.theta, t.g0] + ([t.number_flux] if t.number_flux is not None else [])
+        fields = ([t.alpha, t.theta, t.g0] + ([t.number_flux] if t.number_flux is not None else [])
+                  + (t.sources or []))
         volume = np.asarray(t.mesh.cellVolumes)
         old = np.asarray(t.nQ_old.value)
         return [np.array(f.value) for f in fields], float(np.sum(old * volume)), float(np.sum(np.abs(old) * volume))

@@ -1,0 +1,139 @@
+r"""The 2-D two-fluid model with the transported particle charge: :class:`~tribopde.equations.twofluid2d.TwoFluid2D`
+coupled to :class:`~tribopde.equations.charge.ChargeTransport` (closures.md 2.6, 3.5; two-fluid-2d.md 4).
+
+    d(n Q)/dt + div(N Q) = -div J,   J = sigma_q E - kappa_eff grad Q,   N = 6 S/(pi d^3),
+    div(eps grad phi) = -n Q,         E = -grad phi,
+    f_s = n Q E                       (the solids body force of TwoFluid2D's momentum balance (M), (F)).
+
+S is the solids face volume flux of the continuity equation (C) of the flow step (``TwoFluid2D.solids_flux_n``,
+alpha_up u_s plus the phase-pressure correction), so N is the particle number flux that moved alpha: with
+implicit Euler in both, (n^{k+1} - n^k)/dt + div N = 0 holds discretely and a uniform Q stays uniform
+(d(nQ)/dt + div(N Q) = Q (dn/dt + div N) = 0).  The charge step is implicit Euler (``scheme="euler"``) for that
+reason (BDF2's n-history would not match the flow's Euler continuity).
+
+Step (one accepted flow step, including each half of a rejected one): the flow step with f_s from the Q, phi of
+the previous step (lagged; n from the current alpha iterate), then one coupled charge-Gauss step at the new
+alpha, Theta, g0 and S.  A failed charge solve rejects the whole step (Q, phi restored with the flow fields).
+
+Force discretisation.  E_n at the faces is compact (-dphi/dn at interior faces, like the pressure gradient of
+(F)); at a conducting wall face it is the wall field E_w.k of ChargeTransport's second-order wall closure
+(k = -n, the normal into the flow), at the bottom and top faces 0 (zero normal field).  The cell field is the
+mean of the two faces normal to each component (:func:`~tribopde.equations.twofluid2d.reconstruct_cell_vector`)
+and f_s = n Q E per cell.  TwoFluid2D's momentum predictor carries no pressure, gravity or body force (they
+all enter only the face balance (F), from which the cell velocities are rebuilt), so f_s enters the predictor
+and the face balance consistently: once, at the faces.
+
+Boundaries of the charge: the side walls are grounded conducting walls ([wall] potential, q_eq or
+dphi/delta_c) with the Robin condition of closures.md 3.5 (``wall_charging=False``: sigma_qw = 0, the walls
+then exchange no charge but stay at their potential); the distributor (bottom) and the outlet screen (top)
+are zero-flux for charge (no solids cross them, and they are not charging surfaces) and zero normal field
+(phi Neumann), so all of the field's flux leaves through the side walls: int_walls eps E.n dA = int n Q dV.
+With periodic sides there is no wall (ChargeTransport's periodic gauge).
+
+Diagnostics: :meth:`ChargedTwoFluid2D.wall_current` (the charge the walls give to the particles per unit time,
+from the wall exchange law h (q_eq - Q_w) + sigma'_qw E_w.k at the wall faces), ``wall_exchange`` (its
+time integral over the accepted charge steps, implicit Euler like the step), :meth:`total_charge`.
+"""
+import numpy as np
+
+from ..closures import gamma_q, number_density, robin_coefficient, sigma_qw
+from .twofluid2d import TwoFluid2D, normal_component, reconstruct_cell_vector
+
+
+def number_flux_vector(solids_flux_n, mesh, d):
+    """The particle number flux N [1/(m2 s)] as FiPy's rank-1 face vector: 6 S/(pi d^3) times the face normals,
+    S the solids face volume flux [m/s] (normal component, FiPy's face orientation)."""
+    return number_density(np.asarray(solids_flux_n), d) * np.asarray(mesh.faceNormals)
+
+
+class ChargedTwoFluid2D(TwoFluid2D):
+    """TwoFluid2D with the charge (module docstring).
+
+    Arguments as :class:`TwoFluid2D` (``body_force`` is this class's n Q E), plus: ``wall``
+    (:class:`tribopde.materials.Wall`: potential, q_eq or dphi/delta_c, e, Y, nu of the side walls), ``Q0``
+    [C] the initial uniform charge per particle, ``wall_charging`` (False: no charge exchange at the walls),
+    ``solver`` (ChargeTransport's linear solver, default ``auto``).  Attributes: ``charge`` (the
+    ChargeTransport), ``Q``, ``phi``, ``number_flux``, ``wall_exchange`` [C per m depth]."""
+
+    def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, *, wall, Q0=0.0,
+                 wall_charging=True, solver="auto", **flow):
+        import fipy as fp
+
+        from .charge import ChargeTransport
+        super().__init__(mesh, particle, gas, choice, friction, alpha0, theta0, body_force=self.electric_force,
+                         **flow)
+        self.wall, self.wall_factor = wall, 1.0 if wall_charging else 0.0
+        self.number_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
+        periodic = not bool(np.any(np.asarray((mesh.facesLeft & mesh.exteriorFaces).value)))
+        sides = () if periodic else (("left", wall), ("right", wall))
+        self.charge = ChargeTransport(mesh, particle, self.alpha, self.theta, choice, g0=self.g0,
+                                      number_flux=self.number_flux, walls=sides, scheme="euler", solver=solver,
+                                      wall_conductivity_factor=self.wall_factor)
+        self.Q, self.phi = self.charge.Q, self.charge.phi
+        self.Q.setValue(Q0)
+        self.charge.solve_potential()
+        self.charge.restart()  # the first old value n Q is the initial one, before alpha moves
+        self.wall_exchange = 0.0
+
+    # -- the force ----------------------------------------------------------------------------------
+    def face_field(self):
+        """E.n [V/m] at every face (FiPy's face normals): -dphi/dn inside, the wall field at conducting walls,
+        0 on the other boundary faces."""
+        E_n = -normal_component(self.phi.faceGrad, self.mesh)
+        E_n = np.where(self.exterior, 0.0, E_n)
+        for w in self.charge.walls:
+            E_n = np.where(w.faces, -np.asarray(w.field.value), E_n)  # E_w.k with k = -n into the flow
+        return E_n
+
+    def electric_force(self, model=None):
+        """f_s = n Q E [N/m3] at the cells, (2, N) (the ``body_force`` hook of TwoFluid2D)."""
+        E = reconstruct_cell_vector(self.face_field(), self.mesh)
+        return np.asarray((self.charge.n * self.Q).value) * E
+
+    # -- stepping -----------------------------------------------------------------------------------
+    def _try_step(self, dt):
+        super()._try_step(dt)
+        self.number_flux.setValue(number_flux_vector(self.solids_flux_n, self.mesh, self.p.d))
+        self.charge.step(dt)
+        self.wall_exchange += dt * self.wall_current()
+
+    def _store(self):
+        return super()._store(), np.array(self.Q.value), np.array(self.phi.value)
+
+    def _restore(self, saved):
+        flow, Q, phi = saved
+        super()._restore(flow)
+        self.Q.setValue(Q)
+        self.phi.setValue(phi)
+
+    # -- diagnostics --------------------------------------------------------------------------------
+    def wall_current(self):
+        """Charge given to the particles by the walls per unit time [C/s per m depth]: the sum over the wall
+        faces of (h (q_eq - Q_w) + sigma'_qw E_w.k) A_f (closures.md 3.5; h = 2 sigma'_qw/(pi eps0 d^2),
+        sigma'_qw = sigma_qw/(1 - gamma_q), the wall-cell alpha and Theta), with Q_w and E_w.k the wall
+        values of ChargeTransport."""
+        if not self.charge.walls:
+            return 0.0
+        p, a, th = self.p, self.alpha, self.theta
+        sqw = self.wall_factor * sigma_qw(p, self.wall, a, th, self.g0, self.choice.wall_conductivity)
+        gq = gamma_q(p, self.wall, th)
+        sp = np.asarray((sqw / (1 - gq)).arithmeticFaceValue)
+        h = np.asarray(robin_coefficient(sqw, gq, p.d).arithmeticFaceValue)
+        q_eq, area = self.wall.equilibrium_charge(p), np.asarray(self.mesh._faceAreas)  # FiPy: no public name
+        total = 0.0
+        for w in self.charge.walls:
+            flux = h * (q_eq - np.asarray(w.charge.value)) + sp * np.asarray(w.field.value)
+            total += float(np.sum((flux * area)[w.faces]))
+        return total
+
+    def total_charge(self):
+        """int n Q dV [C per m depth]."""
+        return self.charge.total_charge()
+
+    def mean_charge(self):
+        """Particle-averaged charge int n Q dV / int n dV [C]."""
+        nV = np.asarray(self.charge.n.value) * np.asarray(self.mesh.cellVolumes)
+        return float(np.sum(nV * np.asarray(self.Q.value)) / np.sum(nV))
+
+
+__all__ = ["ChargedTwoFluid2D", "number_flux_vector"]
