@@ -1,0 +1,191 @@
+"""The charge in the 2-D two-fluid model (tribopde.equations.charged2d, kind bubbling_bed with [charge]):
+a manufactured solution of the coupled charge equations with a prescribed flow, charge conservation up to the
+wall exchange, Gauss's law globally, a uniform charge kept uniform while the bed moves, and the direction of the
+charge's effect on the wall-cell solids fraction."""
+import fipy as fp
+import numpy as np
+import pytest
+
+from tribopde import Particle
+from tribopde.cases.bubbling_bed import build
+from tribopde.closures import ClosureChoice, kappa_q, kappa_star, number_density, sigma_q
+from tribopde.equations.charge import ChargeTransport
+from tribopde.equations.charged2d import number_flux_vector
+from tribopde.materials import EPS0, Wall
+
+MODEL = "models/bubbling_bed.toml"
+TINY = ["domain.nx=6", "domain.ny=12", "domain.height=0.06", "domain.width=0.02", "initial.bed_height=0.03",
+        "time.t_end=1", "time.dt=1e-3", "time.average_from=0", "output.plots=false", "output.progress=false"]
+CHARGED = ["charge.enabled=true", "wall.q_eq=1e-11"]
+
+
+# --- manufactured solution -------------------------------------------------------------------------------
+W = H = 0.01                          # m: walls at x = 0, W; zero-flux, zero-field bottom and top
+PARTICLE = Particle(300e-6, 2500.0, 1e7, 0.3, 0.8)
+WALL = Wall(1e7, 0.3, 0.8, q_eq=2e-15, potential=3.0)
+THETA, CHOICE = 1e-3, ClosureChoice()
+
+
+def alpha_exact(x, y):
+    return 0.3 + 0.1 * np.sin(np.pi * x / W) * np.cos(np.pi * y / H)
+
+
+def stream_function(S0):
+    """psi [m2/s] of the solids volume flux S = (dpsi/dy, -dpsi/dx), peak |S| = S0 [m/s]; psi = 0 on the
+    boundary, so S.n = 0 there."""
+    return lambda x, y: S0 * H / np.pi * np.sin(np.pi * x / W) * np.sin(np.pi * y / H)
+
+
+def shape(x, y, c):
+    """(1 - cos 2 pi x/W)(1 + c cos pi y/H): value and x-derivative 0 at the walls, y-derivative 0 at y = 0, H."""
+    return (1 - np.cos(2 * np.pi * x / W)) * (1 + c * np.cos(np.pi * y / H))
+
+
+def Q_exact(x, y):
+    return WALL.q_eq + 0.8 * WALL.q_eq * shape(x, y, 0.5)   # Q_w = q_eq, grad Q.k = 0, E.k = 0 at the walls
+
+
+def phi_exact(x, y):
+    return WALL.potential + 40.0 * shape(x, y, -0.5)
+
+
+def coefficients(x, y):
+    a = alpha_exact(x, y)
+    g0 = CHOICE.g0_of(a)
+    return (number_density(a, PARTICLE.d), sigma_q(PARTICLE, a, THETA, g0, CHOICE.conductivity),
+            kappa_q(PARTICLE, a, THETA, g0) + kappa_star(PARTICLE, a, THETA, g0, CHOICE.self_diffusion))
+
+
+def manufactured_sources(x, y, psi, e=1e-7):
+    """(s_Q, s_phi) of the steady problem: s_Q = div(N Q) - div(sigma grad phi) - div(kappa_eff grad Q),
+    s_phi = eps0 lap phi + n Q, by central differences of step e [m] of the closed forms (error ~ e^2, far
+    below the scheme's)."""
+    def d(f, axis):
+        dx, dy = (e, 0.0) if axis == 0 else (0.0, e)
+        return lambda x, y: (f(x + dx, y + dy) - f(x - dx, y - dy)) / (2 * e)
+
+    def flux(k, u, axis):  # k du/dx_axis
+        return lambda x, y: coefficients(x, y)[k] * d(u, axis)(x, y)
+    n_of = number_density(1.0, PARTICLE.d)                      # N = n(alpha = 1) S
+    N = (n_of * d(psi, 1)(x, y), -n_of * d(psi, 0)(x, y))        # divergence-free
+    convection = N[0] * d(Q_exact, 0)(x, y) + N[1] * d(Q_exact, 1)(x, y)
+    conduction = sum(d(flux(1, phi_exact, a), a)(x, y) for a in (0, 1))
+    diffusion = sum(d(flux(2, Q_exact, a), a)(x, y) for a in (0, 1))
+    laplacian = sum(d(d(phi_exact, a), a)(x, y) for a in (0, 1))
+    n = coefficients(x, y)[0]
+    return convection - conduction - diffusion, EPS0 * laplacian + n * Q_exact(x, y)
+
+
+def discrete_solids_flux(mesh, cells, psi):
+    """S.n at the faces from psi at the face's end points: (psi_end - psi_start)/length along the face, so the
+    discrete divergence of S vanishes to round-off in every cell (the sums telescope)."""
+    xf, yf = np.asarray(mesh.faceCenters)
+    nx_, ny_ = np.asarray(mesh.faceNormals)
+    dx, dy = W / cells, H / cells
+    Sx = (psi(xf, yf + dy / 2) - psi(xf, yf - dy / 2)) / dy        # on faces normal to x
+    Sy = -(psi(xf + dx / 2, yf) - psi(xf - dx / 2, yf)) / dx       # on faces normal to y
+    return np.where(np.abs(nx_) > 0.5, Sx * nx_, Sy * ny_)
+
+
+def manufactured_errors(cells, S0):
+    mesh = fp.Grid2D(nx=cells, ny=cells, dx=W / cells, dy=H / cells)
+    x, y = np.asarray(mesh.cellCenters)
+    alpha = fp.CellVariable(mesh=mesh, value=alpha_exact(x, y))
+    psi = stream_function(S0)
+    flux = fp.FaceVariable(mesh=mesh, rank=1, value=number_flux_vector(discrete_solids_flux(mesh, cells, psi), mesh,
+                                                                       PARTICLE.d))
+    s_Q, s_phi = manufactured_sources(x, y, psi)
+    ct = ChargeTransport(mesh, PARTICLE, alpha, THETA, CHOICE, number_flux=flux,
+                         walls=[("left", WALL), ("right", WALL)], scheme="steady",
+                         sources=[fp.CellVariable(mesh=mesh, value=s_Q), fp.CellVariable(mesh=mesh, value=s_phi)])
+    ct.solve_steady()
+    divergence = np.abs(np.asarray(flux.divergence.value)).max() / (number_density(1.0, PARTICLE.d) * max(S0, 1e-3) / W)
+    q_err = np.abs(ct.Q.value - Q_exact(x, y)).max() / (np.abs(Q_exact(x, y)).max())
+    p_err = np.abs(ct.phi.value - phi_exact(x, y)).max() / np.abs(phi_exact(x, y) - WALL.potential).max()
+    return q_err, p_err, divergence
+
+
+@pytest.mark.parametrize("S0, design", [(1e-3, 1), (0.0, 2)], ids=["flow", "at-rest"])
+def test_manufactured_solution_converges_at_the_design_order(S0, design):
+    """Steady charge + Gauss with a prescribed solids flux S (peak S0, divergence-free from a stream function),
+    a non-uniform alpha (0.3 +- 0.1) and Robin walls at phi_w = 3 V, q_eq = 2 fC: Q and phi against the exact
+    ones on 8^2, 16^2, 32^2 cells (max norm).  Design order 1 with the flow (the charge's convection is upwind:
+    its numerical diffusion N h/2 leads; the cell Peclet number N h/kappa_eff is 9 -> 2 here), 2 at rest
+    (conduction, diffusion, Gauss and the wall closure are second order).  Measured orders (Q, phi) 8->16,
+    16->32: flow (0.78, 1.04), (0.86, 0.98); at rest (2.12, 1.95), (2.03, 1.97).  (At S0 = 1e-2 m/s, cell
+    Peclet 87 -> 22, the Q order is still pre-asymptotic: 0.6, 0.72, 0.76 up to 64^2.)"""
+    errors = np.array([manufactured_errors(c, S0) for c in (8, 16, 32)])
+    orders = np.log2(errors[:-1, :2] / errors[1:, :2])
+    assert np.all(errors[:, 2] < 1e-10)                     # the prescribed flow is solenoidal to round-off
+    assert np.all(orders[-1] > design - 0.2), orders
+    assert np.all(orders[-1] < design + 0.3), orders        # not a lucky cancellation either
+
+
+# --- the charged bed -------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def charged():
+    """A 2 x 6 cm bed charged by its walls (q_eq = 10 fC), 12 steps of 1 ms."""
+    bed = build(MODEL, TINY + CHARGED)
+    for _ in range(12):
+        bed.step(1e-3)
+    return bed
+
+
+def test_charge_changes_only_by_the_wall_exchange(charged):
+    """C(t) - C(0) equals the time integral of the wall current, summed over the wall faces from the wall law
+    h (q_eq - Q_w) + sigma'_qw E_w.k (charged2d.wall_current), to round-off; the exchange is not vacuous
+    (positive like q_eq, and the bed holds it)."""
+    m = charged.model
+    gained = m.total_charge()
+    assert m.wall_exchange > 0 and gained > 0
+    assert abs(gained - m.wall_exchange) < 1e-10 * m.wall_exchange
+    assert charged.results()["charge_drift"] < 1e-10
+
+
+def test_gauss_law_holds_globally(charged):
+    """int_walls eps0 E.n dA (outward normal; E.n = -E_w.k) equals the total charge int n Q dV: the bottom
+    and top have zero normal field, so all of the field's flux leaves through the side walls."""
+    m = charged.model
+    areas = np.asarray(m.mesh._faceAreas)
+    outward = sum(float(np.sum(-EPS0 * np.asarray(w.field.value)[w.faces] * areas[w.faces])) for w in m.charge.walls)
+    total = m.total_charge()
+    assert total > 0
+    assert outward == pytest.approx(total, rel=1e-10)
+
+
+def test_uniform_charge_stays_uniform_while_the_bed_moves():
+    """Q0 = 10 fC everywhere, walls exchanging no charge (charge.wall_charging = false, q_eq = 0), Theta held at
+    1e-20 m2/s2 (conduction and diffusion, which would move charge in the field of the non-uniform n Q, scale with
+    Theta^(9/10) and Theta^(1/2): off).  The number flux is the continuity equation's solids flux, so
+    d(nQ)/dt + div(N Q) = Q (dn/dt + div N) = 0 each step: Q stays uniform to round-off while alpha changes by
+    O(0.1) and the field pushes the solids (n Q E up to several % of the weight)."""
+    bed = build(MODEL, TINY + ["charge.enabled=true", "charge.wall_charging=false", "wall.q_eq=0",
+                               "initial.Q0=1e-14", "state.theta=1e-20", "granular.solve=false"])
+    alpha0 = np.array(bed.model.alpha.value)
+    force = np.abs(bed.model.electric_force()).max()
+    for _ in range(10):
+        bed.step(1e-3)
+    Q = np.asarray(bed.model.Q.value)
+    assert np.abs(np.asarray(bed.model.alpha.value) - alpha0).max() > 0.05
+    assert force > 0.01 * 0.55 * 2500 * 9.81
+    assert np.ptp(Q) < 1e-12 * 1e-14, np.ptp(Q)
+    assert bed.model.total_charge() == pytest.approx(1e-14 * float(np.sum(bed.model.charge.n.value
+                                                                          * bed.mesh.cellVolumes)), rel=1e-12)
+
+
+@pytest.mark.parametrize("charge", [["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"], CHARGED],
+                         ids=["pre-charged", "wall-charged"])
+def test_charge_draws_the_solids_to_the_grounded_walls(charge):
+    """Charged against uncharged, the same 30 steps: the time-averaged wall-cell alpha rises.  Why: the grounded
+    walls carry the image charge of the particles' space charge, so E points from the charged bed into the walls
+    and n Q E (Q^2 E/Q: either sign of Q) pushes the solids toward them.  Pre-charged (uniform Q0, no exchange) the
+    force is the space charge's field; wall-charged, the walls charge the wall cells first and the force sits
+    there."""
+    averages = []
+    for extra in ([], ["charge.enabled=true"] + charge):
+        bed = build(MODEL, TINY + extra)
+        for _ in range(30):
+            bed.step(1e-3)
+        averages.append(bed.results()["wall_alpha"])
+    uncharged, with_charge = averages
+    assert with_charge > uncharged, averages
