@@ -11,6 +11,13 @@ solids mass is conserved to round-off.  Initially a bed of alpha = ``[initial] b
 Closures: ``[closures] drag``, ``g0``, ``stresses``, ``alpha_max``; the frictional stress from ``[friction]``
 (``model = "johnson-jackson" | "schaeffer" | "none"`` and its parameters, :mod:`tribopde.closures.friction`).
 
+Charge (``[charge] enabled = true``, e.g. ``models/bubbling_bed_charged.toml``): the model is
+:class:`tribopde.equations.charged2d.ChargedTwoFluid2D`: the mean particle charge Q carried by the continuity
+equation's solids flux, conduction and diffusion, Gauss's law, and n Q E on the solids.  The side walls are
+grounded conducting walls at ``[wall] potential`` that charge the particles toward ``[wall] q_eq`` (or
+dphi/delta_c) by the Robin condition (``[charge] wall_charging = false``: no exchange); bottom and top exchange
+no charge and have zero normal field.  ``[initial] Q0``: a uniform initial charge [C].
+
 Time: adaptive steps from the Courant number ``[time] courant`` of the face velocities (at most ``dt_max``,
 first step ``dt``); a step whose alpha leaves [0, alpha_max) is undone and retried in halves, down to
 ``dt_min`` (DivergenceError below it: exit 3, last good state in fields.h5).
@@ -31,7 +38,12 @@ the laterally averaged alpha falls through half of ``bed_alpha``, searching down
 ``bubble_diameter`` [m] (mean equivalent diameter 2 sqrt(A/pi) of the connected regions with alpha < 0.2
 below the bed height; 0 if none), ``solids_mass_drift`` (max |M(t) - M(0)|/M(0) over every step),
 ``alpha_min``, ``alpha_max_reached`` (the extremes over every step), ``steps``, ``rejected_steps``,
-``mean_dt`` [s], ``wall_clock_s``, ``cell_steps_per_second``, ``t_final`` [s], ``units``.
+``mean_dt`` [s], ``wall_clock_s``, ``cell_steps_per_second``, ``t_final`` [s], ``wall_alpha`` (time-averaged
+mean alpha of the wall cells, the first and last cell columns over the full height), ``units``; charged beds
+also ``wall_charge`` [C] (mean Q_w over the wall faces, at the end), ``mean_charge`` [C] (int n Q dV / int n dV,
+at the end) and ``charge_drift`` (max over the steps of |C(t) - C(0) - X(t)| over the largest int n |Q| dV so
+far, C the total charge and X the time integral of the wall current summed from the wall law at the wall faces:
+round-off when the charge changes only by the wall exchange).  fields.h5 then also holds Q [C] and phi [V].
 """
 import time
 from pathlib import Path
