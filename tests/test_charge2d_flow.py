@@ -151,7 +151,20 @@ def test_gauss_law_holds_globally(charged):
     outward = sum(float(np.sum(-EPS0 * np.asarray(w.field.value)[w.faces] * areas[w.faces])) for w in m.charge.walls)
     total = m.total_charge()
     assert total > 0
-    assert outward == pytest.approx(total, rel=1e-10)
+    assert outward == pytest.approx(total, rel=1e-12)                 # measured 3.6e-14
+
+
+def test_force_field_satisfies_gauss_in_every_cell(charged):
+    """The face field the force is built from (charged2d.face_field: -dphi/dn inside, the wall closure's E_w at the
+    walls, 0 at bottom and top) has the discrete divergence n Q/eps0 in every cell, wall cells included, to
+    round-off; and the cell force n Q E points toward the nearer wall in the wall cells of the dense bed."""
+    m = charged.model
+    E = fp.FaceVariable(mesh=m.mesh, rank=1, value=m.face_field() * np.asarray(m.mesh.faceNormals))
+    rho = np.asarray((m.charge.n * m.Q).value) / EPS0
+    assert np.abs(np.asarray(E.divergence.value) - rho).max() < 1e-11 * np.abs(rho).max()   # measured 8e-14
+    fx = charged.rows(m.electric_force()[0])
+    dense = charged.rows(m.alpha.value)[:, 0] > 0.5
+    assert np.all(fx[dense, 0] < 0) and np.all(fx[dense, -1] > 0)
 
 
 def test_uniform_charge_stays_uniform_while_the_bed_moves():
