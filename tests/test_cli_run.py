@@ -225,6 +225,8 @@ def test_version_and_keys(capsys):
     (str(ROOT / "models/homogeneous_cooling.toml"), ["time.t_end=1e-3"]),
     (str(ROOT / "models/bubbling_bed.toml"), ["domain.nx=3", "domain.ny=12", "time.t_end=2e-3",
                                               "time.average_from=1e-3"]),
+    (str(ROOT / "models/bubbling_bed_charged.toml"), ["domain.nx=3", "domain.ny=12", "time.t_end=2e-3",
+                                                      "time.average_from=1e-3"]),
 ])
 def test_every_result_has_its_unit(tmp_path, path, overrides):
     s = tribopde.run(path, out=tmp_path / "r", overrides=overrides + ["output.plots=false"])
