@@ -201,8 +201,9 @@ def uncharged_wall_alpha():
 
 UNRESOLVED = ("the wall closure's potential in a wall cell that does not resolve the charge layer (delta >> "
               "sqrt(D_Q t), lambda) is offset by ~ -delta^2 n Q_w/(2 eps0); the offset varies along the wall and its "
-              "spurious downward field at the bed surface empties the surface wall cell (measured: wall cells in the "
-              "dense bed +3e-5..+1.7e-4, surface wall cell -8.7e-4)")
+              "spurious downward field at the bed surface empties the surface wall cell (measured alpha change against "
+              "the uncharged bed, 6 x 12 cells after 30 ms: wall cells of the dense bed +2.1e-4..+3.8e-4, the surface "
+              "wall cell -1.8e-3; flipping the sign of n Q E flips the outcome)")
 
 
 @pytest.mark.parametrize("charge", [
