@@ -3,9 +3,10 @@
 
 Per step: wall and CPU time of the whole step, and of the charge's part (ChargeTransport.step, timed around it:
 number flux, coupled charge-Gauss assembly and solve) and of the force (n Q E, in the flow step's outer
-iterations).  The beds alternate step by step, so machine load hits both alike.  Writes bench/charged_bed.json.
+iterations).  The beds alternate step by step, so machine load hits both alike.  Writes ``--out`` (default
+bench/charged_bed.json).
 
-    nice -n 10 .venv/bin/python bench/charged_bed.py [--nx 30 --ny 200 --steps 8 --dt 1e-3]
+    nice -n 10 .venv/bin/python bench/charged_bed.py [--nx 30 --ny 200 --steps 8 --dt 1e-3 --out FILE]
 """
 import argparse
 import json
@@ -38,6 +39,7 @@ def main():
     parser.add_argument("--ny", type=int, default=200)
     parser.add_argument("--steps", type=int, default=8)
     parser.add_argument("--dt", type=float, default=1e-3)
+    parser.add_argument("--out", default=str(HERE / "charged_bed.json"))
     args = parser.parse_args()
     from tribopde.cases.bubbling_bed import build
     grid = [f"domain.nx={args.nx}", f"domain.ny={args.ny}", "time.average_from=0", "output.progress=false"]
@@ -65,7 +67,7 @@ def main():
     out["cpu_ratio"] = out["charged"]["cpu_per_step_s"] / out["uncharged"]["cpu_per_step_s"]
     out["wall_ratio"] = out["charged"]["wall_per_step_s"] / out["uncharged"]["wall_per_step_s"]
     print(json.dumps(out, indent=1))
-    (HERE / "charged_bed.json").write_text(json.dumps(out, indent=1) + "\n")
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -218,3 +218,11 @@ def test_charge_draws_the_solids_to_the_grounded_walls(charge, uncharged_wall_al
     of ``UNRESOLVED`` (xfail, strict: it reports when that changes)."""
     with_charge = wall_alpha_after(["charge.enabled=true"] + charge)
     assert with_charge > uncharged_wall_alpha, (with_charge, uncharged_wall_alpha)
+
+
+def test_a_charged_bed_without_any_charge_source_is_refused():
+    from tribopde.errors import InputError
+    for extra in (["charge.enabled=true"], ["charge.enabled=true", "domain.periodic=true", "wall.q_eq=1e-12"],
+                  ["charge.enabled=true", "charge.wall_charging=false", "wall.q_eq=1e-12"]):
+        with pytest.raises(InputError, match="initial.Q0 = 0 and no charging walls"):
+            build(MODEL, TINY + extra)

@@ -104,10 +104,11 @@ def check_inputs(case):
          f"closures.alpha_max = {ch.alpha_max}"),
         (t["average_from"] < t["t_end"], f"time.average_from = {t['average_from']} is out of range: must be < "
          f"time.t_end = {t['t_end']} [s]"),
-        (not case["charge"]["enabled"] or case["domain"]["periodic"] or ini["Q0"] != 0
-         or (case["charge"]["wall_charging"] and case.q_eq != 0),
-         "wall.q_eq is missing: a charged bed (charge.enabled) without initial.Q0 needs wall.q_eq [C] (or wall.dphi "
-         "and wall.delta_c) and charge.wall_charging = true, or no charge ever appears"),
+        (not case["charge"]["enabled"] or ini["Q0"] != 0
+         or (not d["periodic"] and case["charge"]["wall_charging"] and case.q_eq != 0),
+         "initial.Q0 = 0 and no charging walls: a charged bed (charge.enabled) needs initial.Q0 [C] or walls that "
+         "charge (wall.q_eq or wall.dphi and wall.delta_c, charge.wall_charging = true, domain.periodic = false), "
+         "or no charge ever appears"),
         (case.gas.rho < case.particle.rho, f"gas.rho = {case.gas.rho} is out of range: must be < particle.rho = "
          f"{case.particle.rho} [kg/m3]"),
     ]
