@@ -53,6 +53,7 @@ import numpy as np
 from ..errors import InputError
 from ..io import run_model
 from ..monitor import Conserved, TimeLoop, read_storage
+from ..equations.charge import SOLVERS
 from .casefile import REQUIRED, Key
 
 POS = dict(lo=0, lo_open=True)
@@ -84,7 +85,9 @@ SCHEMA = {
                                          "viscosity")},
     "granular": {"solve": Key(True, bool, doc="solve the granular temperature (false: held at state.theta)"),
                  "theta_min": Key(1e-8, **POS, unit="m2/s2", doc="background Theta of the drag sink")},
-    "numerics": {"outer_iterations": Key(2, int, lo=1, hi=20)},
+    "numerics": {"outer_iterations": Key(2, int, lo=1, hi=20),
+                 "charge_solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled charge step "
+                                      "(auto: LU up to 2500 cells, block-preconditioned GMRES above)")},
 }
 
 BUBBLE_ALPHA = 0.2
@@ -145,7 +148,8 @@ class BubblingBed:
         if self.charged:
             self.model = ChargedTwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
                                            case.state.theta, wall=case.wall, Q0=ini["Q0"],
-                                           wall_charging=case["charge"]["wall_charging"], **flow)
+                                           wall_charging=case["charge"]["wall_charging"],
+                                           solver=case["numerics"]["charge_solver"], **flow)
             self.charge0, self.charge_drift, self.charge_scale = self.model.total_charge(), 0.0, 0.0
         else:
             self.model = TwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
