@@ -15,8 +15,9 @@ the wall cells' time-averaged alpha over the full height falls instead: the surf
 the dense ones gain.  That loss is not physical: the wall cell (delta = 1.7 mm) does not resolve the charge
 layer (screening length ~0.3 mm, diffusive depth sqrt(D_Q t) ~ 0.05 mm), and the wall closure's potential there
 is then offset by about -delta^2 n Q_w/(2 eps0); the offset changes along the wall where the bed ends and
-makes a spurious downward field at the surface.  A pre-charged bed (``initial.Q0``, no exchange, Q_w = Q_P, no
-offset) shows the wall layer over the full height (tests/test_charge2d_flow.py).
+makes a spurious downward field at the surface.  The third bed is pre-charged instead (``initial.Q0`` = 10 fC,
+``charge.wall_charging = false``: no exchange, so Q_w = Q_P and no offset): there the wall cells' alpha rises
+over the full height, the direction tests/test_charge2d_flow.py checks.
 """
 import matplotlib.pyplot as plt
 import numpy as np
@@ -28,12 +29,13 @@ TINY = ["domain.nx=6", "domain.ny=12", "domain.height=0.06", "domain.width=0.02"
         "time.t_end=0.03", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0", "output.plots=false",
         "output.progress=false"]
 beds, stores = {}, {}
-for name, extra in (("uncharged", ["charge.enabled=false"]), ("charged", [])):
+for name, extra in (("uncharged", ["charge.enabled=false"]), ("charged", []),
+                    ("pre-charged", ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"])):
     beds[name] = build("../models/bubbling_bed_charged.toml", TINY + extra)
     stores[name] = MemoryStorage()
     beds[name].solve(storage=stores[name], interval=0.01)
 
-fig, axes = plt.subplots(2, 4, figsize=(9, 6), sharex=True, sharey=True)
+fig, axes = plt.subplots(3, 4, figsize=(9, 8.5), sharex=True, sharey=True)
 extent = [0, 2, 0, 6]
 for row, name in zip(axes, beds):
     for ax, (t, fields) in zip(row, stores[name].items()):
@@ -62,10 +64,11 @@ fig.tight_layout()
 
 results = {name: bed.results() for name, bed in beds.items()}
 rows = {name: bed.rows(bed.model.alpha.value)[:, [0, -1]].mean(axis=1) for name, bed in beds.items()}
-change = rows["charged"] - rows["uncharged"]
 surface = int(np.nonzero(rows["uncharged"] > 0.3)[0].max()) + 1
 print("wall_alpha (time-averaged, all wall cells):",
       {name: round(r["wall_alpha"], 7) for name, r in results.items()})
-print(f"final wall-cell alpha change, dense bed rows: {change[:surface].min():.2e} .. {change[:surface].max():.2e}; "
-      f"surface row: {change[surface]:.2e}")
+for name in ("charged", "pre-charged"):
+    change = rows[name] - rows["uncharged"]
+    print(f"{name}: final wall-cell alpha change, dense bed rows {change[:surface].min():.2e} .. "
+          f"{change[:surface].max():.2e}; surface row {change[surface]:.2e}")
 print({k: results["charged"][k] for k in ("wall_charge", "mean_charge", "charge_drift", "pressure_drop")})
