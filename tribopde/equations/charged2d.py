@@ -30,6 +30,16 @@ are zero-flux for charge (no solids cross them, and they are not charging surfac
 (phi Neumann), so all of the field's flux leaves through the side walls: int_walls eps E.n dA = int n Q dV.
 With periodic sides there is no wall (ChargeTransport's periodic gauge).
 
+Resolution of the wall layer.  ChargeTransport's wall closure (boundaries.py) is second order when the wall
+cell's half width delta resolves the charge layer (the screening length lambda, ~1 d in a dense bed, and while
+charging the diffusive depth sqrt(kappa_eff t/n), ~0.05 mm after 30 ms).  A bubbling-bed cell does not
+(delta/lambda ~ 5-10).  The charge that enters stays right to ~10 % (1-D, 6 cells against 1600), and the wall
+field E_w obeys Gauss's law exactly, but the wall cell's potential carries the Taylor offset
+~ -delta^2 n Q_w/(2 eps): with q_eq = 1 pC, 100 ms from neutral, phi_P = -551 V on 6 cells against +0.01 V
+resolved.  Where Q_w changes along the wall (at the bed surface) the offset makes a spurious vertical field, and
+the force it gives empties the surface wall cell (tests/test_charge2d_flow.py, xfail).  A pre-charged bed
+without exchange has Q_w = Q_P and no offset.
+
 Diagnostics: :meth:`ChargedTwoFluid2D.wall_current` (the charge the walls give to the particles per unit time,
 from the wall exchange law h (q_eq - Q_w) + sigma'_qw E_w.k at the wall faces), ``wall_exchange`` (its
 time integral over the accepted charge steps, implicit Euler like the step), :meth:`total_charge`.
