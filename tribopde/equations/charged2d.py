@@ -35,8 +35,9 @@ cell's half width delta resolves the charge layer (the screening length lambda, 
 charging the diffusive depth sqrt(kappa_eff t/n), ~0.05 mm after 30 ms).  A bubbling-bed cell does not
 (delta/lambda ~ 5-10).  The charge that enters stays right to ~10 % (1-D, 6 cells against 1600), and the wall
 field E_w obeys Gauss's law exactly, but the wall cell's potential carries the Taylor offset
-~ -delta^2 n Q_w/(2 eps): with q_eq = 1 pC, 100 ms from neutral, phi_P = -551 V on 6 cells against +0.01 V
-resolved.  Where Q_w changes along the wall (at the bed surface) the offset makes a spurious vertical field, and
+~ -delta^2 n Q_w/(2 eps): a 2 cm channel of glass on steel (Y = 63, 200 GPa) at alpha = 0.55, Theta = 1e-4
+m2/s2, q_eq = 1 pC, 100 ms from neutral has phi_P = -551 V on 6 cells against +0.01 V on 1600 (the charge
+taken in: 3.14e-8 against 3.43e-8 C/m2).  Where Q_w changes along the wall (at the bed surface) the offset makes a spurious vertical field, and
 the force it gives empties the surface wall cell (tests/test_charge2d_flow.py, xfail).  A pre-charged bed
 without exchange has Q_w = Q_P and no offset.
 
