@@ -42,7 +42,7 @@ for row, name in zip(axes, beds):
         image = ax.imshow(np.asarray(fields["alpha"].data).T, origin="lower", extent=extent, vmin=0, vmax=0.62)
         ax.set_title(f"{name}, {t * 1e3:.0f} ms", fontsize=8)
     row[0].set_ylabel("y [cm]")
-for ax in axes[1]:
+for ax in axes[-1]:
     ax.set_xlabel("x [cm]")
 fig.colorbar(image, ax=axes.ravel().tolist(), label="alpha")
 
@@ -71,4 +71,15 @@ for name in ("charged", "pre-charged"):
     change = rows[name] - rows["uncharged"]
     print(f"{name}: final wall-cell alpha change, dense bed rows {change[:surface].min():.2e} .. "
           f"{change[:surface].max():.2e}; surface row {change[surface]:.2e}")
+
+# the charge's effect is small on this short run: the wall cells' alpha against the uncharged bed's, by height
+fig, ax = plt.subplots(figsize=(5, 3.5))
+y = beds["uncharged"].rows(beds["uncharged"].mesh.cellCenters.value[1])[:, 0] * 100
+for name in ("charged", "pre-charged"):
+    ax.plot(rows[name] - rows["uncharged"], y, "o-", label=name)
+ax.axvline(0, color="k", lw=0.5)
+ax.set_xlabel("wall-cell alpha minus uncharged [-]")
+ax.set_ylabel("y [cm]")
+ax.legend()
+fig.tight_layout()
 print({k: results["charged"][k] for k in ("wall_charge", "mean_charge", "charge_drift", "pressure_drop")})
