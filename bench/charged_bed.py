@@ -53,7 +53,7 @@ def main():
     for _ in range(args.steps):
         for name, bed in beds.items():
             w, c = time.perf_counter(), time.process_time()
-            bed.step(args.dt)
+            bed.step(bed.time(), args.dt)
             totals[name][0] += time.perf_counter() - w
             totals[name][1] += time.process_time() - c
     n = args.steps

@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from pde import MemoryStorage
 
-from tribopde.cases.bubbling_bed import build
+from tribopde import build, solve
 
 TINY = ["domain.nx=6", "domain.ny=12", "domain.height=0.06", "domain.width=0.02", "initial.bed_height=0.03",
         "time.t_end=0.03", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0", "output.plots=false",
@@ -33,7 +33,7 @@ for name, extra in (("uncharged", ["charge.enabled=false"]), ("charged", []),
                     ("pre-charged", ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"])):
     beds[name] = build("../models/bubbling_bed_charged.toml", TINY + extra)
     stores[name] = MemoryStorage()
-    beds[name].solve(storage=stores[name], interval=0.01)
+    solve(beds[name], storage=stores[name], interval=0.01)
 
 fig, axes = plt.subplots(3, 4, figsize=(9, 8.5), sharex=True, sharey=True)
 extent = [0, 2, 0, 6]

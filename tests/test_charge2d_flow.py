@@ -128,7 +128,7 @@ def charged():
     of 1 ms."""
     bed = build(MODEL, TINY + CHARGED)
     for _ in range(12):
-        bed.step(1e-3)
+        bed.step(bed.time(), 1e-3)
     return bed
 
 
@@ -178,7 +178,7 @@ def test_uniform_charge_stays_uniform_while_the_bed_moves():
     alpha0 = np.array(bed.model.alpha.value)
     force = np.abs(bed.model.electric_force()).max()
     for _ in range(10):
-        bed.step(1e-3)
+        bed.step(bed.time(), 1e-3)
     Q = np.asarray(bed.model.Q.value)
     assert np.abs(np.asarray(bed.model.alpha.value) - alpha0).max() > 0.02      # measured 0.049
     assert force > 0.01 * 0.55 * 2500 * 9.81
@@ -190,7 +190,7 @@ def test_uniform_charge_stays_uniform_while_the_bed_moves():
 def wall_alpha_after(extra, steps=20):
     bed = build(MODEL, TINY + extra)
     for _ in range(steps):
-        bed.step(1e-3)
+        bed.step(bed.time(), 1e-3)
     return bed.results()["wall_alpha"]
 
 
