@@ -1,15 +1,19 @@
 """Kind ``bubbling_bed``: a 2-D bubbling fluidized bed in time (the transient two-fluid model of
 :mod:`tribopde.equations.twofluid2d`), set up like OpenFOAM's twoPhaseEulerFoam tutorial RAS/fluidisedBed.
 
-Geometry: a box ``[domain] width`` x ``height`` on ``nx`` x ``ny`` cells, gravity -y.  Side walls: no slip for
-both phases (Theta zero flux), or periodic sides with ``[domain] periodic = true``.  Bottom: a distributor
+Geometry: a box ``[domain] width`` x ``height`` on ``nx`` x ``ny`` cells, gravity -y.  Side walls (see
+Closures for the solids' condition), or periodic sides with ``[domain] periodic = true``.  Bottom: a distributor
 that lets the gas in at the superficial velocity ``[flow] gas_inlet_velocity`` and keeps the solids in.
 Top: a pressure outlet (P = 0) for the gas with a screen for the solids, so **no solids leave** and the
 solids mass is conserved to round-off.  Initially a bed of alpha = ``[initial] bed_alpha`` up to
 ``bed_height``, ``freeboard_alpha`` above, gas and solids at rest, Theta = ``[state] theta``.
 
-Closures: ``[closures] drag``, ``g0``, ``stresses``, ``alpha_max``; the frictional stress from ``[friction]``
-(``model = "johnson-jackson" | "schaeffer" | "none"`` and its parameters, :mod:`tribopde.closures.friction`).
+Closures: ``[closures] drag``, ``g0``, ``stresses`` (``collisional`` | ``collisional+kinetic``), ``alpha_max``;
+the frictional stress ``[closures] friction = "johnson-jackson" | "schaeffer" | "none"`` (``[friction] model``
+is its older alias, used when ``closures.friction`` is not given) with its parameters in ``[friction]``
+(:mod:`tribopde.closures.friction`).  Side walls: ``[wall] solids = "johnson-jackson"`` (partial slip and
+granular energy flux with ``[wall] specularity`` and ``e``) or ``"no-slip"`` (Theta zero flux); the gas has no
+slip (:class:`~tribopde.equations.twofluid2d.TwoFluid2D`).
 
 Time: adaptive steps from the Courant number ``[time] courant`` of the face velocities (at most ``dt_max``,
 first step ``dt``); a step whose alpha leaves [0, alpha_max) is undone and retried in halves, down to
@@ -38,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..closures.friction import FRICTION_MODELS
+from ..equations.twofluid2d import WALL_SOLIDS
 from ..errors import InputError
 from ..io import run_model
 from ..monitor import Conserved, TimeLoop, read_storage
@@ -59,7 +65,12 @@ SCHEMA = {
              "dt_max": Key(None, **POS, unit="s", doc="largest step (default 10 dt)"),
              "dt_min": Key(None, **POS, unit="s", doc="smallest retried step (default dt/1000)"),
              "average_from": Key(0.0, lo=0, unit="s", doc="start of the time averages")},
-    "friction": {"model": Key("johnson-jackson", str, choices=("none", "schaeffer", "johnson-jackson")),
+    "closures": {"friction": Key(None, str, choices=FRICTION_MODELS,
+                                 doc="frictional stress (default: friction.model, its alias)")},
+    "wall": {"solids": Key("johnson-jackson", str, choices=WALL_SOLIDS,
+                           doc="solids at the side walls: Johnson-Jackson partial slip and energy flux, or no slip")},
+    "friction": {"model": Key("johnson-jackson", str, choices=FRICTION_MODELS,
+                              doc="alias of closures.friction (used when that is not given)"),
                  "phi": Key(28.5, **POS, hi=90, hi_open=True, unit="deg", doc="angle of internal friction"),
                  "alpha_min": Key(0.5, **POS, doc="alpha_min_friction"),
                  "Fr": Key(0.05, **POS, unit="Pa"), "eta": Key(2.0, **POS), "p": Key(5.0, **POS),
@@ -113,14 +124,15 @@ class BubblingBed:
         self.mesh = grid(nx=self.nx, ny=self.ny, dx=self.width / self.nx, dy=self.height / self.ny)
         y = np.asarray(self.mesh.cellCenters.value)[1]
         alpha0 = np.where(y < ini["bed_height"], ini["bed_alpha"], ini["freeboard_alpha"])
-        friction = Friction(model=fr["model"], phi=fr["phi"], alpha_min=fr["alpha_min"],
+        friction = Friction(model=case.closures.friction or fr["model"], phi=fr["phi"], alpha_min=fr["alpha_min"],
                             alpha_max=case.closures.alpha_max, Fr=fr["Fr"], eta=fr["eta"], p=fr["p"],
                             alpha_delta_min=fr["alpha_delta_min"], A=fr["A"], n=fr["n"])
         self.model = TwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
                                 case.state.theta, inlet_velocity=case["flow"]["gas_inlet_velocity"],
                                 gravity=case["flow"]["gravity"], shear_rate_floor=fr["shear_rate_floor"],
                                 theta_min=case["granular"]["theta_min"],
-                                outer=case["numerics"]["outer_iterations"], solve_theta=case["granular"]["solve"])
+                                outer=case["numerics"]["outer_iterations"], solve_theta=case["granular"]["solve"],
+                                wall=case.wall, wall_solids=case["wall"]["solids"])
         t = case["time"]
         self.dt_first = t["dt"]
         self.dt_max = t["dt_max"] or 10 * t["dt"]
@@ -213,13 +225,16 @@ class BubblingBed:
 
     def wall_shear_force(self):
         """Upward shear force of both phases on the side walls [N/m per unit depth]: sum over the wall faces of
-        mu U_y / (dx/2) dy (no slip), mu = the solids' mu_s + the gas's alpha_g mu_g of the wall cell."""
+        mu (U_y - U_w) / (dx/2) dy, mu = the solids' mu_s + the gas's alpha_g mu_g of the wall cell, U_w the wall
+        face's value (0 for the gas; the solids' slip velocity of (JJ), c_s U_w being their stress)."""
         if self.case["domain"]["periodic"]:
             return 0.0
         m = self.model
         mu_s = self.rows(m.mu_solids)
         mu_g = self.case.gas.mu * (1 - self.rows(m.alpha.value))
-        u_s, u_g = self.rows(m.U_s[1].value), self.rows(m.U_g[1].value)
+        wall_value = np.zeros(self.nx * self.ny)
+        wall_value[m.wall_cells] = np.asarray(m.solids_wall_velocity.value)[m.wall_faces]
+        u_s, u_g = self.rows(np.asarray(m.U_s[1].value) - wall_value), self.rows(m.U_g[1].value)
         dy = self.height / self.ny
         half = self.width / self.nx / 2
         # the fluid moving down at the wall (U_y < 0) drags the wall down; the wall pushes it up

@@ -13,7 +13,7 @@ import math
 import os
 import tomllib
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..closures import ClosureChoice, State
@@ -131,6 +131,7 @@ KINDS = {
     "riser": "tribopde.cases.riser",
     "column": "tribopde.cases.column",
     "bubbling_bed": "tribopde.cases.bubbling_bed",
+    "riser_transient": "tribopde.cases.riser_transient",
 }
 DEM_KINDS = {
     # kind name -> module with the DEM version of that case (it runs tribopde.dem)
@@ -244,12 +245,19 @@ def case_from_dict(raw, overrides=(), source=None):
     choice = ClosureChoice(**tables["closures"])
     check_range("state.alpha", tables["state"]["alpha"], 0, choice.alpha_max, True, True)
     state = State(**tables["state"])
-    particle, wall = Particle(**tables["particle"]), Wall(**tables["wall"])
+    particle, wall = Particle(**tables["particle"]), Wall(**own_fields(Wall, tables["wall"]))
     notes = check_rules(kind, tables, particle, wall, state, choice)
     for note in notes:
         warnings.warn(note, InputWarning, stacklevel=2)
     return Case(kind=kind, particle=particle, wall=wall, gas=Gas(**tables["gas"]), state=state, closures=choice,
                 tables=tables, source=None if source is None else str(source), warnings=notes)
+
+
+def own_fields(cls, table):
+    """The keys of ``table`` that are fields of the dataclass ``cls`` (a kind may add keys to a shared table that
+    it reads itself, e.g. the 2-D model's ``[wall] solids``)."""
+    names = {f.name for f in fields(cls)}
+    return {k: v for k, v in table.items() if k in names}
 
 
 class InputWarning(UserWarning):

@@ -13,6 +13,7 @@ from .charging import (CONDUCTIVITY_MODELS, SELF_DIFFUSION_MODELS, WALL_CONDUCTI
                        robin_coefficient, screening_length, sigma_collisional, sigma_kinetic, sigma_q, sigma_qw,
                        time_scale, wall_area_incident, wall_area_per_collision, wall_collision_rate)
 from .drag import DRAG_MODELS
+from .friction import FRICTION_MODELS
 from .radial import G0_MODELS, radial_distribution
 
 STRESS_MODELS = ("collisional", "collisional+kinetic")
@@ -28,7 +29,8 @@ class ClosureChoice:
     wall_conductivity: ``flux-weighted`` (exact; Eq. 2.74 corrected) | ``paper`` (Eq. 2.74 as built:
     number-weighted rate and area, 7 % high); stresses: ``collisional``
     (Eqs. 2.24, 2.27) | ``collisional+kinetic`` (Gidaspow's dilute parts added); drag: ``wen-yu`` |
-    ``gidaspow`` | ``ergun``.
+    ``gidaspow`` | ``ergun``; friction: the frictional stress of the 2-D model (:data:`FRICTION_MODELS`), or None
+    where a kind has none or takes it from its own table (the bed's ``[friction] model``).
     """
     g0: object = "carnahan-starling"
     alpha_max: float = 0.64
@@ -37,6 +39,7 @@ class ClosureChoice:
     wall_conductivity: str = "flux-weighted"
     stresses: str = "collisional"
     drag: str = "wen-yu"
+    friction: str | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "alpha_max", check_range("closures.alpha_max", self.alpha_max, 0, 1, True, True))
@@ -47,6 +50,9 @@ class ClosureChoice:
             if getattr(self, name) not in allowed:
                 raise InputError(f"closures.{name} = {getattr(self, name)!r} is unknown: allowed are "
                                  f"{', '.join(allowed)}")
+        if self.friction is not None and self.friction not in FRICTION_MODELS:
+            raise InputError(f"closures.friction = {self.friction!r} is unknown: allowed are "
+                             f"{', '.join(FRICTION_MODELS)}")
 
     @property
     def dilute(self):

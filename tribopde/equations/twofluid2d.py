@@ -11,8 +11,9 @@ with tau_k = mu_k (grad U + grad U^T) + (lambda_k - 2/3 mu_k) div U I (gas: lamb
 solids: the kinetic-theory mu_p, lambda_p of :mod:`tribopde.closures.kinetic` plus the frictional viscosity
 of :mod:`tribopde.closures.friction`), P_s = P_p(alpha, Theta) + P_f(alpha), beta of
 :mod:`tribopde.closures.drag` and f_s a solids body force per volume (the hook for n Q E).  The granular
-temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`) through
-:func:`tribopde.equations.vertical.energy_equation`.
+temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`, its shear part discretised by
+:func:`shear_work`) through :func:`tribopde.equations.vertical.energy_equation`.  Face coefficients (viscosities,
+conductivity, drag, alpha) are the arithmetic means of the two cells, as in the 1-D riser.
 
 **Discretisation** (cell-centred, collocated, as FiPy is).  Component c of (M) is split as
 div tau_c = div(K_c grad U_c) + div E_c: the implicit part with the face coefficient K_c = lambda + 4/3 mu on
@@ -24,9 +25,10 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
 
 1. coefficients (beta, mu, lambda, P_s, dP_s/dalpha, g0) from the latest iterate;
 2. momentum predictor U*_k: both phases of one component solved together (``eq_g & eq_s``), drag implicit
-   in both (exact elimination of the drag coupling), the latest P and P_s gradients explicit;
+   in both (exact elimination of the drag coupling), the forces F_k of the latest P, P_s, G explicit: the face
+   forces of (F) reconstructed to the cells (:meth:`TwoFluid2D._cell_forces`);
 3. face velocities by momentum interpolation (Rhie-Chow): with A_k = alpha_k rho_k/dt and the cell
-   remainder H_k = A_k U*_k - [beta (U*_j - U*_k) - alpha_k grad P - delta_ks grad P_s + alpha_k rho_k g + f]
+   remainder H_k = A_k U*_k - [beta (U*_j - U*_k) + F_k] (the old-time, advection and stress terms)
    interpolated to the faces, the face balance of both phases
 
        (A_g + beta) u_g - beta u_s = H_g + alpha_g (rho_g g_n - dP/dn)
@@ -50,9 +52,12 @@ it with half the step (DivergenceError when the step falls below its floor).
 import numpy as np
 
 from ..closures import kinetic
-from ..errors import DivergenceError
+from ..errors import DivergenceError, InputError
 from .twofluid import drag_coefficient_beta
 
+
+WALL_SOLIDS = ("johnson-jackson", "no-slip")
+"""The solids conditions at the side walls (:class:`TwoFluid2D`)."""
 
 DILUTE_ALPHA = 1e-12
 """Where the upwind alpha of all of a cell's faces is below this, its solids velocity is the plain face mean."""
@@ -100,6 +105,32 @@ def strain_rate_parts(velocity):
     return strain_rate_invariant(grads[0][0], grads[0][1], grads[1][0], grads[1][1]), grads[0][0] + grads[1][1]
 
 
+def shear_work(velocity, mu_face, mu_cell, mesh):
+    r"""4 mu I_2D [W/m3] at the cells, the shear part of :func:`stress_production`, with
+    a = du/dx, b = du/dy, c = dv/dx, d = dv/dy:
+
+        4 mu I_2D = mu [(4/3)(a^2 + d^2) + b^2 + c^2 + 2 b c - (4/3) a d]
+
+    Each square of a derivative along axis k is the mean over the cell's two faces normal to k of
+    mu_f (compact face derivative)^2 (FiPy's faceGrad, wall values included), the products b c, a d are the
+    cell gradients' times mu_cell.  In a laterally uniform flow this is the 1-D riser's
+    (1/2)(mu_w U'_w^2 + mu_e U'_e^2) (:meth:`tribopde.cases.riser.Riser.coefficients`), which the cell gradient
+    alone would under-estimate in the wall cell, where U' falls from its interior value to the slip value's."""
+    normals = np.abs(np.asarray(mesh.faceNormals))
+    ids = np.asarray(mesh.cellFaceIDs)
+    mu_face = np.asarray(mu_face)
+
+    def face_mean(values, axis):          # mean over the cell's faces normal to axis
+        w = normals[axis][ids]
+        return np.sum(values[ids] * w, axis=0) / np.sum(w, axis=0)
+
+    (a, b), (c, d) = (np.asarray(u.faceGrad) for u in velocity)
+    squares = (4 / 3 * (face_mean(mu_face * a ** 2, 0) + face_mean(mu_face * d ** 2, 1))
+               + face_mean(mu_face * b ** 2, 1) + face_mean(mu_face * c ** 2, 0))
+    (ca, cb), (cc, cd) = (np.asarray(u.grad) for u in velocity)
+    return squares + np.asarray(mu_cell) * (2 * cb * cc - 4 / 3 * ca * cd)
+
+
 def stress_production(mu, lam, I_2D, div_u):
     """Shear and bulk work of the kinetic stress, tau':grad U = 4 mu I_2D + lambda (div U)^2 >= 0 [W/m3]
     (2 mu D':D' + lambda (tr D)^2, the 2-D form of Eq. 2.26's production)."""
@@ -141,11 +172,19 @@ def face_balance(A_g, A_s, beta, alpha_g, alpha_s, r_g, r_s):
     return u0_g, u0_s, d_g, d_s, m_ss
 
 
-def pressure_equation(pressure, D_P, F0):
-    """div(D_P grad P) = div F0, i.e. (V) with the face flux F = F0 - D_P dP/dn.  D_P: face coefficient
-    [m3 s/kg]; F0: the face volume flux at zero pressure gradient [m/s] as a rank-1 FaceVariable."""
-    from fipy import DiffusionTerm
-    return DiffusionTerm(coeff=D_P, var=pressure) == F0.divergence
+def pressure_equation(pressure, D_P, F0, reference=None):
+    """div(D_P grad P) [- r P] = div F0, i.e. (V) with the face flux F = F0 - D_P dP/dn.  D_P: face coefficient
+    [m3 s/kg]; F0: the face volume flux at zero pressure gradient [m/s] as a rank-1 FaceVariable.
+
+    ``reference``: None, or a CellVariable r >= 0 [m s/kg] that is nonzero in one cell: the gauge
+    of a domain without a pressure boundary (walls and periodic sides only).  There the fluxes of F0 sum to
+    zero over the domain, so the summed equation gives r P = 0 in that cell: P = 0 there and (V) holds
+    unchanged everywhere."""
+    from fipy import DiffusionTerm, ImplicitSourceTerm
+    operator = DiffusionTerm(coeff=D_P, var=pressure)
+    if reference is not None:
+        operator = operator - ImplicitSourceTerm(coeff=reference, var=pressure)
+    return operator == F0.divergence
 
 
 def solids_fraction_equation(alpha, alpha_iterate, velocity, correction):
@@ -187,37 +226,73 @@ def reconstruct_cell_vector(normal_velocity, mesh, weights=None):
 class TwoFluid2D:
     """The 2-D transient two-fluid model on a FiPy grid with the segregated step of the module docstring.
 
-    Boundary layout (the bubbling-bed geometry): walls left and right (no slip for both phases, or periodic
-    left-right with a ``PeriodicGrid2DLeftRight`` mesh), a distributor at the bottom (gas enters at the
-    superficial velocity ``inlet_velocity``, solids kept in), a pressure outlet at the top (P = 0; gas
-    leaves, the solids are kept in by a screen, so no solids leave).
+    Boundary layout.  Sides (x): walls, or periodic with a mesh periodic in x (``PeriodicGrid2DLeftRight``,
+    ``PeriodicGrid2D``).  At the walls the gas has no slip and the solids no normal velocity; their tangential
+    velocity follows ``wall_solids``: ``"no-slip"`` (U_s = 0, Theta zero flux) or ``"johnson-jackson"``, the
+    partial slip and granular energy flux of :mod:`tribopde.equations.walls` with the wall's specularity and
+    e_w (``wall``, a :class:`tribopde.materials.Wall`):
 
-    mesh: FiPy Grid2D (or PeriodicGrid2DLeftRight); particle, gas, choice (ClosureChoice), friction
-    (:class:`tribopde.closures.friction.Friction`); alpha0, theta0: initial cell values; gravity [m/s2];
-    shear_rate_floor [1/s]: the frictional viscosity's strain-rate floor (I_floor = floor^2); theta_min
-    [m2/s2]: background agitation of the drag sink (as in the column); outer: outer iterations per step;
-    body_force: None or a callable ``body_force(model)`` giving the solids body force per volume [N/m3] as a
-    (2, N) cell array (the hook for n Q E).
+        mu_s dU_s/dk = c_s U_w,     kappa_p dTheta/dk = a_w Theta^(3/2) - c_s U_w^2           (JJ)
+
+    (k into the flow).  The slip enters as the wall face's Dirichlet value U_w = U_0/(1 + c_s dx/(2 mu_s)) of
+    the wall cell's U_0 (:func:`~tribopde.equations.walls.slip_face_value`, from the latest iterate), so the
+    face's viscous flux mu_s (U_w - U_0)/(dx/2) is -c_s U_w, the strain rate of the wall cell sees the wall
+    value, and the energy flux enters the wall cell as the linearised sink and source of
+    :func:`~tribopde.equations.walls.energy_flux_terms`.
+    Top and bottom (y): a distributor at the bottom (gas enters at the superficial velocity
+    ``inlet_velocity``, solids kept in) and a pressure outlet at the top (P = 0; gas leaves, the solids are kept
+    in by a screen, so no solids leave); or, with a mesh periodic in y (``PeriodicGrid2DTopBottom``,
+    ``PeriodicGrid2D``), periodic, the flow driven by a mean pressure gradient G = dP/dy [Pa/m]: the pressure
+    is G y + P' with P' periodic (P' = 0 in the first cell), and G is solved in every outer iteration from
+    the face balance (F) so that the mean gas superficial velocity over the y-faces,
+    Sum_f A_f alpha_g u_g / Sum_f A_f, is ``superficial_velocity`` (with P' of the latest pressure solve).
+
+    mesh: FiPy Grid2D (uniform or stretched, ``dx`` an array) or a periodic grid; particle, gas, choice
+    (ClosureChoice), friction (:class:`tribopde.closures.friction.Friction`); alpha0, theta0: initial cell
+    values; velocity0: initial ((U_gx, U_gy), (U_sx, U_sy)) [m/s], uniform; gravity [m/s2];
+    gas_viscosity: None (the gas stress viscosity is alpha_g mu_g) or a constant effective viscosity [Pa s]
+    (the riser's mu~_g mu_g); shear_rate_floor [1/s]: the frictional viscosity's strain-rate floor
+    (I_floor = floor^2); theta_min [m2/s2]: background agitation of the drag sink (as in the column);
+    outer: outer iterations per step; body_force: None or a callable ``body_force(model)`` giving the solids
+    body force per volume [N/m3] as a (2, N) cell array (the hook for n Q E).
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
-                 shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True):
+                 shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
+                 wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
+                 gas_viscosity=None):
         import fipy as fp
 
         from .granular import direct_solver
         from .vertical import energy_equation
+        if wall_solids not in WALL_SOLIDS:
+            raise InputError(f"wall.solids = {wall_solids!r} is unknown: allowed are {', '.join(WALL_SOLIDS)}")
+        if wall_solids == "johnson-jackson" and wall is None:
+            raise InputError("wall.solids = 'johnson-jackson' needs the wall's specularity and e (a Wall)")
         self.mesh, self.p, self.gas, self.choice, self.friction = mesh, particle, gas, choice, friction
+        self.wall, self.wall_solids, self.gas_viscosity = wall, wall_solids, gas_viscosity
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
         self.solver = direct_solver()
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
-        self.top = np.asarray(mesh.facesTop.value, dtype=bool)
-        self.bottom = np.asarray(mesh.facesBottom.value, dtype=bool)
         self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)
+        bottom = np.asarray(mesh.facesBottom.value, dtype=bool)
+        self.periodic_y = not np.any(bottom & self.exterior)   # the bottom faces are interior when y is periodic
+        self.top = np.zeros_like(bottom) if self.periodic_y else np.asarray(mesh.facesTop.value, dtype=bool)
+        self.bottom = np.zeros_like(bottom) if self.periodic_y else bottom
         self.closed = self.exterior & ~self.top          # walls and distributor: the normal velocity is given
         self.g_n = -gravity * normals[1]                 # g . n, g = (0, -g)
+        self.superficial_velocity, self.G = superficial_velocity, 0.0
+        self.walls = np.asarray(((mesh.facesLeft | mesh.facesRight) & mesh.exteriorFaces).value, dtype=bool)
+        self.wall_faces = np.nonzero(self.walls)[0]
+        self.wall_cells = np.asarray(mesh.faceCellIDs.filled(-1))[0][self.wall_faces]
+        self.wall_widths = 2 * np.asarray(mesh._cellDistances)[self.wall_faces]  # FiPy: face-to-centre at the boundary
+        ids = np.asarray(mesh.faceCellIDs.filled(-1))
+        self._face_cells = (ids[0], np.where(ids[1] < 0, ids[0], ids[1]))
+        y_faces = (np.abs(normals[1]) > 0.5) & ~self.exterior
+        self.y_face_weights = np.where(y_faces, np.asarray(mesh._faceAreas), 0.0)
 
         def cell(value, name, old=False):
             return fp.CellVariable(mesh=mesh, value=value, name=name, hasOld=old)
@@ -228,23 +303,31 @@ class TwoFluid2D:
         self.g0 = cell(choice.g0_of(np.asarray(alpha0)), "g0")
         self.P = cell(0.0, "P")
         self.P_s = cell(0.0, "P_s")
-        self.U_g = [cell(0.0, f"U_g{c}", True) for c in "xy"]
-        self.U_s = [cell(0.0, f"U_s{c}", True) for c in "xy"]
+        (ugx, ugy), (usx, usy) = velocity0
+        self.U_g = [cell(float(v), f"U_g{c}", True) for c, v in zip("xy", (ugx, ugy))]
+        self.U_s = [cell(float(v), f"U_s{c}", True) for c, v in zip("xy", (usx, usy))]
+        self.solids_wall_velocity = fp.FaceVariable(mesh=mesh, value=0.0)   # U_w of (JJ) on the wall faces
         self._constrain_velocities()
         # face normal velocities and the solids face flux S = alpha_up u_s (+ the phase-pressure correction)
-        self.u_gas_n = np.where(self.bottom, -inlet_velocity, 0.0)
-        self.u_solids_n = np.zeros(mesh.numberOfFaces)
-        self.solids_flux_n = np.zeros(mesh.numberOfFaces)
-        self.solids_upwind_alpha = np.zeros(mesh.numberOfFaces)
-        self.gas_flux_n = (1 - np.asarray(self.alpha.arithmeticFaceValue)) * self.u_gas_n
+        self.u_gas_n = np.where(self.bottom, -inlet_velocity,
+                                np.where(self.exterior, 0.0, normals[0] * ugx + normals[1] * ugy))
+        self.u_solids_n = np.where(self.exterior, 0.0, normals[0] * usx + normals[1] * usy)
+        self.solids_upwind_alpha = upwind_face_values(np.asarray(alpha0, dtype=float) + 0 * np.asarray(
+            mesh.cellVolumes), self.u_solids_n, mesh)
+        self.solids_flux_n = self.solids_upwind_alpha * self.u_solids_n
+        self.gas_flux_n = (1 - self._face(np.asarray(self.alpha.value))) * self.u_gas_n
         self.solids_velocity = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
         self.correction = fp.FaceVariable(mesh=mesh, value=0.0)
         self.continuity = solids_fraction_equation(self.alpha, self.alpha_iterate, self.solids_velocity,
                                                    self.correction)
         self.D_P = fp.FaceVariable(mesh=mesh, value=0.0)
         self.F0 = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.P.constrain(0.0, where=mesh.facesTop)
-        self.pressure_eq = pressure_equation(self.P, self.D_P, self.F0)
+        self.pressure_reference = None
+        if self.periodic_y and not np.any(self.top):
+            self.pressure_reference = cell(0.0, "pressure_reference")
+        else:
+            self.P.constrain(0.0, where=mesh.facesTop)
+        self.pressure_eq = pressure_equation(self.P, self.D_P, self.F0, self.pressure_reference)
         self.beta = cell(0.0, "beta")
         self.inertia_g, self.inertia_s = cell(1.0, "inertia_g"), cell(1.0, "inertia_s")
         self.flux_g = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
@@ -260,13 +343,13 @@ class TwoFluid2D:
         self.production = cell(0.0, "production")
         self.compression_sink = cell(0.0, "compression_sink")
         self.compression_source = cell(0.0, "compression_source")
+        self.wall_energy_sink = cell(0.0, "wall_energy_sink")        # (JJ) energy flux, linearised
+        self.wall_energy_source = cell(0.0, "wall_energy_source")
         self.heat_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        kappa = kinetic.granular_conductivity(self.alpha.arithmeticFaceValue, particle.rho, particle.d,
-                                              self.theta.arithmeticFaceValue, particle.e,
-                                              self.g0.arithmeticFaceValue, choice.dilute)
-        self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, kappa, self.heat_flux,
-                                      self.production, self.beta, self.compression_sink, self.compression_source,
-                                      theta_min)
+        self.kappa = fp.FaceVariable(mesh=mesh, value=0.0)   # the face mean of the cells' kappa_p
+        self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, self.kappa, self.heat_flux,
+                                      self.production, self.beta, self.compression_sink + self.wall_energy_sink,
+                                      self.compression_source + self.wall_energy_source, theta_min)
         self._init_pressure()
         self._update_coefficients(np.asarray(self.alpha.value))
         self.t, self.steps, self.rejected = 0.0, 0, 0
@@ -275,15 +358,21 @@ class TwoFluid2D:
     def _constrain_velocities(self):
         m = self.mesh
         walls = (m.facesLeft | m.facesRight) & m.exteriorFaces
-        for u in self.U_s:
-            u.constrain(0.0, where=walls | m.facesBottom)
-        self.U_g[0].constrain(0.0, where=walls | m.facesBottom)
+        self.U_s[0].constrain(0.0, where=walls)
+        self.U_s[1].constrain(self.solids_wall_velocity, where=walls)
+        self.U_g[0].constrain(0.0, where=walls)
         self.U_g[1].constrain(0.0, where=walls)
-        self.U_g[1].constrain(self.inlet_velocity, where=m.facesBottom)
+        if not self.periodic_y:
+            for u in self.U_s:
+                u.constrain(0.0, where=m.facesBottom)
+            self.U_g[0].constrain(0.0, where=m.facesBottom)
+            self.U_g[1].constrain(self.inlet_velocity, where=m.facesBottom)
 
     def _init_pressure(self):
         """P from the top down: the gas's hydrostatic pressure, plus the buoyant weight of the solids above when
-        gas flows in (the drag then carries the bed); the outer iterations correct it."""
+        gas flows in (the drag then carries the bed); the outer iterations correct it.  Periodic in y: P' = 0."""
+        if self.periodic_y:
+            return
         y = np.asarray(self.mesh.cellCenters.value)[1]
         height = float(np.asarray(self.mesh.faceCenters.value)[1].max())
         weight = self.gas.rho * self.gravity * (height - y)
@@ -326,9 +415,27 @@ class TwoFluid2D:
         self.lam = kinetic.bulk_viscosity(alpha, p.rho, p.d, theta, p.e, g0)
         self.mu_solids = self.mu_kinetic + self.friction.viscosity(alpha, self.I_2D, self.I_floor)
 
+    def wall_slip(self):
+        """(c_s [kg/(m2 s)], U_w [m/s]) of (JJ) on the side-wall faces (:attr:`wall_faces`) from the wall cells'
+        alpha, Theta, g0, mu_s and U_s,y; c_s = 0, U_w = 0 with no-slip solids."""
+        from .walls import slip_coefficient, slip_face_value
+        i = self.wall_cells
+        if self.wall_solids == "no-slip":
+            return np.zeros(len(i)), np.zeros(len(i))
+        alpha, theta, g0 = (np.asarray(v.value)[i] for v in (self.alpha, self.theta, self.g0))
+        c_s = slip_coefficient(alpha, theta, g0, self.p, self.wall, self.choice.alpha_max)
+        return c_s, slip_face_value(np.asarray(self.U_s[1].value)[i], c_s, self.mu_solids[i], self.wall_widths)
+
+    def _update_wall_slip(self):
+        values = np.zeros(self.mesh.numberOfFaces)
+        values[self.wall_faces] = self.wall_slip()[1]
+        self.solids_wall_velocity.setValue(values)
+
     def _face(self, cell_values):
-        import fipy as fp
-        return np.asarray(fp.CellVariable(mesh=self.mesh, value=cell_values).arithmeticFaceValue)
+        """The arithmetic mean of the two cells of each face (a boundary face: its cell's value), as the 1-D riser
+        takes its face coefficients; on a uniform grid FiPy's arithmeticFaceValue."""
+        values = np.asarray(cell_values)
+        return 0.5 * (values[..., self._face_cells[0]] + values[..., self._face_cells[1]])
 
     # -- one step ------------------------------------------------------------------------------------
     def _store(self):
@@ -377,45 +484,57 @@ class TwoFluid2D:
         alpha = np.array(self.alpha.value)
         self.alpha_iterate.setValue(alpha)
         self._update_coefficients(alpha)
-        alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
+        alpha_f = self._face(alpha)
         mu_s_f, lam_f = self._face(self.mu_solids), self._face(self.lam)
-        mu_g_f = gas.mu * (1 - alpha_f)
+        mu_g_f = gas.mu * (1 - alpha_f) if self.gas_viscosity is None else np.full_like(alpha_f, self.gas_viscosity)
+        self._update_wall_slip()
         beta = np.asarray(self.beta.value)
         inertia_g, inertia_s = (1 - alpha) * gas.rho, alpha * p.rho
         self.inertia_g.setValue(inertia_g)
         self.inertia_s.setValue(inertia_s)
         self.flux_g.setValue(gas.rho * np.where(self.top, 0.0, self.gas_flux_n) * self.normals)
         self.flux_s.setValue(p.rho * self.solids_flux_n * self.normals)
-        # 2: momentum predictor, component by component, drag implicit in both phases
+        # 2: momentum predictor, component by component, drag implicit in both phases, with the latest face
+        # forces (pressure, gravity, body force) reconstructed to the cells; they are taken out of H again in 3,
+        # so that at a steady state the predicted velocity is the final one and H holds its stresses
+        body = None if self.body_force is None else np.asarray(self.body_force(self))
+        body_n = 0.0 if body is None else normal_component([self._face(b) for b in body], mesh)
+        grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
+        a_s = np.where(self.top, 0.0, alpha_f)
+        a_g = 1 - a_s
+        force_g, force_s = self._cell_forces(a_g, a_s, grad_Ps_n, body_n)
         for c in range(2):
             self.stiff_g[c].setValue(implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh))
             self.stiff_s[c].setValue(implicit_stress_coefficient(c, mu_s_f, lam_f, mesh))
-            self.extra_g[c].setValue(explicit_stress_flux(c, self.U_g, mu_g_f, 0 * mu_g_f, mesh).divergence.value)
-            self.extra_s[c].setValue(explicit_stress_flux(c, self.U_s, mu_s_f, lam_f, mesh).divergence.value)
+            self.extra_g[c].setValue(explicit_stress_flux(c, self.U_g, mu_g_f, 0 * mu_g_f, mesh).divergence.value
+                                     + force_g[c])
+            self.extra_s[c].setValue(explicit_stress_flux(c, self.U_s, mu_s_f, lam_f, mesh).divergence.value
+                                     + force_s[c])
         for eq in self.momentum:
             eq.solve(dt=dt, solver=self.solver)
         U_g = np.array([u.value for u in self.U_g])
         U_s = np.array([u.value for u in self.U_s])
         # 3: face balance (F), pressure equation (V)
-        H_g = (inertia_g / dt + beta) * U_g - beta * U_s
-        H_s = (inertia_s / dt + beta) * U_s - beta * U_g
+        H_g = (inertia_g / dt + beta) * U_g - beta * U_s - force_g
+        H_s = (inertia_s / dt + beta) * U_s - beta * U_g - force_s
         H_g_n = normal_component([self._face(h) for h in H_g], mesh)
         H_s_n = normal_component([self._face(h) for h in H_s], mesh)
-        body_n = 0.0 if self.body_force is None else normal_component([self._face(b) for b in
-                                                                       self.body_force(self)], mesh)
-        grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
-        a_s = np.where(self.top, 0.0, alpha_f)
-        a_g = 1 - a_s
         beta_f = np.where(self.top, 0.0, self._face(beta))
         A_g, A_s = a_g * gas.rho / dt, np.maximum(a_s * p.rho / dt, 1e-300)
         r_g = H_g_n + a_g * gas.rho * self.g_n
         r_s = H_s_n + a_s * p.rho * self.g_n - grad_Ps_n + body_n
         u0_g, u0_s, d_g, d_s, c_s = face_balance(A_g, A_s, beta_f, a_g, a_s, r_g, r_s)
+        if self.periodic_y:                     # the mean pressure gradient G: u_k = u0_k - d_k (dP'/dn + G n_y)
+            self.G = self._driving_gradient(a_g, u0_g, d_g)
+            u0_g, u0_s = u0_g - d_g * self.G * self.normals[1], u0_s - d_s * self.G * self.normals[1]
         F0 = a_g * u0_g + a_s * u0_s
         D_P = a_g * d_g + a_s * d_s
         F0 = np.where(self.closed, self.u_gas_n * np.where(self.bottom, 1.0, 0.0), F0)
         self.F0.setValue(F0 * self.normals)
         self.D_P.setValue(np.where(self.closed, 0.0, D_P))
+        if self.pressure_reference is not None:   # the gauge P'(cell 0) = 0, scaled like the operator
+            h = np.asarray(mesh._cellDistances)[~self.exterior].min()
+            self.pressure_reference.setValue(np.where(np.arange(mesh.numberOfCells) == 0, D_P.max() / h ** 2, 0.0))
         self.pressure_eq.solve(var=self.P, solver=self.solver)
         dP_n = normal_component(self.P.faceGrad, mesh)
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
@@ -432,7 +551,7 @@ class TwoFluid2D:
         self.solids_flux_n = self.solids_upwind_alpha * u_s_n - K * d_alpha_n
         u_s_n = u_s_n - np.where(self.exterior, 0.0, c_s * self._face(self.slope) * d_alpha_n)
         self.gas_flux_n = total_n - self.solids_flux_n
-        new_alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
+        new_alpha_f = self._face(new_alpha)
         self.u_solids_n = u_s_n
         self.u_gas_n = np.where(self.closed, self.u_gas_n, self.gas_flux_n / (1 - np.where(self.top, 0.0,
                                                                                              new_alpha_f)))
@@ -447,6 +566,25 @@ class TwoFluid2D:
         if self.solve_theta:
             self._energy(dt, new_alpha)
 
+    def _cell_forces(self, a_g, a_s, grad_Ps_n, body_n):
+        """(gas, solids) forces per volume [N/m3] at the cells, (2, N) each: the face forces of (F),
+        alpha_k (rho_k g_n - dP/dn - G n_y) [- dP_s/dn + f_n on the solids] with P, P_s and G of the latest
+        iterate, reconstructed to the cells over the faces that are not closed (:func:`reconstruct_cell_vector`),
+        so that where (F) balances on every open face, the cell force vanishes too (a bed at rest)."""
+        dP_n = normal_component(self.P.faceGrad, self.mesh) + self.G * self.normals[1]
+        force_g_n = a_g * (self.gas.rho * self.g_n - dP_n)
+        force_s_n = a_s * (self.p.rho * self.g_n - dP_n) - grad_Ps_n + body_n
+        weights = np.where(self.closed, 0.0, 1.0)
+        return (reconstruct_cell_vector(force_g_n, self.mesh, weights),
+                reconstruct_cell_vector(force_s_n, self.mesh, weights))
+
+    def _driving_gradient(self, a_g, u0_g, d_g):
+        """G [Pa/m] that gives the mean gas superficial velocity over the y-faces, Sum A alpha_g u_g n_y / Sum A =
+        superficial_velocity, with u_g = u0_g - d_g (dP'/dn + G n_y) and P' of the latest pressure solve."""
+        w, n_y = self.y_face_weights, self.normals[1]
+        free = a_g * (u0_g - d_g * normal_component(self.P.faceGrad, self.mesh)) * n_y
+        return float((np.sum(w * free) - self.superficial_velocity * np.sum(w)) / np.sum(w * a_g * d_g * n_y ** 2))
+
     def _check_bounds(self, alpha):
         amax = self.choice.alpha_max
         if not np.all(np.isfinite(alpha)) or alpha.min() < 0 or alpha.max() >= amax:
@@ -457,14 +595,29 @@ class TwoFluid2D:
     def _energy(self, dt, alpha):
         from .granular import check_positive
         p = self.p
+        self._update_wall_slip()            # before the strain rates, which see the wall value
         self._update_coefficients(alpha)
         g0 = np.asarray(self.g0.value)
         self.heat_flux.setValue(1.5 * p.rho * self.solids_flux_n * self.normals)
         theta = np.asarray(self.theta.value)
+        self.kappa.setValue(self._face(kinetic.granular_conductivity(alpha, p.rho, p.d, theta, p.e, g0,
+                                                                     self.choice.dilute)))
         per_theta = kinetic.granular_pressure(alpha, p.rho, 1.0, p.e, g0)
-        self.production.setValue(stress_production(self.mu_kinetic, self.lam, self.I_2D, self.div_u))
+        self.production.setValue(shear_work(self.U_s, self._face(self.mu_kinetic), self.mu_kinetic, self.mesh)
+                                 + self.lam * self.div_u ** 2)
         self.compression_sink.setValue(per_theta * np.maximum(self.div_u, 0.0))
         self.compression_source.setValue(per_theta * theta * np.maximum(-self.div_u, 0.0))
+        sink, source = np.zeros(len(alpha)), np.zeros(len(alpha))
+        if self.wall_solids == "johnson-jackson":
+            from .walls import energy_flux_terms, wall_dissipation_coefficient
+            i = self.wall_cells
+            c_s, u_w = self.wall_slip()
+            a_w = wall_dissipation_coefficient(alpha[i], g0[i], p, self.wall, self.choice.alpha_max)
+            cell_sink, cell_source = energy_flux_terms(theta[i], a_w, c_s, u_w, self.wall_widths)
+            np.add.at(sink, i, cell_sink)
+            np.add.at(source, i, cell_source)
+        self.wall_energy_sink.setValue(sink)
+        self.wall_energy_source.setValue(source)
         self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
         check_positive(self.theta.value)
 
@@ -483,6 +636,6 @@ class TwoFluid2D:
 
 
 __all__ = ["normal_component", "implicit_stress_coefficient", "explicit_stress_flux", "strain_rate_parts",
-           "stress_production", "momentum_component_equations", "face_balance", "pressure_equation",
+           "stress_production", "shear_work", "momentum_component_equations", "face_balance", "pressure_equation",
            "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D",
-           "DILUTE_ALPHA"]
+           "DILUTE_ALPHA", "WALL_SOLIDS"]

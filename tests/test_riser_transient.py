@@ -1,0 +1,71 @@
+"""The riser as the 1-D limit of the 2-D transient two-fluid model (kind riser_transient): a laterally
+bounded, vertically periodic domain on the riser's stretched grid, driven by the mean pressure gradient that
+gives the prescribed gas superficial velocity, with Johnson-Jackson walls, against the steady 1-D riser
+(Newton on its discrete system) of the same case on the same grid."""
+import numpy as np
+import pytest
+
+pytest.importorskip("fipy")
+
+from tribopde.cases import load_case  # noqa: E402
+from tribopde.cases.riser_transient import RiserTransient  # noqa: E402
+from tribopde.errors import InputError  # noqa: E402
+
+RISER = "models/riser.toml"
+COARSE = ["case.kind=riser_transient", "wall.q_eq=0", "domain.cells=12"]
+QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient")
+
+
+def start_on_the_steady_riser(rt, reference):
+    """Put the steady riser's profiles (half width, mirrored) and G into the 2-D model as its state."""
+    from tribopde.equations.twofluid2d import upwind_face_values
+    m = rt.model
+
+    def full(v):
+        return np.tile(np.concatenate([v, v[::-1]]), rt.ny)
+
+    m.alpha.setValue(full(reference["alpha"]))
+    m.theta.setValue(full(reference["theta"]))
+    m.U_g[1].setValue(full(reference["U_g"]))
+    m.U_s[1].setValue(full(reference["U_p"]))
+    n_y = m.normals[1]
+    m.u_gas_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_g[1].value)) * n_y)
+    m.u_solids_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_s[1].value)) * n_y)
+    m.solids_upwind_alpha = upwind_face_values(np.asarray(m.alpha.value), m.u_solids_n, m.mesh)
+    m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
+    m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
+    m.G = reference["pressure_gradient"]
+    m._update_coefficients(np.asarray(m.alpha.value))
+
+
+@pytest.mark.parametrize("overrides", [[], ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]],
+                         ids=["shipped", "d100um-U3"])
+def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
+    """The Newton riser's converged state, put into the periodic 2-D model, stays there over large implicit
+    steps (5 x 50 ms): the two discretisations are the same discrete equations in the 1-D limit (gas and
+    solids momentum with the face-mean viscosities, the granular energy with the face-mean conductivity and
+    the riser's face-averaged shear work, JJ slip and energy flux in the wall cells, G from the U_gs
+    constraint).  The largest change of the scaled unknowns stays at the Newton solve's round-off (measured
+    1e-13 to 1e-12 relative; the Newton tolerance 1e-8 bounds the residual that is left)."""
+    case = load_case(RISER, COARSE + ["time.dt=0.05"] + overrides)
+    rt = RiserTransient(case)
+    reference = rt.riser.solve()
+    start_on_the_steady_riser(rt, reference)
+    for _ in range(5):
+        rt.step(rt.model.t, 0.05)
+    assert rt.change < 1e-7, rt.change
+    got = rt.results()
+    for name in QUANTITIES:
+        assert got[name] == pytest.approx(reference[name], rel=1e-6), name
+    assert got["asymmetry"] < 1e-8
+
+
+def test_transient_riser_refuses_a_charged_wall():
+    with pytest.raises(InputError, match="wall.q_eq"):
+        RiserTransient(load_case(RISER, ["case.kind=riser_transient"]))
+
+
+def test_cells_y_below_two_is_refused():
+    """FiPy's periodic grid with a single row gives wrong divergences (each face is its cell's top and bottom)."""
+    with pytest.raises(InputError, match="domain.cells_y"):
+        load_case(RISER, COARSE + ["domain.cells_y=1"])

@@ -1,0 +1,158 @@
+"""Kind ``riser_transient``: the riser of kind ``riser`` as the 1-D limit of the 2-D transient two-fluid model
+(:class:`tribopde.equations.twofluid2d.TwoFluid2D`), time-stepped from a uniform start to its steady state.
+
+Domain: the full plate separation W between two walls on the riser's stretched wall-normal grid (the half
+width of :func:`tribopde.cases.riser.stretched_widths`, mirrored), ``[domain] cells_y`` rows in the vertical
+direction, which is periodic (FiPy's periodic grid needs at least two rows), ``[domain] height`` their extent.
+The flow is driven by the mean pressure gradient G = dP/dz [Pa/m] solved in every outer iteration so that the
+mean gas superficial velocity is ``[flow] gas_superficial_velocity`` (TwoFluid2D's periodic drive); the solids
+volume, alpha = ``[flow] mean_alpha`` uniformly at the start, is conserved.  Start: alpha = abar, Theta =
+``[solver] theta_guess``, both phases moving up at U_gs/(1 - abar).
+
+Physics as in the steady riser: ``[closures]`` drag, g0, stresses (``collisional+kinetic`` there), the gas
+stress viscosity mu~_g mu_g (``[flow] gas_viscosity_ratio``, no alpha_g factor), gas no-slip, and at both walls
+``[wall] solids`` (``johnson-jackson``: partial slip and energy flux with ``[wall] specularity``, e; or
+``no-slip``), ``[closures] friction`` (default ``none``).  No charge yet: ``wall.q_eq`` must be 0.
+
+Steps: fixed implicit steps ``[time] dt`` up to ``t_end``; the run is steady, and stops, when the largest change
+over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
+weight) falls below ``[time] steady_tolerance``.  Not steady by ``t_end``: :class:`DivergenceError`.
+
+Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
+``alpha_center``, ``theta_wall``, ``pressure_gradient``, ...) from the laterally mirrored mean of the rows,
+evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
+``steady_change`` (the last step's change), ``asymmetry`` (max |f(x) - f(W - x)| / range f of alpha and
+Theta), ``wall_clock_s``.
+"""
+import time
+
+import numpy as np
+
+from ..errors import DivergenceError, InputError
+from .casefile import Key
+from .riser import SCHEMA as RISER_SCHEMA
+
+POS = dict(lo=0, lo_open=True)
+
+SCHEMA = {
+    **RISER_SCHEMA,
+    "domain": {**RISER_SCHEMA["domain"],
+               "cells_y": Key(2, int, lo=2, doc="rows in the periodic vertical direction (FiPy needs >= 2)"),
+               "height": Key(1e-3, **POS, unit="m", doc="vertical (periodic) extent of the rows")},
+    "time": {"t_end": Key(30.0, **POS, unit="s", doc="longest simulated time to reach the steady state"),
+             "dt": Key(0.01, **POS, unit="s", doc="implicit time step"),
+             "steady_tolerance": Key(1e-5, **POS, doc="largest change of the scaled unknowns over one step at "
+                                     "which the run counts as steady")},
+    "wall": {"solids": Key("johnson-jackson", str, choices=("johnson-jackson", "no-slip"),
+                           doc="solids at the walls: Johnson-Jackson partial slip and energy flux, or no slip")},
+    "closures": {"friction": Key("none", str, choices=("none", "schaeffer", "johnson-jackson"),
+                                 doc="frictional stress")},
+    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="outer iterations per step")},
+}
+
+
+class RiserTransient:
+    """The periodic riser: its :class:`~tribopde.equations.twofluid2d.TwoFluid2D` model, the steady check and
+    the results (see the module docstring).  ``RiserTransient(case).settle()`` steps to the steady state and
+    returns :meth:`results`."""
+
+    transient = True
+
+    def __init__(self, case):
+        import fipy as fp
+
+        from ..closures.friction import Friction
+        from ..equations.twofluid2d import TwoFluid2D
+        from .riser import Riser
+        if case.q_eq:
+            raise InputError(f"wall.q_eq = {case.q_eq:g} is out of range: the 2-D model carries no charge yet "
+                             "(use 0)")
+        self.case = case
+        self.riser = Riser(case.updated(domain={"symmetric": True}))   # the half-width grid and the definitions
+        dom, flow = case["domain"], case["flow"]
+        half = self.riser.dx
+        self.half_cells = len(half)
+        dx = np.concatenate([half, half[::-1]])
+        self.ny = dom["cells_y"]
+        self.mesh = fp.PeriodicGrid2DTopBottom(dx=dx, dy=dom["height"] / self.ny, nx=len(dx), ny=self.ny)
+        self.U, self.abar = flow["gas_superficial_velocity"], flow["mean_alpha"]
+        up = self.U / (1 - self.abar)
+        self.G_scale = (self.abar * case.particle.rho + (1 - self.abar) * case.gas.rho) * flow["gravity"]
+        self.model = TwoFluid2D(
+            self.mesh, case.particle, case.gas, case.closures,
+            Friction(model=case.closures.friction, alpha_max=case.closures.alpha_max), self.abar,
+            case["solver"]["theta_guess"], gravity=flow["gravity"], theta_min=0.0,
+            outer=case["numerics"]["outer_iterations"], wall=case.wall, wall_solids=case["wall"]["solids"],
+            superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
+            gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu)
+        self.change, self.wall_clock = np.inf, 0.0
+
+    def fields(self):
+        """The cell fields by name (FiPy CellVariables)."""
+        m = self.model
+        return {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
+                "P": m.P, "theta": m.theta}
+
+    def _scaled(self):
+        m = self.model
+        return (np.concatenate([np.asarray(m.alpha.value) / self.abar, np.log(m.theta.value),
+                                np.asarray(m.U_g[1].value) / self.U, np.asarray(m.U_s[1].value) / self.U]),
+                m.G / self.G_scale)
+
+    def step(self, t, dt):
+        """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns."""
+        wall0 = time.perf_counter()
+        before, G = self._scaled()
+        self.model.step(dt)
+        after, G_new = self._scaled()
+        self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
+        self.wall_clock += time.perf_counter() - wall0
+
+    def settle(self, progress=False):
+        """Step by [time] dt until steady (change <= [time] steady_tolerance); return :meth:`results`.
+        DivergenceError if not steady by [time] t_end (or if the model's step fails)."""
+        t = self.case["time"]
+        while self.change > t["steady_tolerance"]:
+            if self.model.t >= t["t_end"] - 1e-9 * t["dt"]:
+                raise DivergenceError(f"the periodic riser is not steady by time.t_end = {t['t_end']:g} s (last "
+                                      f"change {self.change:.3g} > time.steady_tolerance = "
+                                      f"{t['steady_tolerance']:g}); raise time.t_end or time.dt")
+            self.step(self.model.t, t["dt"])
+            if progress and self.model.steps % 50 == 0:
+                print(f"riser_transient: t = {self.model.t:.3g} s, change {self.change:.3g}", flush=True)
+        return self.results()
+
+    def half_profiles(self):
+        """The state on the riser's half-width cells: the mean over the rows and the two mirrored halves."""
+        n = self.half_cells
+
+        def half(values):
+            rows = np.asarray(values).reshape(self.ny, 2 * n).mean(axis=0)
+            return 0.5 * (rows[:n] + rows[::-1][:n])
+
+        m = self.model
+        return {"alpha": half(m.alpha.value), "theta": half(m.theta.value), "U_g": half(m.U_g[1].value),
+                "U_p": half(m.U_s[1].value), "pressure_gradient": m.G}
+
+    def asymmetry(self):
+        """max |f(x) - f(W - x)| / range(f) over alpha and Theta (row means)."""
+        out = 0.0
+        for var in (self.model.alpha, self.model.theta):
+            rows = np.asarray(var.value).reshape(self.ny, -1).mean(axis=0)
+            out = max(out, float(np.abs(rows - rows[::-1]).max() / (np.ptp(rows) or 1.0)))
+        return out
+
+    def results(self):
+        """The steady riser's scalar results of the current state, plus the run's figures."""
+        self.riser.set_guess(self.half_profiles())
+        profiles = self.riser.profiles()
+        res = {k: v for k, v in profiles.items()
+               if not isinstance(v, np.ndarray) and k not in ("newton_iterations", "sweeps")}
+        res.update(steps=self.model.steps, t_final=self.model.t, steady_change=self.change,
+                   asymmetry=self.asymmetry(), wall_clock_s=self.wall_clock)
+        return res
+
+
+MODEL = RiserTransient
+
+__all__ = ["SCHEMA", "RiserTransient", "MODEL"]
