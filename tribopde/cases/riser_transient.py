@@ -14,7 +14,7 @@ stress viscosity mu~_g mu_g (``[flow] gas_viscosity_ratio``, no alpha_g factor),
 ``[wall] solids`` (``johnson-jackson``: partial slip and energy flux with ``[wall] specularity``, e; or
 ``no-slip``), ``[closures] friction`` (default ``none``).  No charge yet: ``wall.q_eq`` must be 0.
 
-Steps: fixed implicit steps ``[time] dt`` up to ``t_end``; the run is steady, and stops, when the largest change
+Steps: implicit, from ``[time] dt_first`` growing by ``dt_growth`` per step up to ``dt``, until ``t_end``; the run is steady, and stops, when the largest change
 over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
 weight) falls below ``[time] steady_tolerance``.  Not steady by ``t_end``: :class:`DivergenceError`.
 
@@ -40,7 +40,9 @@ SCHEMA = {
                "cells_y": Key(2, int, lo=2, doc="rows in the periodic vertical direction (FiPy needs >= 2)"),
                "height": Key(1e-3, **POS, unit="m", doc="vertical (periodic) extent of the rows")},
     "time": {"t_end": Key(30.0, **POS, unit="s", doc="longest simulated time to reach the steady state"),
-             "dt": Key(0.01, **POS, unit="s", doc="implicit time step"),
+             "dt": Key(0.01, **POS, unit="s", doc="largest implicit time step"),
+             "dt_first": Key(1e-5, **POS, unit="s", doc="first step (the gas wall layer forms within ~1e-4 s)"),
+             "dt_growth": Key(1.2, lo=1, doc="factor from one step to the next, up to time.dt"),
              "steady_tolerance": Key(1e-5, **POS, doc="largest change of the scaled unknowns over one step at "
                                      "which the run counts as steady")},
     "wall": {"solids": Key("johnson-jackson", str, choices=("johnson-jackson", "no-slip"),
@@ -108,8 +110,13 @@ class RiserTransient:
         self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
         self.wall_clock += time.perf_counter() - wall0
 
+    def next_dt(self):
+        """The next step [s]: [time] dt_first x dt_growth^steps, at most dt."""
+        t = self.case["time"]
+        return min(t["dt"], t["dt_first"] * t["dt_growth"] ** self.model.steps)
+
     def settle(self, progress=False):
-        """Step by [time] dt until steady (change <= [time] steady_tolerance); return :meth:`results`.
+        """Step by :meth:`next_dt` until steady (change <= [time] steady_tolerance); return :meth:`results`.
         DivergenceError if not steady by [time] t_end (or if the model's step fails)."""
         t = self.case["time"]
         while self.change > t["steady_tolerance"]:
@@ -117,7 +124,7 @@ class RiserTransient:
                 raise DivergenceError(f"the periodic riser is not steady by time.t_end = {t['t_end']:g} s (last "
                                       f"change {self.change:.3g} > time.steady_tolerance = "
                                       f"{t['steady_tolerance']:g}); raise time.t_end or time.dt")
-            self.step(self.model.t, t["dt"])
+            self.step(self.model.t, self.next_dt())
             if progress and self.model.steps % 50 == 0:
                 print(f"riser_transient: t = {self.model.t:.3g} s, change {self.change:.3g}", flush=True)
         return self.results()

@@ -285,7 +285,10 @@ class TwoFluid2D:
         self.closed = self.exterior & ~self.top          # walls and distributor: the normal velocity is given
         self.g_n = -gravity * normals[1]                 # g . n, g = (0, -g)
         self.superficial_velocity, self.G = superficial_velocity, 0.0
-        self.walls = np.asarray(((mesh.facesLeft | mesh.facesRight) & mesh.exteriorFaces).value, dtype=bool)
+        # the side walls: exterior left/right faces of a cell (a FiPy periodic grid keeps unused exterior faces)
+        in_cells = np.zeros(mesh.numberOfFaces, dtype=bool)
+        in_cells[np.asarray(mesh.cellFaceIDs).ravel()] = True
+        self.walls = np.asarray((mesh.facesLeft | mesh.facesRight).value, dtype=bool) & self.exterior & in_cells
         self.wall_faces = np.nonzero(self.walls)[0]
         self.wall_cells = np.asarray(mesh.faceCellIDs.filled(-1))[0][self.wall_faces]
         self.wall_widths = 2 * np.asarray(mesh._cellDistances)[self.wall_faces]  # FiPy: face-to-centre at the boundary
@@ -356,8 +359,9 @@ class TwoFluid2D:
 
     # -- setup ---------------------------------------------------------------------------------------
     def _constrain_velocities(self):
+        import fipy as fp
         m = self.mesh
-        walls = (m.facesLeft | m.facesRight) & m.exteriorFaces
+        walls = fp.FaceVariable(mesh=m, value=self.walls)
         self.U_s[0].constrain(0.0, where=walls)
         self.U_s[1].constrain(self.solids_wall_velocity, where=walls)
         self.U_g[0].constrain(0.0, where=walls)
