@@ -18,6 +18,14 @@ Steps: implicit, from ``[time] dt_first`` growing by ``dt_growth`` per step up t
 over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
 weight) falls below ``[time] steady_tolerance``.  Not steady by ``t_end``: :class:`DivergenceError`.
 
+Verified (tests/test_riser_transient.py): the converged Newton riser is a steady state of this model's step to
+round-off (1e-13 relative over 50 ms steps), so both are the same discrete equations.  Not shown: that the
+transient reaches it from the uniform start.  Measured on 12 half-width cells (2 x 24 x 2 cells): from the
+uniform start with dt from 1e-5 s up to 5 ms the profiles still move by tens of percent after 0.2 s, and with
+20-50 ms steps they oscillate by O(1); from the steady state perturbed by 1-10 % in alpha the deviation grows
+(about 3 % in alpha_center per 0.25 s at dt = 2 ms), so the steady 1-D riser looks unstable in the transient
+model, or the segregated step is, which is not settled yet.
+
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ...) from the laterally mirrored mean of the rows,
 evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
