@@ -94,7 +94,7 @@ class RiserTransient:
             case["solver"]["theta_guess"], gravity=flow["gravity"], theta_min=0.0,
             outer=case["numerics"]["outer_iterations"], wall=case.wall, wall_solids=case["wall"]["solids"],
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
-            gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu)
+            gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True)
         self.change, self.wall_clock = np.inf, 0.0
 
     def fields(self):

@@ -25,8 +25,9 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
 
 1. coefficients (beta, mu, lambda, P_s, dP_s/dalpha, g0) from the latest iterate;
 2. momentum predictor U*_k: both phases of one component solved together (``eq_g & eq_s``), drag implicit
-   in both (exact elimination of the drag coupling), the forces F_k of the latest P, P_s, G explicit: the face
-   forces of (F) reconstructed to the cells (:meth:`TwoFluid2D._cell_forces`);
+   in both (exact elimination of the drag coupling), with ``predictor_forces`` the forces F_k of the latest P,
+   P_s, G explicit: the face forces of (F) reconstructed to the cells (:meth:`TwoFluid2D._cell_forces`; else
+   F_k = 0);
 3. face velocities by momentum interpolation (Rhie-Chow): with A_k = alpha_k rho_k/dt and the cell
    remainder H_k = A_k U*_k - [beta (U*_j - U*_k) + F_k] (the old-time, advection and stress terms)
    interpolated to the faces, the face balance of both phases
@@ -255,12 +256,18 @@ class TwoFluid2D:
     (I_floor = floor^2); theta_min [m2/s2]: background agitation of the drag sink (as in the column);
     outer: outer iterations per step; body_force: None or a callable ``body_force(model)`` giving the solids
     body force per volume [N/m3] as a (2, N) cell array (the hook for n Q E).
+    predictor_forces: give the predictor the face forces reconstructed to the cells (step 2 of the module
+    docstring), so that a steady state does not depend on dt (the stresses of H are then those of the solution:
+    the 1-D riser is a steady state of the step to round-off); without them (False, the bed's setting) the
+    predictor sees no pressure, gravity or body force and H's stresses are those of a force-free prediction.
+    The reconstruction shares a face's force equally between its cells, which throws a near-empty cell next to
+    a bed surface (alpha 1e-6 against 0.55) out of bounds in the bed's first step, hence not the default yet.
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
-                 gas_viscosity=None):
+                 gas_viscosity=None, predictor_forces=False):
         import fipy as fp
 
         from .granular import direct_solver
@@ -271,6 +278,7 @@ class TwoFluid2D:
             raise InputError("wall.solids = 'johnson-jackson' needs the wall's specularity and e (a Wall)")
         self.mesh, self.p, self.gas, self.choice, self.friction = mesh, particle, gas, choice, friction
         self.wall, self.wall_solids, self.gas_viscosity = wall, wall_solids, gas_viscosity
+        self.predictor_forces = predictor_forces
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
@@ -506,7 +514,8 @@ class TwoFluid2D:
         grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
         a_s = np.where(self.top, 0.0, alpha_f)
         a_g = 1 - a_s
-        force_g, force_s = self._cell_forces(a_g, a_s, grad_Ps_n, body_n)
+        force_g, force_s = (self._cell_forces(a_g, a_s, grad_Ps_n, body_n) if self.predictor_forces
+                            else (np.zeros((2, len(alpha))), np.zeros((2, len(alpha)))))
         for c in range(2):
             self.stiff_g[c].setValue(implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh))
             self.stiff_s[c].setValue(implicit_stress_coefficient(c, mu_s_f, lam_f, mesh))
