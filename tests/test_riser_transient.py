@@ -69,3 +69,12 @@ def test_cells_y_below_two_is_refused():
     """FiPy's periodic grid with a single row gives wrong divergences (each face is its cell's top and bottom)."""
     with pytest.raises(InputError, match="domain.cells_y"):
         load_case(RISER, COARSE + ["domain.cells_y=1"])
+
+
+def test_not_steady_by_t_end_raises():
+    """From the uniform start the profiles move far more than the tolerance in three 10-us steps."""
+    from tribopde.errors import DivergenceError
+    rt = RiserTransient(load_case(RISER, COARSE + ["time.t_end=3e-5", "time.dt=1e-5", "time.dt_first=1e-5"]))
+    with pytest.raises(DivergenceError, match="not steady by time.t_end"):
+        rt.settle()
+    assert rt.model.steps == 3
