@@ -22,9 +22,10 @@ Verified (tests/test_riser_transient.py): the converged Newton riser is a steady
 round-off (1e-13 relative over 50 ms steps), so both are the same discrete equations.  Not shown: that the
 transient reaches it from the uniform start.  Measured on 12 half-width cells (2 x 24 x 2 cells): from the
 uniform start with dt from 1e-5 s up to 5 ms the profiles still move by tens of percent after 0.2 s, and with
-20-50 ms steps they oscillate by O(1); from the steady state perturbed by 1-10 % in alpha the deviation grows
-(about 3 % in alpha_center per 0.25 s at dt = 2 ms), so the steady 1-D riser looks unstable in the transient
-model, or the segregated step is, which is not settled yet.
+20-50 ms steps they oscillate by O(1); from the steady state with alpha perturbed by 1 % (a cosine across W)
+the alpha_center deviation grows from 1.2 % at t = 0.1 s to 1.70 % at 0.3 s with dt = 2 ms, but only to 1.37 %
+with dt = 0.5 ms: the growth shrinks with dt, so at least part of it is the segregated step's (its explicit
+couplings), not the physics; whether the 1-D riser is an attracting state of the continuous model is open.
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ...) from the laterally mirrored mean of the rows,
