@@ -42,7 +42,24 @@ def plain(results):
 
 
 def test_every_registered_kind_is_covered():
-    assert set(KINDS) == set(TRANSIENT) | {"riser", "uniform"}
+    assert set(KINDS) == set(TRANSIENT) | {"riser", "riser_transient", "uniform"}
+
+
+def test_periodic_riser_through_the_interface(tmp_path):
+    """riser_transient is transient and ends only when steady: three tiny steps from the uniform start are not,
+    so the solve fails with DivergenceError after storing them, and run() records "diverged"."""
+    overrides = ["case.kind=riser_transient", "wall.q_eq=0", "domain.cells=8", "time.t_end=3e-5", "time.dt=1e-5",
+                 "time.dt_first=1e-5"]
+    model = build("models/riser.toml", overrides)
+    assert isinstance(model, Model) and model.kind == "riser_transient" and model.transient
+    with pytest.raises(DivergenceError, match="not steady"):
+        solve(model, storage=tmp_path / "fields.h5")
+    assert model.time() == pytest.approx(3e-5) and model.model.steps == 3
+    stored = pde.FileStorage(tmp_path / "fields.h5", write_mode="readonly")
+    assert [f.label for f in stored[-1]] == list(model.fields())
+    with pytest.raises(DivergenceError):
+        run("models/riser.toml", out=tmp_path / "run", overrides=overrides, progress=False)
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["status"] == "diverged"
 
 
 @pytest.mark.parametrize("kind", list(TRANSIENT))

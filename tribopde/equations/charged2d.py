@@ -72,7 +72,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
 
         from .charge import ChargeTransport
         super().__init__(mesh, particle, gas, choice, friction, alpha0, theta0, body_force=self.electric_force,
-                         **flow)
+                         wall=wall, **flow)
         self.wall, self.wall_factor = wall, 1.0 if wall_charging else 0.0
         self.number_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
         periodic = not bool(np.any(np.asarray((mesh.facesLeft & mesh.exteriorFaces).value)))
