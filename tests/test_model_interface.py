@@ -140,3 +140,64 @@ def test_dem_through_run_dem(tmp_path):
     assert abs(summary["results"]["energy_drift"]) < 1e-12     # elastic hard spheres: energy to round-off
     with np.load(tmp_path / "dem" / "series.npz") as series:
         assert len(series["t"]) == 3                           # samples at 0, 0.5, 1 t*
+
+
+COOL = ("models/homogeneous_cooling.toml", ["time.t_end_tau=0.2"])
+
+
+def test_an_interrupt_while_plotting_leaves_the_complete_results_as_interrupted(tmp_path):
+    """SIGINT (a KeyboardInterrupt) raised inside the model's plot: summary.json says "interrupted" with the
+    results of the finished solve and the last stored time of a readable fields.h5, and the interrupt goes on."""
+    path, overrides = COOL
+    model = build(path, overrides)
+
+    def interrupted_plot(out):
+        raise KeyboardInterrupt
+    model.plot = interrupted_plot
+    with pytest.raises(KeyboardInterrupt):
+        run(model, out=tmp_path / "plot", progress=False)
+    written = json.loads((tmp_path / "plot" / "summary.json").read_text())
+    assert written["status"] == "interrupted" and written["message"] == "stopped by SIGINT"
+    assert plain(written["results"]) == plain(model.results())
+    stored = pde.FileStorage(tmp_path / "plot" / "fields.h5", write_mode="readonly")
+    assert stored.times[-1] == pytest.approx(model.t_end, rel=1e-12) == written["last_stored_time"]
+
+
+def test_an_error_after_the_solve_marks_the_run_failed(tmp_path):
+    """An unforeseen error in results() (after a good solve) leaves status "failed" naming it, never "running"."""
+    path, overrides = COOL
+    model = build(path, overrides)
+
+    def broken():
+        raise ZeroDivisionError("in results")
+    model.results = broken
+    with pytest.raises(ZeroDivisionError):
+        run(model, out=tmp_path / "broken", progress=False)
+    written = json.loads((tmp_path / "broken" / "summary.json").read_text())
+    assert written["status"] == "failed" and written["message"] == "ZeroDivisionError: in results"
+
+
+def test_an_interrupt_during_the_steady_solve_is_recorded_with_the_stored_iterations(tmp_path):
+    """SIGINT in the riser's Newton iterations (here from a user tracker at iteration 3, which runs before the
+    storage does): status "interrupted", fields.h5 readable with the accepted iterations 0..2 only (an
+    interrupted solve appends no final state), its last time in the summary."""
+    path, overrides = RISER
+
+    def interrupt_at_three(state, t):
+        if t >= 3:
+            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        run(path, out=tmp_path / "riser", overrides=overrides, progress=False,
+            trackers=[pde.CallbackTracker(interrupt_at_three, interrupts=1)])
+    written = json.loads((tmp_path / "riser" / "summary.json").read_text())
+    assert written["status"] == "interrupted" and written["last_stored_time"] == 2
+    stored = pde.FileStorage(tmp_path / "riser" / "fields.h5", write_mode="readonly")
+    assert list(stored.times) == [0, 1, 2]
+    assert np.all(stored[-1]["alpha"].data > 0)
+
+
+def test_summary_json_names_its_own_path(tmp_path):
+    """summary.json holds summary_path (the old riser summary did; now every kind's): the file's own path."""
+    summary = run(case_from_dict({"case": {"kind": "uniform"}}), out=tmp_path / "u", progress=False)
+    written = json.loads((tmp_path / "u" / "summary.json").read_text())
+    assert written["summary_path"] == summary["summary_path"] == str(tmp_path / "u" / "summary.json")

@@ -216,7 +216,8 @@ def fallback_dir():
 
 
 def write_summary(out, summary):
-    """Write ``out/summary.json`` (numpy values made plain; non-finite numbers become null); return the path.
+    """Write ``out/summary.json`` (numpy values made plain; non-finite numbers become null), with its own path as
+    ``summary_path``; return the path.
 
     If it cannot be written (OSError), the summary goes to a fallback file (:func:`fallback_dir`, else the
     temporary folder), a one-line warning says where, and that path is returned: computed results are not lost
@@ -224,7 +225,7 @@ def write_summary(out, summary):
     """
     path = Path(out) / "summary.json"
     try:
-        _write_json(path, summary)
+        _write_json(path, {**summary, "summary_path": str(path)})
         return path
     except OSError as exc:
         reason = exc.strerror or str(exc)
@@ -232,7 +233,8 @@ def write_summary(out, summary):
     for folder in (fallback_dir(), Path(tempfile.gettempdir())):
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            _write_json(folder / name, {**summary, "summary_fallback": f"{path} could not be written: {reason}"})
+            _write_json(folder / name, {**summary, "summary_path": str(folder / name),
+                                        "summary_fallback": f"{path} could not be written: {reason}"})
         except OSError:
             continue
         print(f"tribopde: warning: cannot write {path} ({reason}); the summary is in {folder / name}, the other "

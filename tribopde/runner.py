@@ -119,6 +119,8 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
     out = io.prepare_output_dir(out, case.kind)
     stores = bool(model.fields())
     summary = {**io.base_summary(case, out), "files": {"fields": "fields.h5"} if stores else {}}
+    # a signal or an error until the summary is complete (the solve, the results, profiles.npz, the plots) is
+    # recorded as "interrupted" / "diverged" / "failed": the folder never stays "running"
     with io.recording_failures(summary, out, wall0, fields=out / "fields.h5" if stores else None):
         try:
             solve(model, tracker=trackers, storage=io.deferred_storage(out / "fields.h5") if stores else None,
@@ -126,22 +128,17 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
         except DivergenceError as exc:
             _keep_last_state(model, out, exc)
             raise
-    results = model.results()
-    io.finish_summary(summary, results, "ok", wall0, model.flatten_results)
-    reason = results.get("stop_reason", model.stop_reason)
-    if reason not in (None, "t_end"):
-        summary["stop_reason"] = reason
-    arrays = model.arrays()
-    if arrays is not None:
-        np.savez(out / "profiles.npz", **arrays)
-        summary["files"]["profiles"] = "profiles.npz"
-    try:
+        results = model.results()
+        io.finish_summary(summary, results, "ok", wall0, model.flatten_results)
+        reason = results.get("stop_reason", model.stop_reason)
+        if reason not in (None, "t_end"):
+            summary["stop_reason"] = reason
+        arrays = model.arrays()
+        if arrays is not None:
+            np.savez(out / "profiles.npz", **arrays)
+            summary["files"]["profiles"] = "profiles.npz"
         if case["output"]["plots"] and stores:
             summary["files"]["plots"] = model.plot(out)
-    except KeyboardInterrupt as exc:
-        io.record_interrupt(summary, exc, out / "fields.h5", wall0)
-        io.write_summary(out, summary)
-        raise
     summary["wall_clock_s"] = time.perf_counter() - wall0
     summary["summary_path"] = str(io.write_summary(out, summary))
     return summary
