@@ -55,6 +55,7 @@ def test_transient_kind_through_the_interface(kind, tmp_path):
     model.guards = lambda: declared() + [Conserved("spy", lambda v: seen.append(sorted(v)) or 0.0, tolerance=1.0)]
     result = solve(model, storage=tmp_path / "fields.h5")
     assert result.steps >= 3
+    assert model.time() == pytest.approx(result.t_final, rel=1e-12)   # a further solve continues from here
     assert len(seen) == result.steps + 1                    # the start state and every step
     assert all(names == sorted(model.fields()) for names in seen)
     stored = pde.FileStorage(tmp_path / "fields.h5", write_mode="readonly")

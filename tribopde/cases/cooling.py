@@ -101,6 +101,10 @@ class Cooling(Model):
         self.times.append(t + dt)
         self.history.append(self.mean_theta())
 
+    def time(self):
+        """The time of the current state [s] (where a further solve starts)."""
+        return self.times[-1]
+
     def adaptive_step(self, t):
         """The next step with ``[time] adapt``: dt0 (Theta0/Theta)^(1/2), Theta the current mean (the local
         cooling time grows as Theta^(-1/2))."""
