@@ -111,11 +111,15 @@ def test_a_failed_steady_solve_leaves_its_last_good_state(tmp_path):
     path, overrides = RISER
     out = tmp_path / "failed"
     with pytest.raises(DivergenceError, match="last state written to .*last_state.npz"):
-        run(path, out=out, overrides=overrides + ["solver.newton_iterations=5", "solver.tolerance=1e-300"], progress=False)
+        run(path, out=out, overrides=overrides + ["solver.newton_iterations=5", "solver.tolerance=1e-300"],
+            progress=False)
     assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+    stored = pde.FileStorage(out / "fields.h5", write_mode="readonly")
+    assert len(stored) >= 2
     with np.load(out / "last_state.npz") as last:
         assert {"x", "alpha", "theta", "U_p", "U_g"} <= set(last.files) and np.all(last["alpha"] > 0)
-    assert len(pde.FileStorage(out / "fields.h5", write_mode="readonly")) >= 1
+        for name in ("alpha", "theta", "U_p", "U_g"):     # the last accepted iterate, not a trial point
+            np.testing.assert_array_equal(last[name], stored[-1][name].data, err_msg=name)
 
 
 def test_uniform_kind_stores_nothing(tmp_path):
@@ -202,3 +206,28 @@ def test_summary_json_names_its_own_path(tmp_path):
     summary = run(case_from_dict({"case": {"kind": "uniform"}}), out=tmp_path / "u", progress=False)
     written = json.loads((tmp_path / "u" / "summary.json").read_text())
     assert written["summary_path"] == summary["summary_path"] == str(tmp_path / "u" / "summary.json")
+
+
+def test_a_failed_newton_solve_writes_its_last_accepted_iterate_not_a_trial_point(monkeypatch, tmp_path):
+    """The charged riser from a guess, its Newton solve failing after a trial residual (the charge rows put the
+    trial alpha, Theta into the FiPy variables): last_state.npz holds the guess (the last accepted iterate),
+    not alpha and Theta of the trial point z + 0.1 (10 % off) mixed with the accepted U, Q, phi."""
+    import tribopde.cases.riser as riser
+    from tribopde.equations.newton import NewtonFailure
+
+    def failing_newton(residual, z, jacobian, *args, **kwargs):
+        residual(z + 0.1)
+        raise NewtonFailure("damping below 1e-4", z, 0)
+    monkeypatch.setattr(riser, "newton", failing_newton)
+    path, overrides = RISER[0], ["domain.cells=40"]
+    cells = build(path, overrides).x
+    guess = {"alpha": np.full(cells.size, 0.01), "theta": np.full(cells.size, 1e-3),
+             "U_p": np.linspace(1.0, 2.0, cells.size), "U_g": np.linspace(2.0, 3.0, cells.size),
+             "Q": np.full(cells.size, 1e-16), "phi": np.zeros(cells.size)}
+    model = riser.build(path, overrides, guess=guess)
+    assert model.per_cell == 6                                   # charged: the charge rows are evaluated
+    with pytest.raises(DivergenceError, match="did not converge from the given guess"):
+        run(model, out=tmp_path / "guess", progress=False)
+    with np.load(tmp_path / "guess" / "last_state.npz") as last:
+        for name, values in guess.items():
+            np.testing.assert_allclose(last[name], values, rtol=1e-13, atol=1e-30, err_msg=name)

@@ -94,7 +94,8 @@ SCHEMA = {
              "gravity": Key(9.81, lo=0, unit="m/s2", doc="magnitude of g (pointing to -z)"),
              "gas_viscosity_ratio": Key(1.0, lo=1, doc="mu~_g: mu_g,eff = mu~_g mu_g (KOS Eq. 2.80)")},
     "solver": {"tolerance": Key(1e-8, lo=0, lo_open=True, hi=1e-2,
-                                doc="largest Newton correction of the scaled unknowns at convergence (see Riser.solve)"),
+                                doc="largest Newton correction of the scaled unknowns at convergence "
+                                    "(see Riser.solve_steady)"),
                "newton_iterations": Key(25, int, lo=5, doc="Newton iterations per solve of one continuation step"),
                "max_sweeps": Key(3000, int, lo=10, doc=_IGNORED),
                "relaxed_sweeps": Key(20, int, lo=0, doc=_IGNORED),

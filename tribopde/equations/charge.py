@@ -53,8 +53,8 @@ API for reuse (e.g. by the two-fluid model)::
                          scheme="bdf2", solver="auto")
     ct.Q.setValue(...)        # initial mean charge per particle [C] (CellVariable); ct.phi: potential [V]
     ct.step(dt)               # one coupled implicit step (raises DivergenceError if the solve misses its
-                              # tolerance); a time loop over it with trackers and guards is the case layer's
-                              # (tribopde.cases.charge.ChargeCase.solve, on tribopde.monitor.TimeLoop)
+                              # tolerance); the time loop over it, with trackers and guards, is the run layer's
+                              # (tribopde.runner.solve of a tribopde.cases.charge.ChargeCase, on a TimeLoop)
 
     steady = ChargeTransport(mesh, particle, alpha, theta, walls=[("left", wall)], scheme="steady")
     steady.solve_steady()     # sets steady.Q, steady.phi (step() raises InputError)
