@@ -231,3 +231,23 @@ def test_a_failed_newton_solve_writes_its_last_accepted_iterate_not_a_trial_poin
     with np.load(tmp_path / "guess" / "last_state.npz") as last:
         for name, values in guess.items():
             np.testing.assert_allclose(last[name], values, rtol=1e-13, atol=1e-30, err_msg=name)
+
+
+def test_a_failed_charge_solve_of_the_riser_writes_the_uncharged_state(tmp_path):
+    """The charged riser whose steady charge solve (from the converged uncharged state) fails: DivergenceError
+    with last_state.npz holding that uncharged state, which is the solution of the same case at q_eq = 0
+    (solved independently; the same Newton iterations, so to round-off), Q = phi = 0."""
+    path = RISER[0]
+    uncharged = build(*RISER)
+    solve(uncharged)
+    model = build(path, ["domain.cells=40"])
+
+    def failing_charge_solve():
+        raise DivergenceError("the linear solve missed its tolerance (omega = 1e-3)")
+    model.charge.solve_steady = failing_charge_solve
+    with pytest.raises(DivergenceError, match="steady charge of the uncharged state failed.*last_state.npz"):
+        run(model, out=tmp_path / "charge", progress=False)
+    with np.load(tmp_path / "charge" / "last_state.npz") as last:
+        for name in ("alpha", "theta", "U_p", "U_g"):
+            np.testing.assert_allclose(last[name], uncharged.arrays()[name], rtol=1e-10, err_msg=name)
+        assert not np.any(last["Q"]) and not np.any(last["phi"])

@@ -514,7 +514,12 @@ class Riser(Model):
                 self.per_cell = 4
                 self._uncharged(self.unknowns(), target, observe)
                 self.per_cell = 6
-                self.charge.solve_steady()
+                try:
+                    self.charge.solve_steady()
+                except DivergenceError as exc:     # the last good state: the uncharged one
+                    self.Q.setValue(0.0)
+                    self.phi.setValue(0.0)
+                    self._fail(f"the steady charge of the uncharged state failed ({exc})")
                 z = self.unknowns()
                 self._stage_wall_pressure = self.wall_pressure()
                 try:
