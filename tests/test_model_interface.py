@@ -251,3 +251,19 @@ def test_a_failed_charge_solve_of_the_riser_writes_the_uncharged_state(tmp_path)
         for name in ("alpha", "theta", "U_p", "U_g"):
             np.testing.assert_allclose(last[name], uncharged.arrays()[name], rtol=1e-10, err_msg=name)
         assert not np.any(last["Q"]) and not np.any(last["phi"])
+
+
+def test_an_interrupt_while_plotting_the_dem_is_recorded(monkeypatch, tmp_path):
+    """SIGINT inside the DEM's plot: summary.json "interrupted" with the finished results, series.npz written."""
+    from tribopde.cases import dem
+
+    def interrupted_plot(res, case, out):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(dem, "plot", interrupted_plot)
+    overrides = [o for o in TINY_DEM if o != "output.plots=false"]
+    with pytest.raises(KeyboardInterrupt):
+        run_dem("models/periodic_box.toml", out=tmp_path / "dem", overrides=overrides)
+    written = json.loads((tmp_path / "dem" / "summary.json").read_text())
+    assert written["status"] == "interrupted" and abs(written["results"]["energy_drift"]) < 1e-12
+    with np.load(tmp_path / "dem" / "series.npz") as series:
+        assert len(series["t"]) == 3

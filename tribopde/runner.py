@@ -166,14 +166,15 @@ def run_dem(case, out=None, overrides=(), progress=True):
     except InputError:                 # the time-step check after the melt
         io.discard_output_dir(out)
         raise
-    np.savez_compressed(out / "series.npz", **res["series"])
-    results = {k: v for k, v in res["summary"].items() if k != "kind"}
-    io.finish_summary(summary, results, "ok", wall0, flatten_results=True)
-    if res["interrupted"] is not None:
-        io.record_interrupt(summary, res["interrupted"], None, wall0)
-        summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
-    elif case["output"]["plots"]:
-        summary["files"]["plots"] = dem.plot(res, case, out)
+    with io.recording_failures(summary, out, wall0):    # series.npz, the results, the plot: never "running"
+        np.savez_compressed(out / "series.npz", **res["series"])
+        results = {k: v for k, v in res["summary"].items() if k != "kind"}
+        io.finish_summary(summary, results, "ok", wall0, flatten_results=True)
+        if res["interrupted"] is not None:
+            io.record_interrupt(summary, res["interrupted"], None, wall0)
+            summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
+        elif case["output"]["plots"]:
+            summary["files"]["plots"] = dem.plot(res, case, out)
     summary["summary_path"] = str(io.write_summary(out, summary))
     if res["interrupted"] is not None:
         raise res["interrupted"]
