@@ -13,7 +13,8 @@ dem`` do).
   before anything is solved, :func:`tribopde.io.prepare_output_dir`), :func:`solve` into ``out/fields.h5``,
   summary.json (results with units, status), profiles.npz (``model.arrays()``), the plots; a divergence is
   recorded (status "diverged", last good state in fields.h5 or, from ``model.last_good_state()``, in
-  last_state.npz) and re-raised, and so is an interrupt (status "interrupted").  Returns the summary dict.
+  last_state.npz) and re-raised, and so is an interrupt (status "interrupted") or any other error (status
+  "failed"), during the solve or after it (results, profiles.npz, plots).  Returns the summary dict.
 - :func:`run_dem` ``(case, out=None, overrides=(), progress=True)``: the DEM version of a case
   (:data:`tribopde.cases.DEM_KINDS`) into a folder: summary.json, series.npz, dem.png.
 
