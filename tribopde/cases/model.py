@@ -118,17 +118,19 @@ class Model:
 class Series:
     """A scalar the model records itself at the start and after every step: ``record(t)`` appends ``quantity()``
     (a callable of the model's current state) to ``values`` and t to ``times``; ``drift`` = max |v(t) - v(0)| /
-    scale, scale = |scale()| at the first record if ``scale`` is given, else |v(0)| (1 if that is 0)."""
+    scale, scale = |scale()| at the first record if ``scale`` is given, else |v(0)| (1 if that is 0).
+    ``record(t, state)`` calls ``quantity(state)`` and ``scale(state)`` instead (the py-pde tracker
+    :class:`tribopde.monitor.IntegralTracker` is a Series of the states it is handed)."""
 
     def __init__(self, quantity, scale=None):
         self.quantity, self._scale = quantity, scale
         self.times, self.values = [], []
         self.scale = None
 
-    def record(self, t):
-        value = float(self.quantity())
+    def record(self, t, *state):
+        value = float(self.quantity(*state))
         if self.scale is None:
-            self.scale = abs(float(self._scale())) if callable(self._scale) else abs(value)
+            self.scale = abs(float(self._scale(*state))) if callable(self._scale) else abs(value)
         self.times.append(float(t))
         self.values.append(value)
 

@@ -10,6 +10,8 @@ import numpy as np
 import pde
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
+from ..cases.model import Series
+
 
 class SteadyStateTracker(TrackerBase):
     """Ends the run (raises :class:`pde.trackers.base.FinishedSimulation`) once every watched field changes by
@@ -50,36 +52,22 @@ class SteadyStateTracker(TrackerBase):
         self._last = current
 
 
-class IntegralTracker(TrackerBase):
+class IntegralTracker(TrackerBase, Series):
     """Records ``quantity(state)`` (a callable returning a number) at every interrupt.
 
     ``times`` and ``values`` hold the record; ``drift`` is ``max |value(t) - value(t_0)| / scale`` with
-    ``scale`` the first value's magnitude, or ``scale(state)`` if a callable is given.
+    ``scale`` the first value's magnitude, or ``scale(state)`` if a callable is given
+    (:class:`tribopde.cases.model.Series`, recorded from the states the tracker is handed).
     """
 
     name = "integral"
 
     def __init__(self, quantity, interrupts=1, scale=None):
-        super().__init__(interrupts=interrupts)
-        self.quantity = quantity
-        self._scale = scale
-        self.times, self.values = [], []
-        self.scale = None
+        TrackerBase.__init__(self, interrupts=interrupts)
+        Series.__init__(self, quantity, scale)
 
     def handle(self, field, t):
-        value = float(self.quantity(field))
-        if self.scale is None:
-            self.scale = abs(float(self._scale(field))) if callable(self._scale) else abs(value)
-        self.times.append(float(t))
-        self.values.append(value)
-
-    @property
-    def drift(self):
-        """Largest deviation from the first recorded value, relative to ``scale``."""
-        if not self.values:
-            return float("nan")
-        v = np.asarray(self.values)
-        return float(np.max(np.abs(v - v[0])) / (self.scale if self.scale else 1.0))
+        self.record(t, field)
 
 
 class TotalChargeTracker(IntegralTracker):
