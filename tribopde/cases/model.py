@@ -37,8 +37,9 @@ Steady models (``transient = False``)
     current ``fields()``; the iteration count is the "time"; a tracker may end the solve by raising
     StopIteration out of ``observe``); ``monitor.progress`` says whether to report progress.  A solve that
     fails raises :class:`~tribopde.errors.DivergenceError`, its last good state in ``last_good_state()``.
-    ``iterations`` (the count so far); ``time_span()`` -> (the largest iteration count, 1); ``interval()`` -> 1
-    (every iteration is stored).
+    ``iterations`` (the count so far); ``time_span()`` -> (the expected iteration count, 1): the end of the
+    monitor's "time" axis and progress bar, not a limit (the solve stops by its own convergence test);
+    ``interval()`` -> 1 (every iteration is stored).
 """
 from dataclasses import dataclass
 from typing import Callable, Union

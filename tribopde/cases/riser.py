@@ -452,7 +452,8 @@ class Riser(Model):
         return self._fields
 
     def time_span(self):
-        """(the largest Newton iteration count, 1): 4 x [solver] newton_iterations."""
+        """(4 x [solver] newton_iterations, 1): the expected Newton iteration count (the monitor's end of "time"),
+        not a limit (a continuation may take more)."""
         return 4 * self.case["solver"]["newton_iterations"], 1
 
     def results(self):
