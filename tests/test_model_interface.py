@@ -267,3 +267,24 @@ def test_an_interrupt_while_plotting_the_dem_is_recorded(monkeypatch, tmp_path):
     assert written["status"] == "interrupted" and abs(written["results"]["energy_drift"]) < 1e-12
     with np.load(tmp_path / "dem" / "series.npz") as series:
         assert len(series["t"]) == 3
+
+
+def test_a_signal_while_profiles_npz_is_written_leaves_it_complete(monkeypatch, tmp_path):
+    """SIGINT arriving while the riser's profiles.npz is written (here sent from inside the write, under the CLI's
+    signal handlers) is raised after the file is complete: status "interrupted", profiles.npz readable."""
+    import os
+    import signal
+
+    from tribopde import interrupts, runner
+    real_savez = np.savez
+
+    def savez_hit_by_a_signal(path, **arrays):
+        os.kill(os.getpid(), signal.SIGINT)
+        real_savez(path, **arrays)
+    monkeypatch.setattr(runner.np, "savez", savez_hit_by_a_signal)
+    path, overrides = RISER
+    with pytest.raises(KeyboardInterrupt), interrupts.handled():
+        run(path, out=tmp_path / "riser", overrides=overrides + ["output.plots=false"], progress=False)
+    assert json.loads((tmp_path / "riser" / "summary.json").read_text())["status"] == "interrupted"
+    with np.load(tmp_path / "riser" / "profiles.npz") as written:
+        assert {"alpha", "theta", "U_p", "U_g"} <= set(written.files)

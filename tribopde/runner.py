@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from . import io
+from . import interrupts, io
 from .cases import DEM_KINDS, as_case, kind_module
 from .cases.model import Model
 from .errors import DivergenceError, InputError
@@ -105,7 +105,8 @@ def _keep_last_state(model, out, exc):
     if state is None:
         return
     path = out / "last_state.npz"
-    np.savez(path, **state)
+    with interrupts.deferred():        # a signal here comes after the file is complete
+        np.savez(path, **state)
     exc.args = (f"{exc}; last state written to {path}",) + exc.args[1:]
 
 
@@ -136,7 +137,8 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
             summary["stop_reason"] = reason
         arrays = model.arrays()
         if arrays is not None:
-            np.savez(out / "profiles.npz", **arrays)
+            with interrupts.deferred():
+                np.savez(out / "profiles.npz", **arrays)
             summary["files"]["profiles"] = "profiles.npz"
         if case["output"]["plots"] and stores:
             summary["files"]["plots"] = model.plot(out)
