@@ -72,6 +72,7 @@ def test_transient_kind_through_the_interface(kind, tmp_path):
     model.guards = lambda: declared() + [Conserved("spy", lambda v: seen.append(sorted(v)) or 0.0, tolerance=1.0)]
     result = solve(model, storage=tmp_path / "fields.h5")
     assert result.steps >= 3
+    assert model.time() == pytest.approx(result.t_final, rel=1e-12)   # a further solve continues from here
     assert len(seen) == result.steps + 1                    # the start state and every step
     assert all(names == sorted(model.fields()) for names in seen)
     stored = pde.FileStorage(tmp_path / "fields.h5", write_mode="readonly")
@@ -127,11 +128,15 @@ def test_a_failed_steady_solve_leaves_its_last_good_state(tmp_path):
     path, overrides = RISER
     out = tmp_path / "failed"
     with pytest.raises(DivergenceError, match="last state written to .*last_state.npz"):
-        run(path, out=out, overrides=overrides + ["solver.newton_iterations=5", "solver.tolerance=1e-300"], progress=False)
+        run(path, out=out, overrides=overrides + ["solver.newton_iterations=5", "solver.tolerance=1e-300"],
+            progress=False)
     assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+    stored = pde.FileStorage(out / "fields.h5", write_mode="readonly")
+    assert len(stored) >= 2
     with np.load(out / "last_state.npz") as last:
         assert {"x", "alpha", "theta", "U_p", "U_g"} <= set(last.files) and np.all(last["alpha"] > 0)
-    assert len(pde.FileStorage(out / "fields.h5", write_mode="readonly")) >= 1
+        for name in ("alpha", "theta", "U_p", "U_g"):     # the last accepted iterate, not a trial point
+            np.testing.assert_array_equal(last[name], stored[-1][name].data, err_msg=name)
 
 
 def test_uniform_kind_stores_nothing(tmp_path):
@@ -157,3 +162,146 @@ def test_dem_through_run_dem(tmp_path):
     assert abs(summary["results"]["energy_drift"]) < 1e-12     # elastic hard spheres: energy to round-off
     with np.load(tmp_path / "dem" / "series.npz") as series:
         assert len(series["t"]) == 3                           # samples at 0, 0.5, 1 t*
+
+
+COOL = ("models/homogeneous_cooling.toml", ["time.t_end_tau=0.2"])
+
+
+def test_an_interrupt_while_plotting_leaves_the_complete_results_as_interrupted(tmp_path):
+    """SIGINT (a KeyboardInterrupt) raised inside the model's plot: summary.json says "interrupted" with the
+    results of the finished solve and the last stored time of a readable fields.h5, and the interrupt goes on."""
+    path, overrides = COOL
+    model = build(path, overrides)
+
+    def interrupted_plot(out):
+        raise KeyboardInterrupt
+    model.plot = interrupted_plot
+    with pytest.raises(KeyboardInterrupt):
+        run(model, out=tmp_path / "plot", progress=False)
+    written = json.loads((tmp_path / "plot" / "summary.json").read_text())
+    assert written["status"] == "interrupted" and written["message"] == "stopped by SIGINT"
+    assert plain(written["results"]) == plain(model.results())
+    stored = pde.FileStorage(tmp_path / "plot" / "fields.h5", write_mode="readonly")
+    assert stored.times[-1] == pytest.approx(model.t_end, rel=1e-12) == written["last_stored_time"]
+
+
+def test_an_error_after_the_solve_marks_the_run_failed(tmp_path):
+    """An unforeseen error in results() (after a good solve) leaves status "failed" naming it, never "running"."""
+    path, overrides = COOL
+    model = build(path, overrides)
+
+    def broken():
+        raise ZeroDivisionError("in results")
+    model.results = broken
+    with pytest.raises(ZeroDivisionError):
+        run(model, out=tmp_path / "broken", progress=False)
+    written = json.loads((tmp_path / "broken" / "summary.json").read_text())
+    assert written["status"] == "failed" and written["message"] == "ZeroDivisionError: in results"
+
+
+def test_an_interrupt_during_the_steady_solve_is_recorded_with_the_stored_iterations(tmp_path):
+    """SIGINT in the riser's Newton iterations (here from a user tracker at iteration 3, which runs before the
+    storage does): status "interrupted", fields.h5 readable with the accepted iterations 0..2 only (an
+    interrupted solve appends no final state), its last time in the summary."""
+    path, overrides = RISER
+
+    def interrupt_at_three(state, t):
+        if t >= 3:
+            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        run(path, out=tmp_path / "riser", overrides=overrides, progress=False,
+            trackers=[pde.CallbackTracker(interrupt_at_three, interrupts=1)])
+    written = json.loads((tmp_path / "riser" / "summary.json").read_text())
+    assert written["status"] == "interrupted" and written["last_stored_time"] == 2
+    stored = pde.FileStorage(tmp_path / "riser" / "fields.h5", write_mode="readonly")
+    assert list(stored.times) == [0, 1, 2]
+    assert np.all(stored[-1]["alpha"].data > 0)
+
+
+def test_summary_json_names_its_own_path(tmp_path):
+    """summary.json holds summary_path (the old riser summary did; now every kind's): the file's own path."""
+    summary = run(case_from_dict({"case": {"kind": "uniform"}}), out=tmp_path / "u", progress=False)
+    written = json.loads((tmp_path / "u" / "summary.json").read_text())
+    assert written["summary_path"] == summary["summary_path"] == str(tmp_path / "u" / "summary.json")
+
+
+def test_a_failed_newton_solve_writes_its_last_accepted_iterate_not_a_trial_point(monkeypatch, tmp_path):
+    """The charged riser from a guess, its Newton solve failing after a trial residual (the charge rows put the
+    trial alpha, Theta into the FiPy variables): last_state.npz holds the guess (the last accepted iterate),
+    not alpha and Theta of the trial point z + 0.1 (10 % off) mixed with the accepted U, Q, phi."""
+    import tribopde.cases.riser as riser
+    from tribopde.equations.newton import NewtonFailure
+
+    def failing_newton(residual, z, jacobian, *args, **kwargs):
+        residual(z + 0.1)
+        raise NewtonFailure("damping below 1e-4", z, 0)
+    monkeypatch.setattr(riser, "newton", failing_newton)
+    path, overrides = RISER[0], ["domain.cells=40"]
+    cells = build(path, overrides).x
+    guess = {"alpha": np.full(cells.size, 0.01), "theta": np.full(cells.size, 1e-3),
+             "U_p": np.linspace(1.0, 2.0, cells.size), "U_g": np.linspace(2.0, 3.0, cells.size),
+             "Q": np.full(cells.size, 1e-16), "phi": np.zeros(cells.size)}
+    model = riser.build(path, overrides, guess=guess)
+    assert model.per_cell == 6                                   # charged: the charge rows are evaluated
+    with pytest.raises(DivergenceError, match="did not converge from the given guess"):
+        run(model, out=tmp_path / "guess", progress=False)
+    with np.load(tmp_path / "guess" / "last_state.npz") as last:
+        for name, values in guess.items():
+            np.testing.assert_allclose(last[name], values, rtol=1e-13, atol=1e-30, err_msg=name)
+
+
+def test_a_failed_charge_solve_of_the_riser_writes_the_uncharged_state(tmp_path):
+    """The charged riser whose steady charge solve (from the converged uncharged state) fails: DivergenceError
+    with last_state.npz holding that uncharged state, which is the solution of the same case at q_eq = 0
+    (solved independently; the same Newton iterations, so to round-off), Q = phi = 0."""
+    path = RISER[0]
+    uncharged = build(*RISER)
+    solve(uncharged)
+    model = build(path, ["domain.cells=40"])
+
+    def failing_charge_solve():
+        raise DivergenceError("the linear solve missed its tolerance (omega = 1e-3)")
+    model.charge.solve_steady = failing_charge_solve
+    with pytest.raises(DivergenceError, match="steady charge of the uncharged state failed.*last_state.npz"):
+        run(model, out=tmp_path / "charge", progress=False)
+    with np.load(tmp_path / "charge" / "last_state.npz") as last:
+        for name in ("alpha", "theta", "U_p", "U_g"):
+            np.testing.assert_allclose(last[name], uncharged.arrays()[name], rtol=1e-10, err_msg=name)
+        assert not np.any(last["Q"]) and not np.any(last["phi"])
+
+
+def test_an_interrupt_while_plotting_the_dem_is_recorded(monkeypatch, tmp_path):
+    """SIGINT inside the DEM's plot: summary.json "interrupted" with the finished results, series.npz written."""
+    from tribopde.cases import dem
+
+    def interrupted_plot(res, case, out):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(dem, "plot", interrupted_plot)
+    overrides = [o for o in TINY_DEM if o != "output.plots=false"]
+    with pytest.raises(KeyboardInterrupt):
+        run_dem("models/periodic_box.toml", out=tmp_path / "dem", overrides=overrides)
+    written = json.loads((tmp_path / "dem" / "summary.json").read_text())
+    assert written["status"] == "interrupted" and abs(written["results"]["energy_drift"]) < 1e-12
+    with np.load(tmp_path / "dem" / "series.npz") as series:
+        assert len(series["t"]) == 3
+
+
+def test_a_signal_while_profiles_npz_is_written_leaves_it_complete(monkeypatch, tmp_path):
+    """SIGINT arriving while the riser's profiles.npz is written (here sent from inside the write, under the CLI's
+    signal handlers) is raised after the file is complete: status "interrupted", profiles.npz readable."""
+    import os
+    import signal
+
+    from tribopde import interrupts, runner
+    real_savez = np.savez
+
+    def savez_hit_by_a_signal(path, **arrays):
+        os.kill(os.getpid(), signal.SIGINT)
+        real_savez(path, **arrays)
+    monkeypatch.setattr(runner.np, "savez", savez_hit_by_a_signal)
+    path, overrides = RISER
+    with pytest.raises(KeyboardInterrupt), interrupts.handled():
+        run(path, out=tmp_path / "riser", overrides=overrides + ["output.plots=false"], progress=False)
+    assert json.loads((tmp_path / "riser" / "summary.json").read_text())["status"] == "interrupted"
+    with np.load(tmp_path / "riser" / "profiles.npz") as written:
+        assert {"alpha", "theta", "U_p", "U_g"} <= set(written.files)

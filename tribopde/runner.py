@@ -13,7 +13,8 @@ dem`` do).
   before anything is solved, :func:`tribopde.io.prepare_output_dir`), :func:`solve` into ``out/fields.h5``,
   summary.json (results with units, status), profiles.npz (``model.arrays()``), the plots; a divergence is
   recorded (status "diverged", last good state in fields.h5 or, from ``model.last_good_state()``, in
-  last_state.npz) and re-raised, and so is an interrupt (status "interrupted").  Returns the summary dict.
+  last_state.npz) and re-raised, and so is an interrupt (status "interrupted") or any other error (status
+  "failed"), during the solve or after it (results, profiles.npz, plots).  Returns the summary dict.
 - :func:`run_dem` ``(case, out=None, overrides=(), progress=True)``: the DEM version of a case
   (:data:`tribopde.cases.DEM_KINDS`) into a folder: summary.json, series.npz, dem.png.
 
@@ -30,7 +31,7 @@ import time
 
 import numpy as np
 
-from . import io
+from . import interrupts, io
 from .cases import DEM_KINDS, as_case, kind_module
 from .cases.model import Model
 from .errors import DivergenceError, InputError
@@ -104,7 +105,8 @@ def _keep_last_state(model, out, exc):
     if state is None:
         return
     path = out / "last_state.npz"
-    np.savez(path, **state)
+    with interrupts.deferred():        # a signal here comes after the file is complete
+        np.savez(path, **state)
     exc.args = (f"{exc}; last state written to {path}",) + exc.args[1:]
 
 
@@ -119,6 +121,8 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
     out = io.prepare_output_dir(out, case.kind)
     stores = bool(model.fields())
     summary = {**io.base_summary(case, out), "files": {"fields": "fields.h5"} if stores else {}}
+    # a signal or an error until the summary is complete (the solve, the results, profiles.npz, the plots) is
+    # recorded as "interrupted" / "diverged" / "failed": the folder never stays "running"
     with io.recording_failures(summary, out, wall0, fields=out / "fields.h5" if stores else None):
         try:
             solve(model, tracker=trackers, storage=io.deferred_storage(out / "fields.h5") if stores else None,
@@ -126,22 +130,18 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
         except DivergenceError as exc:
             _keep_last_state(model, out, exc)
             raise
-    results = model.results()
-    io.finish_summary(summary, results, "ok", wall0, model.flatten_results)
-    reason = results.get("stop_reason", model.stop_reason)
-    if reason not in (None, "t_end"):
-        summary["stop_reason"] = reason
-    arrays = model.arrays()
-    if arrays is not None:
-        np.savez(out / "profiles.npz", **arrays)
-        summary["files"]["profiles"] = "profiles.npz"
-    try:
+        results = model.results()
+        io.finish_summary(summary, results, "ok", wall0, model.flatten_results)
+        reason = results.get("stop_reason", model.stop_reason)
+        if reason not in (None, "t_end"):
+            summary["stop_reason"] = reason
+        arrays = model.arrays()
+        if arrays is not None:
+            with interrupts.deferred():
+                np.savez(out / "profiles.npz", **arrays)
+            summary["files"]["profiles"] = "profiles.npz"
         if case["output"]["plots"] and stores:
             summary["files"]["plots"] = model.plot(out)
-    except KeyboardInterrupt as exc:
-        io.record_interrupt(summary, exc, out / "fields.h5", wall0)
-        io.write_summary(out, summary)
-        raise
     summary["wall_clock_s"] = time.perf_counter() - wall0
     summary["summary_path"] = str(io.write_summary(out, summary))
     return summary
@@ -169,14 +169,15 @@ def run_dem(case, out=None, overrides=(), progress=True):
     except InputError:                 # the time-step check after the melt
         io.discard_output_dir(out)
         raise
-    np.savez_compressed(out / "series.npz", **res["series"])
-    results = {k: v for k, v in res["summary"].items() if k != "kind"}
-    io.finish_summary(summary, results, "ok", wall0, flatten_results=True)
-    if res["interrupted"] is not None:
-        io.record_interrupt(summary, res["interrupted"], None, wall0)
-        summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
-    elif case["output"]["plots"]:
-        summary["files"]["plots"] = dem.plot(res, case, out)
+    with io.recording_failures(summary, out, wall0):    # series.npz, the results, the plot: never "running"
+        np.savez_compressed(out / "series.npz", **res["series"])
+        results = {k: v for k, v in res["summary"].items() if k != "kind"}
+        io.finish_summary(summary, results, "ok", wall0, flatten_results=True)
+        if res["interrupted"] is not None:
+            io.record_interrupt(summary, res["interrupted"], None, wall0)
+            summary["last_stored_time"] = float(res["series"]["t"][-1]) if len(res["series"].get("t", ())) else None
+        elif case["output"]["plots"]:
+            summary["files"]["plots"] = dem.plot(res, case, out)
     summary["summary_path"] = str(io.write_summary(out, summary))
     if res["interrupted"] is not None:
         raise res["interrupted"]

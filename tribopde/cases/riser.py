@@ -94,7 +94,8 @@ SCHEMA = {
              "gravity": Key(9.81, lo=0, unit="m/s2", doc="magnitude of g (pointing to -z)"),
              "gas_viscosity_ratio": Key(1.0, lo=1, doc="mu~_g: mu_g,eff = mu~_g mu_g (KOS Eq. 2.80)")},
     "solver": {"tolerance": Key(1e-8, lo=0, lo_open=True, hi=1e-2,
-                                doc="largest Newton correction of the scaled unknowns at convergence (see Riser.solve)"),
+                                doc="largest Newton correction of the scaled unknowns at convergence "
+                                    "(see Riser.solve_steady)"),
                "newton_iterations": Key(25, int, lo=5, doc="Newton iterations per solve of one continuation step"),
                "max_sweeps": Key(3000, int, lo=10, doc=_IGNORED),
                "relaxed_sweeps": Key(20, int, lo=0, doc=_IGNORED),
@@ -451,7 +452,8 @@ class Riser(Model):
         return self._fields
 
     def time_span(self):
-        """(the largest Newton iteration count, 1): 4 x [solver] newton_iterations."""
+        """(4 x [solver] newton_iterations, 1): the expected Newton iteration count (the monitor's end of "time"),
+        not a limit (a continuation may take more)."""
         return 4 * self.case["solver"]["newton_iterations"], 1
 
     def results(self):
@@ -513,7 +515,12 @@ class Riser(Model):
                 self.per_cell = 4
                 self._uncharged(self.unknowns(), target, observe)
                 self.per_cell = 6
-                self.charge.solve_steady()
+                try:
+                    self.charge.solve_steady()
+                except DivergenceError as exc:     # the last good state: the uncharged one
+                    self.Q.setValue(0.0)
+                    self.phi.setValue(0.0)
+                    self._fail(f"the steady charge of the uncharged state failed ({exc})")
                 z = self.unknowns()
                 self._stage_wall_pressure = self.wall_pressure()
                 try:
