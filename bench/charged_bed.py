@@ -47,7 +47,7 @@ def main():
             "charged": build(HERE.parent / "models" / "bubbling_bed_charged.toml", grid)}
     charged = beds["charged"].model
     charge_step = charged.charge.step = Timed(charged.charge.step)
-    force = charged.body_force = Timed(charged.body_force)
+    force = charged.face_body_force = Timed(charged.face_body_force)
     load_before = machine()
     totals = {name: [0.0, 0.0] for name in beds}
     for _ in range(args.steps):

@@ -12,12 +12,13 @@ from tribopde.cases.riser_transient import RiserTransient  # noqa: E402
 from tribopde.errors import InputError  # noqa: E402
 
 RISER = "models/riser.toml"
-COARSE = ["case.kind=riser_transient", "wall.q_eq=0", "domain.cells=12"]
+COARSE = ["case.kind=riser_transient", "domain.cells=12"]
 QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient")
 
 
 def start_on_the_steady_riser(rt, reference):
-    """Put the steady riser's profiles (half width, mirrored) and G into the 2-D model as its state."""
+    """Put the steady riser's profiles (half width, mirrored; Q, phi when charged) and G into the 2-D model as its state."""
+    from tribopde.equations.charged2d import number_flux_vector
     from tribopde.equations.twofluid2d import upwind_face_values
     m = rt.model
 
@@ -36,17 +37,29 @@ def start_on_the_steady_riser(rt, reference):
     m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
     m.G = reference["pressure_gradient"]
     m._update_coefficients(np.asarray(m.alpha.value))
+    if rt.charged:
+        m.Q.setValue(full(reference["Q"]))
+        m.phi.setValue(full(reference["phi"]))
+        m.number_flux.setValue(number_flux_vector(m.solids_flux_n, m.mesh, m.p.d))
+        m.charge.restart()   # the old n Q of the first charge step: the steady riser's
 
 
-@pytest.mark.parametrize("overrides", [[], ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]],
-                         ids=["shipped", "d100um-U3"])
+OTHER = ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]
+
+
+@pytest.mark.parametrize("overrides", [["wall.q_eq=0"], ["wall.q_eq=0"] + OTHER, [], OTHER + ["wall.q_eq=5e-15"]],
+                         ids=["shipped", "d100um-U3", "charged-10fC", "charged-d100um-U3-5fC"])
 def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     """The Newton riser's converged state, put into the periodic 2-D model, stays there over large implicit
     steps (5 x 50 ms): the two discretisations are the same discrete equations in the 1-D limit (gas and
     solids momentum with the face-mean viscosities, the granular energy with the face-mean conductivity and
     the riser's face-averaged shear work, JJ slip and energy flux in the wall cells, G from the U_gs
-    constraint).  The largest change of the scaled unknowns stays at the Newton solve's round-off (measured
-    1e-13 to 1e-12 relative; the Newton tolerance 1e-8 bounds the residual that is left)."""
+    constraint; charged, ChargeTransport's rows with the Robin walls, steady in the riser and implicit Euler
+    here, and the face force (n Q)_f E_n of the riser's lateral balance).  Charged: the shipped q_eq = 10 fC
+    (existence limit ~17.5 fC) and 5 fC for 100 um particles at U_gs = 3 m/s (estimated limit 23 fC).
+    The largest change of the scaled unknowns stays at the Newton solve's round-off (measured 1e-13 to 2e-12
+    relative; the Newton tolerance 1e-8 bounds the residual that is left); the cell force of charged2d averaged
+    back to the faces, instead of (n Q)_f E_n, moves alpha_wall by 0.6 % in the first step."""
     case = load_case(RISER, COARSE + ["time.dt=0.05"] + overrides)
     rt = RiserTransient(case)
     reference = rt.riser.solve_steady()
@@ -58,23 +71,25 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     for name in QUANTITIES:
         assert got[name] == pytest.approx(reference[name], rel=1e-6), name
     assert got["asymmetry"] < 1e-8
-
-
-def test_transient_riser_refuses_a_charged_wall():
-    with pytest.raises(InputError, match="wall.q_eq"):
-        RiserTransient(load_case(RISER, ["case.kind=riser_transient"]))
+    if case.q_eq:
+        assert 0 < reference["wall_charge"] < case.q_eq       # a charged state, the field holding Q_w below q_eq
+        assert got["wall_charge"] == pytest.approx(reference["wall_charge"], rel=1e-6)
+        assert got["wall_field"] == pytest.approx(reference["wall_field"], rel=1e-6)
+    else:
+        assert got["wall_charge"] == 0.0
 
 
 def test_cells_y_below_two_is_refused():
     """FiPy's periodic grid with a single row gives wrong divergences (each face is its cell's top and bottom)."""
     with pytest.raises(InputError, match="domain.cells_y"):
-        load_case(RISER, COARSE + ["domain.cells_y=1"])
+        load_case(RISER, COARSE + ["wall.q_eq=0", "domain.cells_y=1"])
 
 
 def test_not_steady_by_t_end_raises():
     """From the uniform start the profiles move far more than the tolerance in three 10-us steps."""
     from tribopde.errors import DivergenceError
-    rt = RiserTransient(load_case(RISER, COARSE + ["time.t_end=3e-5", "time.dt=1e-5", "time.dt_first=1e-5"]))
+    rt = RiserTransient(load_case(RISER, COARSE + ["wall.q_eq=0", "time.t_end=3e-5", "time.dt=1e-5",
+                                                   "time.dt_first=1e-5"]))
     with pytest.raises(DivergenceError, match="not steady by time.t_end"):
         rt.settle()
     assert rt.model.steps == 3

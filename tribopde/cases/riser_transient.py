@@ -7,19 +7,25 @@ direction, which is periodic (FiPy's periodic grid needs at least two rows), ``[
 The flow is driven by the mean pressure gradient G = dP/dz [Pa/m] solved in every outer iteration so that the
 mean gas superficial velocity is ``[flow] gas_superficial_velocity`` (TwoFluid2D's periodic drive); the solids
 volume, alpha = ``[flow] mean_alpha`` uniformly at the start, is conserved.  Start: alpha = abar, Theta =
-``[solver] theta_guess``, both phases moving up at U_gs/(1 - abar).
+``[solver] theta_guess``, both phases moving up at U_gs/(1 - abar) (charged: Q as below).
 
 Physics as in the steady riser: ``[closures]`` drag, g0, stresses (``collisional+kinetic`` there), the gas
 stress viscosity mu~_g mu_g (``[flow] gas_viscosity_ratio``, no alpha_g factor), gas no-slip, and at both walls
 ``[wall] solids`` (``johnson-jackson``: partial slip and energy flux with ``[wall] specularity``, e; or
-``no-slip``), ``[closures] friction`` (default ``none``).  No charge yet: ``wall.q_eq`` must be 0.
+``no-slip``), ``[closures] friction`` (default ``none``).  With ``wall.q_eq`` (or dphi, delta_c) != 0 the model
+is :class:`~tribopde.equations.charged2d.ChargedTwoFluid2D`: the transported charge (implicit Euler, fed by the
+solids face flux) with both walls grounded conducting Robin walls of ``[wall]`` (potential, q_eq), Gauss's law,
+and the face force (n Q)_f E_n in the solids face balance, the 2-D form of the riser's lateral balance
+P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i); its start Q = q_eq/(1 + 3 abar W/(2d)) uniformly, phi from Gauss.
 
 Steps: implicit, from ``[time] dt_first`` growing by ``dt_growth`` per step up to ``dt``, until ``t_end``; the run is steady, and stops, when the largest change
 over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
-weight) falls below ``[time] steady_tolerance``.  Not steady by ``t_end``: :class:`DivergenceError`.
+weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.  Not steady by ``t_end``: :class:`DivergenceError`.
 
-Verified (tests/test_riser_transient.py): the converged Newton riser is a steady state of this model's step to
-round-off (1e-13 relative over 50 ms steps), so both are the same discrete equations.  Not shown: that the
+Verified (tests/test_riser_transient.py): the converged Newton riser, uncharged and charged (q_eq = 10 fC of
+models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state of this model's step to
+round-off (1e-13 to 2e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
+within 1e-12), so both are the same discrete equations.  Not shown: that the
 transient reaches it from the uniform start.  Measured on 12 half-width cells (2 x 24 x 2 cells): from the
 uniform start with dt from 1e-5 s up to 5 ms the profiles still move by tens of percent after 0.2 s, and with
 20-50 ms steps they oscillate by O(1); from the steady state with alpha perturbed by 1 % (a cosine across W)
@@ -28,7 +34,8 @@ with dt = 0.5 ms: the growth shrinks with dt, so at least part of it is the segr
 couplings), not the physics; whether the 1-D riser is an attracting state of the continuous model is open.
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
-``alpha_center``, ``theta_wall``, ``pressure_gradient``, ...) from the laterally mirrored mean of the rows,
+``alpha_center``, ``theta_wall``, ``pressure_gradient``, ``wall_charge``, ``center_charge``, ``wall_field``,
+``center_potential``, ``maxwell_defect``, ``wall_condition_defect``, ...; the charge ones 0 uncharged) from the laterally mirrored mean of the rows,
 evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
 ``steady_change`` (the last step's change), ``asymmetry`` (max |f(x) - f(W - x)| / range f of alpha and
 Theta), ``wall_clock_s``.
@@ -77,11 +84,9 @@ class RiserTransient(Model):
         import fipy as fp
 
         from ..closures.friction import Friction
+        from ..equations.charged2d import ChargedTwoFluid2D
         from ..equations.twofluid2d import TwoFluid2D
         from .riser import Riser
-        if case.q_eq:
-            raise InputError(f"wall.q_eq = {case.q_eq:g} is out of range: the 2-D model carries no charge yet "
-                             "(use 0)")
         self.case = case
         self.riser = Riser(case.updated(domain={"symmetric": True}))   # the half-width grid and the definitions
         dom, flow = case["domain"], case["flow"]
@@ -93,26 +98,35 @@ class RiserTransient(Model):
         self.U, self.abar = flow["gas_superficial_velocity"], flow["mean_alpha"]
         up = self.U / (1 - self.abar)
         self.G_scale = (self.abar * case.particle.rho + (1 - self.abar) * case.gas.rho) * flow["gravity"]
-        self.model = TwoFluid2D(
+        self.charged = bool(case.q_eq)
+        model, charge = TwoFluid2D, {}
+        if self.charged:      # the riser's start: Q = q_eq/(1 + 3 abar W/(2d)) uniformly
+            model, charge = ChargedTwoFluid2D, {"Q0": float(self.riser.Q.value[0])}
+        self.model = model(
             self.mesh, case.particle, case.gas, case.closures,
             Friction(model=case.closures.friction, alpha_max=case.closures.alpha_max), self.abar,
             case["solver"]["theta_guess"], gravity=flow["gravity"], theta_min=0.0,
             outer=case["numerics"]["outer_iterations"], wall=case.wall, wall_solids=case["wall"]["solids"],
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
-            gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True)
+            gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True, **charge)
         self.change, self.wall_clock = np.inf, 0.0
 
     def fields(self):
         """The cell fields by name (FiPy CellVariables)."""
         m = self.model
-        return {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
-                "P": m.P, "theta": m.theta}
+        out = {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
+               "P": m.P, "theta": m.theta}
+        if self.charged:
+            out.update(Q=m.Q, phi=m.phi)
+        return out
 
     def _scaled(self):
         m = self.model
-        return (np.concatenate([np.asarray(m.alpha.value) / self.abar, np.log(m.theta.value),
-                                np.asarray(m.U_g[1].value) / self.U, np.asarray(m.U_s[1].value) / self.U]),
-                m.G / self.G_scale)
+        parts = [np.asarray(m.alpha.value) / self.abar, np.log(m.theta.value), np.asarray(m.U_g[1].value) / self.U,
+                 np.asarray(m.U_s[1].value) / self.U]
+        if self.charged:
+            parts += [np.asarray(m.Q.value) / self.riser.Q_scale, np.asarray(m.phi.value) / self.riser.phi_scale]
+        return np.concatenate(parts), m.G / self.G_scale
 
     def step(self, t, dt):
         """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns."""
@@ -182,8 +196,11 @@ class RiserTransient(Model):
             return 0.5 * (rows[:n] + rows[::-1][:n])
 
         m = self.model
-        return {"alpha": half(m.alpha.value), "theta": half(m.theta.value), "U_g": half(m.U_g[1].value),
-                "U_p": half(m.U_s[1].value), "pressure_gradient": m.G}
+        out = {"alpha": half(m.alpha.value), "theta": half(m.theta.value), "U_g": half(m.U_g[1].value),
+               "U_p": half(m.U_s[1].value), "pressure_gradient": m.G}
+        if self.charged:
+            out.update(Q=half(m.Q.value), phi=half(m.phi.value))
+        return out
 
     def asymmetry(self):
         """max |f(x) - f(W - x)| / range(f) over alpha and Theta (row means)."""

@@ -17,11 +17,16 @@ alpha, Theta, g0 and S.  A failed charge solve rejects the whole step (Q, phi re
 
 Force discretisation.  E_n at the faces is compact (-dphi/dn at interior faces, like the pressure gradient of
 (F)); at a conducting wall face it is the wall field E_w.k of ChargeTransport's second-order wall closure
-(k = -n, the normal into the flow), at the bottom and top faces 0 (zero normal field).  The cell field is the
-mean of the two faces normal to each component (:func:`~tribopde.equations.twofluid2d.reconstruct_cell_vector`)
-and f_s = n Q E per cell.  TwoFluid2D's momentum predictor carries no pressure, gravity or body force (they
-all enter only the face balance (F), from which the cell velocities are rebuilt), so f_s enters the predictor
-and the face balance consistently: once, at the faces.
+(k = -n, the normal into the flow), at the bottom and top faces 0 (zero normal field).  The face force of (F)
+is f_n = (n Q)_f E_n with (n Q)_f the arithmetic mean of the face's two cells (:meth:`ChargedTwoFluid2D.face_body_force`,
+TwoFluid2D's face hook), the steady riser's lateral balance P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i) at a
+face where the velocities vanish: the charged 1-D riser is a steady state of this step to round-off
+(tests/test_riser_transient.py).  TwoFluid2D's momentum predictor carries no pressure, gravity or body force
+of its own (they enter the face balance (F), from which the cell velocities are rebuilt; with
+``predictor_forces`` the face forces reconstructed to the cells), so f_s enters once, at the faces.  The cell
+field, the mean of the two faces normal to each component (:func:`~tribopde.equations.twofluid2d.reconstruct_cell_vector`),
+gives the cell force n Q E of :meth:`ChargedTwoFluid2D.electric_force` (a diagnostic).  (The earlier form, that
+cell force averaged back to the faces, moved the charged riser's alpha_wall by 0.6 % per 50 ms step.)
 
 Boundaries of the charge: the side walls are grounded conducting walls ([wall] potential, q_eq or
 dphi/delta_c) with the Robin condition of closures.md 3.5 (``wall_charging=False``: sigma_qw = 0, the walls
@@ -60,7 +65,7 @@ def number_flux_vector(solids_flux_n, mesh, d):
 class ChargedTwoFluid2D(TwoFluid2D):
     """TwoFluid2D with the charge (module docstring).
 
-    Arguments as :class:`TwoFluid2D` (``body_force`` is this class's n Q E), plus: ``wall``
+    Arguments as :class:`TwoFluid2D` (the solids body force is this class's n Q E at the faces), plus: ``wall``
     (:class:`tribopde.materials.Wall`: potential, q_eq or dphi/delta_c, e, Y, nu of the side walls), ``Q0``
     [C] the initial uniform charge per particle, ``wall_charging`` (False: no charge exchange at the walls),
     ``solver`` (ChargeTransport's linear solver, default ``auto``).  Attributes: ``charge`` (the
@@ -71,8 +76,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
         import fipy as fp
 
         from .charge import ChargeTransport
-        super().__init__(mesh, particle, gas, choice, friction, alpha0, theta0, body_force=self.electric_force,
-                         wall=wall, **flow)
+        super().__init__(mesh, particle, gas, choice, friction, alpha0, theta0, wall=wall, **flow)
         self.wall, self.wall_factor = wall, 1.0 if wall_charging else 0.0
         self.number_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
         periodic = not bool(np.any(np.asarray((mesh.facesLeft & mesh.exteriorFaces).value)))
@@ -97,9 +101,16 @@ class ChargedTwoFluid2D(TwoFluid2D):
         return E_n
 
     def electric_force(self, model=None):
-        """f_s = n Q E [N/m3] at the cells, (2, N) (the ``body_force`` hook of TwoFluid2D)."""
+        """n Q E [N/m3] at the cells, (2, N), E the cell field of :meth:`face_field` (a diagnostic: the momentum
+        balance takes :meth:`face_body_force`)."""
         E = reconstruct_cell_vector(self.face_field(), self.mesh)
         return np.asarray((self.charge.n * self.Q).value) * E
+
+    def face_body_force(self):
+        """f_n = (n Q)_f E_n [N/m3] at the faces, (n Q)_f the arithmetic mean of the face's two cells and E_n of
+        :meth:`face_field`: the steady riser's lateral balance P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i) is
+        the (F) of a face where the velocities vanish."""
+        return self._face(np.asarray((self.charge.n * self.Q).value)) * self.face_field()
 
     # -- stepping -----------------------------------------------------------------------------------
     def _try_step(self, dt):

@@ -509,8 +509,7 @@ class TwoFluid2D:
         # 2: momentum predictor, component by component, drag implicit in both phases, with the latest face
         # forces (pressure, gravity, body force) reconstructed to the cells; they are taken out of H again in 3,
         # so that at a steady state the predicted velocity is the final one and H holds its stresses
-        body = None if self.body_force is None else np.asarray(self.body_force(self))
-        body_n = 0.0 if body is None else normal_component([self._face(b) for b in body], mesh)
+        body_n = self.face_body_force()
         grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
         a_s = np.where(self.top, 0.0, alpha_f)
         a_g = 1 - a_s
@@ -578,6 +577,13 @@ class TwoFluid2D:
             u.setValue(values)
         if self.solve_theta:
             self._energy(dt, new_alpha)
+
+    def face_body_force(self):
+        """f_n = f_s . n [N/m3] at the faces (FiPy's normals): the cell body force of the ``body_force`` hook averaged
+        to the faces (:meth:`_face`), 0 without one; a subclass may give its face values directly."""
+        if self.body_force is None:
+            return 0.0
+        return normal_component([self._face(b) for b in np.asarray(self.body_force(self))], self.mesh)
 
     def _cell_forces(self, a_g, a_s, grad_Ps_n, body_n):
         """(gas, solids) forces per volume [N/m3] at the cells, (2, N) each: the face forces of (F),
