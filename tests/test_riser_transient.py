@@ -79,6 +79,28 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
         assert got["wall_charge"] == 0.0
 
 
+def test_half_charged_riser_is_charged_by_its_walls():
+    """The steady state alone cannot see the wall exchange (in the 1-D steady riser J = 0 everywhere, so the
+    Robin walls exchange nothing, and a model without wall charging has the same steady state).  From the
+    charged steady riser with Q and phi halved (Gauss's law still holds: both are linear in the charge) the
+    grounded walls give charge back: h (q_eq - Q_w/2) + sigma'_qw E_w/2 = h q_eq/2 > 0 at the walls.  One 1 ms
+    step raises the total charge by 2.2e-4 of the steady one (measured; the charge relaxes over seconds), and
+    the change equals the wall exchange integrated over the step (the charge equation is conservative: measured
+    3e-17 of the total)."""
+    rt = RiserTransient(load_case(RISER, COARSE))
+    start_on_the_steady_riser(rt, rt.riser.solve_steady())
+    m = rt.model
+    steady_total = m.total_charge()
+    m.Q.setValue(0.5 * np.asarray(m.Q.value))
+    m.charge.solve_potential()
+    m.charge.restart()
+    before = m.total_charge()
+    rt.step(m.t, 1e-3)
+    rise = m.total_charge() - before
+    assert rise > 1e-4 * steady_total, rise / steady_total
+    assert rise == pytest.approx(m.wall_exchange, abs=1e-12 * steady_total)
+
+
 def test_cells_y_below_two_is_refused():
     """FiPy's periodic grid with a single row gives wrong divergences (each face is its cell's top and bottom)."""
     with pytest.raises(InputError, match="domain.cells_y"):
