@@ -17,7 +17,8 @@ QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient")
 
 
 def start_on_the_steady_riser(rt, reference):
-    """Put the steady riser's profiles (half width, mirrored; Q, phi when charged) and G into the 2-D model as its state."""
+    """Put the steady riser's profiles (half width, mirrored; Q, phi when charged) and G into the 2-D model as its
+    state."""
     from tribopde.equations.charged2d import number_flux_vector
     from tribopde.equations.twofluid2d import upwind_face_values
     m = rt.model

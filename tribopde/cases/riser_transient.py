@@ -20,7 +20,8 @@ P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i); its start Q = q_eq/(1 + 3 abar W/(2
 
 Steps: implicit, from ``[time] dt_first`` growing by ``dt_growth`` per step up to ``dt``, until ``t_end``; the run is steady, and stops, when the largest change
 over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
-weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.  Not steady by ``t_end``: :class:`DivergenceError`.
+weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.  Not steady
+by ``t_end``: :class:`DivergenceError`.
 
 Verified (tests/test_riser_transient.py): the converged Newton riser, uncharged and charged (q_eq = 10 fC of
 models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state of this model's step to
@@ -35,7 +36,8 @@ couplings), not the physics; whether the 1-D riser is an attracting state of the
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ``wall_charge``, ``center_charge``, ``wall_field``,
-``center_potential``, ``maxwell_defect``, ``wall_condition_defect``, ...; the charge ones 0 uncharged) from the laterally mirrored mean of the rows,
+``center_potential``, ``maxwell_defect``, ``wall_condition_defect``, ...; the charge ones 0 uncharged) from the
+laterally mirrored mean of the rows,
 evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
 ``steady_change`` (the last step's change), ``asymmetry`` (max |f(x) - f(W - x)| / range f of alpha and
 Theta), ``wall_clock_s``.

@@ -18,15 +18,16 @@ alpha, Theta, g0 and S.  A failed charge solve rejects the whole step (Q, phi re
 Force discretisation.  E_n at the faces is compact (-dphi/dn at interior faces, like the pressure gradient of
 (F)); at a conducting wall face it is the wall field E_w.k of ChargeTransport's second-order wall closure
 (k = -n, the normal into the flow), at the bottom and top faces 0 (zero normal field).  The face force of (F)
-is f_n = (n Q)_f E_n with (n Q)_f the arithmetic mean of the face's two cells (:meth:`ChargedTwoFluid2D.face_body_force`,
-TwoFluid2D's face hook), the steady riser's lateral balance P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i) at a
-face where the velocities vanish: the charged 1-D riser is a steady state of this step to round-off
-(tests/test_riser_transient.py).  TwoFluid2D's momentum predictor carries no pressure, gravity or body force
-of its own (they enter the face balance (F), from which the cell velocities are rebuilt; with
-``predictor_forces`` the face forces reconstructed to the cells), so f_s enters once, at the faces.  The cell
-field, the mean of the two faces normal to each component (:func:`~tribopde.equations.twofluid2d.reconstruct_cell_vector`),
-gives the cell force n Q E of :meth:`ChargedTwoFluid2D.electric_force` (a diagnostic).  (The earlier form, that
-cell force averaged back to the faces, moved the charged riser's alpha_wall by 0.6 % per 50 ms step.)
+is f_n = (n Q)_f E_n, (n Q)_f the arithmetic mean of the face's two cells
+(:meth:`ChargedTwoFluid2D.face_body_force`, TwoFluid2D's face hook): at a face where the velocities vanish,
+(F) is then the steady riser's lateral balance P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i), and the charged
+1-D riser is a steady state of this step to round-off (tests/test_riser_transient.py).  TwoFluid2D's momentum
+predictor carries no pressure, gravity or body force of its own (they enter the face balance (F), from which
+the cell velocities are rebuilt; with ``predictor_forces`` the face forces reconstructed to the cells), so
+f_s enters once, at the faces.  The cell field, the mean of the two faces normal to each component
+(:func:`~tribopde.equations.twofluid2d.reconstruct_cell_vector`), gives the cell force n Q E of
+:meth:`ChargedTwoFluid2D.electric_force` (a diagnostic).  (The earlier form, that cell force averaged back to
+the faces, moved the charged riser's alpha_wall by 0.6 % in one 50 ms step.)
 
 Boundaries of the charge: the side walls are grounded conducting walls ([wall] potential, q_eq or
 dphi/delta_c) with the Robin condition of closures.md 3.5 (``wall_charging=False``: sigma_qw = 0, the walls
