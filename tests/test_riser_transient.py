@@ -58,9 +58,10 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     constraint; charged, ChargeTransport's rows with the Robin walls, steady in the riser and implicit Euler
     here, and the face force (n Q)_f E_n of the riser's lateral balance).  Charged: the shipped q_eq = 10 fC
     (existence limit ~17.5 fC) and 5 fC for 100 um particles at U_gs = 3 m/s (estimated limit 23 fC).
-    The largest change of the scaled unknowns stays at the Newton solve's round-off (measured 1e-13 to 2e-12
-    relative; the Newton tolerance 1e-8 bounds the residual that is left); the cell force of charged2d averaged
-    back to the faces, instead of (n Q)_f E_n, moves alpha_wall by 0.6 % in the first step."""
+    The largest change of the scaled unknowns stays at the Newton solve's round-off (measured 6e-13 to 6e-12
+    relative over the four cases, the five results within 1e-11; the Newton tolerance 1e-8 bounds the residual
+    that is left); the cell force of charged2d averaged back to the faces, instead of (n Q)_f E_n, moves
+    alpha_wall by 0.6 % in the first step."""
     case = load_case(RISER, COARSE + ["time.dt=0.05"] + overrides)
     rt = RiserTransient(case)
     reference = rt.riser.solve_steady()

@@ -25,8 +25,8 @@ by ``t_end``: :class:`DivergenceError`.
 
 Verified (tests/test_riser_transient.py): the converged Newton riser, uncharged and charged (q_eq = 10 fC of
 models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state of this model's step to
-round-off (1e-13 to 2e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
-within 1e-12), so both are the same discrete equations.  Not shown: that the
+round-off (6e-13 to 6e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
+within 1e-11), so both are the same discrete equations.  Not shown: that the
 transient reaches it from the uniform start.  Measured on 12 half-width cells (2 x 24 x 2 cells): from the
 uniform start with dt from 1e-5 s up to 5 ms the profiles still move by tens of percent after 0.2 s, and with
 20-50 ms steps they oscillate by O(1); from the steady state with alpha perturbed by 1 % (a cosine across W)

@@ -101,7 +101,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
             E_n = np.where(w.faces, -np.asarray(w.field.value), E_n)  # E_w.k with k = -n into the flow
         return E_n
 
-    def electric_force(self, model=None):
+    def electric_force(self):
         """n Q E [N/m3] at the cells, (2, N), E the cell field of :meth:`face_field` (a diagnostic: the momentum
         balance takes :meth:`face_body_force`)."""
         E = reconstruct_cell_vector(self.face_field(), self.mesh)
