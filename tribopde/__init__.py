@@ -8,7 +8,11 @@ equation sheet.  Sign convention: J = sigma_q E - kappa_eff grad Q, d(nQ)/dt + d
     summary = tribopde.run(case, out="runs/channel")          # what `tribopde run` does
     summary["results"]["wall_charge"]
 """
-from .cases import as_case, case_from_dict, load_case
+from . import parallel
+
+parallel.configure()  # FiPy's solver suite (scipy serially, petsc under mpirun) before FiPy is imported
+
+from .cases import as_case, case_from_dict, load_case  # noqa: E402
 from .errors import DivergenceError, InputError
 from .materials import EPS0, Gas, Particle, Wall
 

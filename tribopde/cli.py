@@ -58,8 +58,9 @@ def cmd_keys(args):
 
 
 def _run(args, registry_name):
-    from . import cases, interrupts
+    from . import cases, interrupts, parallel
     from .io import OutputFolder
+    parallel.check_launch()
     case = _case(args)
     _warn(case)
     registry = getattr(cases, registry_name)

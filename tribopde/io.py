@@ -7,6 +7,11 @@ unless overwriting was asked for (:class:`OutputFolder`); then only the files of
 is refused naming those entries.  summary.json is written first with status "running" (so a killed run's
 folder is still recognised), at the end with "ok", "diverged", "interrupted" or "failed"; if it cannot be written, it
 goes to a fallback file (:func:`write_summary`) and the fields stay where they are.
+
+On several MPI ranks (issue 15) only rank 0 touches the folder: :func:`prepare_output_dir` checks and makes it
+there and hands the path (or its refusal) to every rank, :func:`write_summary` writes on rank 0 only, and
+:func:`deferred_storage` is a storage on rank 0 and None elsewhere (the fields it stores are gathered from all
+ranks by :class:`tribopde.monitor.FieldAdapter`); plots are drawn on rank 0 from that storage.
 """
 import json
 import math
@@ -20,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import parallel
 from .errors import DivergenceError, InputError, Interrupted
 
 RUN_FILES = ("summary.json", "fields.h5", "series.npz", "profiles.npz", "last_state.npz", "profiles.png",
@@ -93,8 +99,24 @@ def prepare_output_dir(out=None, kind="run", overwrite=None):
     ``out``: a path, an :class:`OutputFolder` or None (a fresh ``runs/<kind>-<timestamp>``).  Refused with
     InputError before anything is written: an existing file, a path below a file, a folder that cannot be made
     or written, a non-empty folder without ``overwrite``, and with it a folder holding files that are not a
-    previous run's.  Writes summary.json with status "running".
+    previous run's.  Writes summary.json with status "running".  On several ranks rank 0 does all of this and
+    every rank gets its result (the same path, or the same InputError).
     """
+    if parallel.is_parallel():
+        made = None
+        if parallel.is_root():
+            try:
+                made = _prepare_output_dir(out, kind, overwrite)
+            except InputError as exc:
+                made = exc
+        made = parallel.comm().bcast(made if parallel.is_root() else None, root=0)
+        if isinstance(made, InputError):
+            raise made
+        return made
+    return _prepare_output_dir(out, kind, overwrite)
+
+
+def _prepare_output_dir(out, kind, overwrite):
     if isinstance(out, OutputFolder):
         overwrite = out.overwrite if overwrite is None else overwrite
         out = out.path
@@ -132,6 +154,8 @@ def prepare_output_dir(out=None, kind="run", overwrite=None):
 def discard_output_dir(out):
     """Undo :func:`prepare_output_dir` after an input error found later (e.g. the DEM's time-step check after
     its melt): remove the "running" summary.json, and the folder if this process made it and it is empty."""
+    if not parallel.is_root():
+        return
     summary = Path(out) / "summary.json"
     try:
         if json.loads(summary.read_text()).get("status") == "running":
@@ -219,9 +243,11 @@ def write_summary(out, summary):
 
     If it cannot be written (OSError), the summary goes to a fallback file (:func:`fallback_dir`, else the
     temporary folder), a one-line warning says where, and that path is returned: computed results are not lost
-    to an output error.
+    to an output error.  On several ranks only rank 0 writes (the others return the path).
     """
     path = Path(out) / "summary.json"
+    if not parallel.is_root():
+        return path
     try:
         _write_json(path, summary)
         return path
@@ -242,8 +268,12 @@ def write_summary(out, summary):
 
 def deferred_storage(path):
     """A py-pde FileStorage at ``path`` (truncated) whose writes a signal cannot cut in the middle
-    (:func:`tribopde.interrupts.deferred`), so an interrupted run leaves a readable fields.h5."""
+    (:func:`tribopde.interrupts.deferred`), so an interrupted run leaves a readable fields.h5.  None on the
+    ranks other than 0 of a parallel run (rank 0 stores the gathered fields)."""
     import pde
+
+    if not parallel.is_root():
+        return None
 
     from .interrupts import deferred
 
@@ -315,7 +345,7 @@ def run_model(case, model, out=None, trackers=(), progress=True, plot=None, flat
     if reason not in (None, "t_end"):
         summary["stop_reason"] = reason
     try:
-        if plot is not None and case["output"]["plots"]:
+        if plot is not None and case["output"]["plots"] and parallel.is_root():
             summary["files"]["plots"] = plot(model, out)
     except KeyboardInterrupt as exc:
         record_interrupt(summary, exc, out / "fields.h5", wall0)

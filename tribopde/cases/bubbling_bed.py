@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import parallel
 from ..errors import InputError
 from ..io import run_model
 from ..monitor import Conserved, TimeLoop, read_storage
@@ -106,6 +107,8 @@ class BubblingBed:
         from ..closures.friction import Friction
         from ..equations.twofluid2d import TwoFluid2D
         check_inputs(case)
+        parallel.refuse("the bubbling_bed kind", "its pressure start and sampling sum the local cells of each "
+                        "column (tribopde.equations.twofluid2d), which FiPy splits over the ranks")
         self.case = case
         d, ini, fr = case["domain"], case["initial"], case["friction"]
         self.width, self.height, self.nx, self.ny = d["width"], d["height"], d["nx"], d["ny"]

@@ -28,12 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import analytic
+from .. import analytic, parallel
 from ..errors import InputError
 from ..io import run_model
 from ..monitor import Bounded, Conserved, SteadyStateTracker, TimeLoop, TotalChargeTracker, read_storage
 from ..monitor.trackers import IntegralTracker
 from ..equations.charge import SCHEMES, SOLVERS
+from ..equations.petsc_solvers import KSP_TYPES, PC_TYPES, SUB_PC_TYPES
 from ..equations.electrostatics import PERMITTIVITY_MODELS
 from .casefile import REQUIRED, Key, as_case, load_case, time_span
 
@@ -56,7 +57,14 @@ _COMMON = {
                                                     "(maxwell-garnett)")},
     "numerics": {"scheme": Key("bdf2", str, choices=SCHEMES, doc="time scheme"),
                  "solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled step (auto: LU "
-                               "on 1-D and small 2-D grids, block-preconditioned GMRES above)")},
+                               "on 1-D and small 2-D grids, block-preconditioned GMRES above; under FiPy's PETSc "
+                               "suite and on several MPI ranks: petsc)"),
+                 "ksp": Key("gmres", str, choices=KSP_TYPES, doc="PETSc Krylov method of solver = petsc (PETSc "
+                            "options in PETSC_OPTIONS override it)"),
+                 "pc": Key("fieldsplit", str, choices=PC_TYPES, doc="PETSc preconditioner of solver = petsc "
+                           "(fieldsplit: phi, then the Schur complement on Q; lu: MUMPS)"),
+                 "sub_pc": Key("gamg", str, choices=SUB_PC_TYPES, doc="PETSc preconditioner of each field of "
+                               "pc = fieldsplit")},
 }
 
 BOX_SCHEMA = {**_COMMON, "initial": {
@@ -108,6 +116,7 @@ class ChargeCase:
         else:
             grid = fp.PeriodicGrid2D if box else fp.PeriodicGrid2DTopBottom
             self.mesh = grid(nx=nx, ny=ny, dx=L / nx, dy=W / ny)
+        parallel.refuse_periodic_partition(self.mesh, f"a {self.kind} case")
         self.dim = 1 if ny is None else 2
         walls = []
         if not box:
@@ -121,14 +130,15 @@ class ChargeCase:
         self.transport = ChargeTransport(
             self.mesh, case.particle, case.state.alpha, case.state.theta, case.closures, g0=case.g0, walls=walls,
             permittivity_model=es["permittivity"], particle_permittivity=es["particle_permittivity"],
-            scheme=num["scheme"], solver=num["solver"])
+            scheme=num["scheme"], solver=num["solver"],
+            petsc={"ksp": num["ksp"], "pc": num["pc"], "sub_pc": num["sub_pc"]})
         self.Q, self.phi = self.transport.Q, self.transport.phi
-        centres = np.atleast_2d(np.asarray(self.mesh.cellCenters.value))
+        centres = parallel.global_cell_centres(self.mesh)  # every result is taken from the global fields
         self.x = centres[0]
         self.y = centres[1] if self.dim == 2 else None
         self.L = L
         self.t_end, self.dt = self.time_span()
-        self.Q.setValue(self.initial_charge())
+        self.Q.setValue(parallel.local_cells(self.mesh, self.initial_charge()))
         self.transport.solve_potential()
         self.result = self.charge_tracker = self.mode_tracker = self.steady_tracker = None
 
@@ -154,7 +164,7 @@ class ChargeCase:
     # -- coefficients of the uniform state ------------------------------------------------------------
     def coefficient(self, name):
         """A uniform coefficient as a float: ``sigma``, ``kappa_eff``, ``n`` or ``eps``."""
-        return float(np.mean(getattr(self.transport, name).value))
+        return float(np.mean(parallel.global_values(getattr(self.transport, name))))
 
     @property
     def wavenumber(self):
@@ -176,7 +186,7 @@ class ChargeCase:
 
     def mode_amplitude(self, Q=None):
         """Amplitude of the tracked Fourier mode in the cell values: (2/N) sum Q sin(k.x) [C]."""
-        Q = np.asarray(self.Q.value if Q is None else Q)
+        Q = parallel.global_values(self.Q) if Q is None else np.asarray(Q)
         kx, ky = self.wavenumber
         phase = kx * self.x + (ky * self.y if self.dim == 2 else 0.0)
         return 2 * float(np.mean(Q * np.sin(phase)))
@@ -269,7 +279,7 @@ class ChargeCase:
         Channel: none beyond finite fields (the walls exchange charge, the energy grows while charging)."""
         if self.kind != "periodic_box":
             return []
-        volume = np.asarray(self.mesh.cellVolumes)
+        volume = parallel.global_cell_volumes(self.mesh)  # the time loop's values are the global fields
 
         def density(v):
             return v["n"] * v["Q"]
@@ -293,14 +303,13 @@ class ChargeCase:
         return float(-np.polyfit(t[keep], np.log(a[keep]), 1)[0])
 
     def mean_charge(self):
-        """Particle-averaged charge sum(n Q V)/sum(n V) [C]."""
-        nV = np.asarray(self.transport.n.value) * np.asarray(self.mesh.cellVolumes)
-        return float(np.sum(nV * self.Q.value) / np.sum(nV))
+        """Particle-averaged charge sum(n Q V)/sum(n V) [C] (over the whole mesh)."""
+        return parallel.integral(self.transport.n * self.Q, self.mesh) / parallel.integral(self.transport.n, self.mesh)
 
     def profile_error(self):
         """max |Q - Q_exact| / max |Q_exact| over the cells (exact cell averages), or None without an exact solution."""
         exact = self.exact_profile()
-        return float(np.max(np.abs(self.Q.value - exact)) / np.max(np.abs(exact)))
+        return float(np.max(np.abs(parallel.global_values(self.Q) - exact)) / np.max(np.abs(exact)))
 
     def results(self):
         """The kind's results after :meth:`solve` (what summary.json records under ``results``)."""

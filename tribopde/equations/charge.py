@@ -84,6 +84,7 @@ import numpy as np
 from fipy import CellVariable, DiffusionTerm, UpwindConvectionTerm, Variable
 
 from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_density, robin_coefficient, sigma_q, sigma_qw
+from .. import parallel
 from ..errors import DivergenceError, InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
 from .boundaries import side_faces, wall_geometry
@@ -92,25 +93,36 @@ from .electrostatics import electric_field, gauss_terms, periodic_gauge, permitt
 
 SCHEMES = ("bdf2", "euler")  # time schemes of step()
 STEADY = "steady"  # the scheme of solve_steady()
-SOLVERS = ("auto", "lu", "block", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg")
+SOLVERS = ("auto", "lu", "block", "gmres", "gmres-amg", "bicgstab", "bicgstab-amg", "petsc")
+SERIAL_SOLVERS = SOLVERS[1:-1]  # the SciPy suite's: one rank only
 RESIDUAL_TOLERANCE = 1e-10  # largest accepted componentwise backward error of a solve (LU: ~1e-16)
 
 
-def make_solver(name="auto", tolerance=None, iterations=None):
-    """A FiPy SciPy-suite solver by name: ``lu`` (FiPy's sparse LU with iterative refinement), ``block``
+def make_solver(name="auto", tolerance=None, iterations=None, petsc=None):
+    """A FiPy solver by name: ``lu`` (FiPy's sparse LU with iterative refinement), ``block``
     (GMRES with an AMG block preconditioner, :mod:`tribopde.equations.charge_solvers`), ``auto`` (the default:
-    the LU on 1-D and small grids, the block solver above), ``gmres``, ``bicgstab``, and the
-    same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``).  ``tolerance`` and
+    the LU on 1-D and small grids, the block solver above; under FiPy's PETSc suite, ``petsc``), ``gmres``,
+    ``bicgstab``, the same preconditioned by PyAMG smoothed aggregation (``gmres-amg``, ``bicgstab-amg``), and
+    ``petsc``: a PETSc KSP (:func:`tribopde.equations.petsc_solvers.petsc_solver`, with the keyword arguments
+    ``petsc``, e.g. ``{"ksp": "gmres", "pc": "fieldsplit", "sub_pc": "gamg"}``).  ``tolerance`` and
     ``iterations`` default to each solver's own (1e-12 and 2000 for lu and the plain Krylov solvers).
 
-    The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5, and a skip when
-    the residual is already small) is far too loose for a coupled charge-potential step.  (A row- and
-    column-equilibrated LU was tried and dropped: its refinement diverged in the box with a Maxwell Garnett
-    permittivity, where FiPy's LU conserves charge to 5e-14.)
+    The SciPy solvers (:data:`SERIAL_SOLVERS`) work on one rank only; on several, InputError names ``auto``
+    and ``petsc``.  The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5,
+    and a skip when the residual is already small) is far too loose for a coupled charge-potential step.  (A
+    row- and column-equilibrated LU was tried and dropped: its refinement diverged in the box with a Maxwell
+    Garnett permittivity, where FiPy's LU conserves charge to 5e-14.)
     """
-    from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
+    from .. import parallel
     if name not in SOLVERS:
         raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
+    if name == "petsc" or (name == "auto" and parallel.suite() == "petsc"):
+        from .petsc_solvers import petsc_solver
+        return petsc_solver(**(petsc or {}), tolerance=tolerance, iterations=iterations)
+    if parallel.is_parallel():
+        raise InputError(f"numerics.solver = {name!r} is a serial SciPy solver: on {parallel.size()} MPI ranks use "
+                         "'auto' or 'petsc'")
+    from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
     if name in ("block", "auto"):
         return named_solver(name, make_solver("lu"), tolerance, iterations)
     tolerance = 1e-12 if tolerance is None else tolerance
@@ -123,6 +135,16 @@ def make_solver(name="auto", tolerance=None, iterations=None):
         precon = SmoothedAggregationPreconditioner()
     cls = LinearGMRESSolver if name.startswith("gmres") else LinearBicgstabSolver
     return cls(tolerance=tolerance, criterion="initial", iterations=iterations, precon=precon)
+
+
+def potential_solver(suite_solver):
+    """The solver of Gauss's law alone (:meth:`ChargeTransport.solve_potential`): FiPy's LU serially, and a
+    PETSc GMRES + GAMG solve when ``suite_solver`` (the coupled step's) is a PETSc one."""
+    from .petsc_solvers import is_petsc_solver
+    if is_petsc_solver(suite_solver):
+        from .petsc_solvers import petsc_solver
+        return petsc_solver(pc="gamg")
+    return make_solver("lu")
 
 
 def _cell(mesh, value, name):
@@ -146,7 +168,7 @@ class ChargeTransport:
 
     def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, number_flux=None,
                  walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="auto",
-                 Q=None, phi=None, wall_conductivity_factor=1.0):
+                 Q=None, phi=None, wall_conductivity_factor=1.0, petsc=None):
         if scheme not in SCHEMES + (STEADY,):
             raise InputError(f"scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES + (STEADY,))}")
         if scheme == STEADY and not walls:
@@ -157,8 +179,8 @@ class ChargeTransport:
                              "flux number_flux [1/(m2 s)], not both")
         self.mesh, self.particle, self.choice, self.scheme = mesh, particle, choice, scheme
         self.wall_conductivity_factor = float(wall_conductivity_factor)
-        self.solver_name = solver if isinstance(solver, str) else type(solver).__name__
-        self.solver = make_solver(solver) if isinstance(solver, str) else solver
+        self.solver = make_solver(solver, petsc=petsc) if isinstance(solver, str) else solver
+        self.solver_name = getattr(self.solver, "name", solver if isinstance(solver, str) else type(solver).__name__)
         self.residual_tolerance, self.backward_error = RESIDUAL_TOLERANCE, None
         self.alpha = _cell(mesh, alpha, "alpha")
         self.theta = _cell(mesh, theta, "theta")
@@ -266,7 +288,7 @@ class ChargeTransport:
         """Advance Q and phi by one coupled implicit step of ``dt`` [s]."""
         self._require_time_scheme("step")
         self._set_coefficients(dt)
-        self._check_backward_error(*self.assembly.step(dt), [self.Q, self.phi])
+        self._check_backward_error(self.solver, self.assembly.step(dt), [self.Q, self.phi])
         self.nQ_older.setValue(self.nQ_old.value)
         self.nQ_old.setValue((self.n * self.Q).value)
         self._dt_prev = dt
@@ -282,8 +304,11 @@ class ChargeTransport:
     def solve_potential(self):
         """phi of the current Q (Gauss's law alone, Q held fixed): the potential consistent with an initial
         charge.  The step history (n Q of earlier steps) is untouched, so Q may still be set by hand before the
-        first step.  Solved by LU: the coupled solvers (``block``) take the [Q, phi] system only."""
-        self._solve_linear_system(self.potential_equation, [self.phi], solver=make_solver("lu"), name="lu")
+        first step.  Solved by LU (by GMRES + GAMG under PETSc, :func:`potential_solver`): the coupled solvers
+        (``block``) take the [Q, phi] system only."""
+        solver = potential_solver(self.solver)
+        self._solve_linear_system(self.potential_equation, [self.phi], solver=solver,
+                                  name=getattr(solver, "name", "lu"))
 
     def _solve_linear_system(self, equation=None, unknowns=None, solver=None, name=None):
         """One solve of ``equation`` for ``unknowns`` (default: the coupled step for [Q, phi]), then its
@@ -294,19 +319,25 @@ class ChargeTransport:
         the smallest relative change of the entries of A and b of which x is the exact solution.  Unlike
         ||b - A x||/||b|| it does not depend on the scales of the rows and unknowns (Q ~ 1e-15 C against
         phi ~ 1e3 V).  A backward-stable LU gives omega ~ 1e-16; omega > ``residual_tolerance`` (a Krylov solver
-        that stopped early) raises DivergenceError naming the solver and omega."""
+        that stopped early) raises DivergenceError naming the solver and omega.  A PETSc solver computes omega
+        itself on the distributed system (:func:`tribopde.equations.petsc_solvers.backward_error`)."""
+        from .charge_solvers import solved_system
         equation, unknowns = (self.equation, [self.Q, self.phi]) if equation is None else (equation, unknowns)
         solver = self.solver if solver is None else solver
         equation.solve(var=None if equation is self.equation else unknowns[0], solver=solver)
-        # FiPy keeps the system it assembled on the solver; it has no public accessor for it
-        self._check_backward_error(solver.matrix.matrix, np.asarray(solver.RHSvector), unknowns, name)
+        self._check_backward_error(solver, solved_system(solver), unknowns, name)
 
-    def _check_backward_error(self, A, b, unknowns, name=None):
+    def _check_backward_error(self, solver, system, unknowns, name=None):
         """Raise DivergenceError if the solved ``unknowns`` miss A x = b by more than ``residual_tolerance`` in
-        the componentwise backward error (see :meth:`_solve_linear_system`)."""
-        x = np.concatenate([np.asarray(u.value) for u in unknowns])
-        scale = abs(A) @ np.abs(x) + np.abs(b)
-        omega = float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
+        the componentwise backward error (see :meth:`_solve_linear_system`); ``system`` is the scipy (A, b)
+        that was solved, or None when ``solver`` (a PETSc one) measured omega itself (``solver.backward_error``)."""
+        if system is None:
+            omega = float(solver.backward_error)
+        else:
+            A, b = system
+            x = np.concatenate([np.asarray(u.value) for u in unknowns])
+            scale = abs(A) @ np.abs(x) + np.abs(b)
+            omega = float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
         self.backward_error = omega
         if not omega <= self.residual_tolerance:
             name = self.solver_name if name is None else name
@@ -327,8 +358,9 @@ class ChargeTransport:
         return {"Q": self.Q, "phi": self.phi, "n": self.n}
 
     def total_charge(self):
-        """Integral of n Q over the mesh [C] (per unit cross-section in 1-D, per unit depth in 2-D)."""
-        return float(np.sum((self.n * self.Q).value * np.asarray(self.mesh.cellVolumes)))
+        """Integral of n Q over the whole mesh (all ranks) [C] (per unit cross-section in 1-D, per unit depth in
+        2-D)."""
+        return parallel.integral(self.n * self.Q, self.mesh)
 
     def wall_charge(self, name=None):
         """Mean charge per particle at the wall face(s) Q_w [C] (boundaries.py), averaged over the wall's faces
@@ -336,7 +368,8 @@ class ChargeTransport:
         walls = [w for w in self.walls if name is None or w.name == name]
         if not walls:
             raise ValueError(f"no conducting wall named {name!r}")
-        values = np.concatenate([np.asarray(w.charge.value)[w.faces] for w in walls])
+        values = np.concatenate([parallel.global_values(w.charge)[parallel.global_face_mask(self.mesh, w.faces)]
+                                 for w in walls])
         return float(values.mean())
 
     def assemble(self, dt=None):
@@ -348,4 +381,5 @@ class ChargeTransport:
         return assembled_system(self.equation, self.solver, dt)
 
 
-__all__ = ["ChargeTransport", "ConductingWall", "make_solver", "SCHEMES", "STEADY", "SOLVERS"]
+__all__ = ["ChargeTransport", "ConductingWall", "make_solver", "potential_solver", "SCHEMES", "STEADY", "SOLVERS",
+           "SERIAL_SOLVERS"]

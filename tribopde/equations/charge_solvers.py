@@ -184,11 +184,26 @@ def named_solver(name, lu, tolerance=None, iterations=None):
 
 def assembled_system(equation, solver, dt=None):
     """The scipy CSR matrix and right-hand side FiPy assembles for ``equation`` (a coupled FiPy equation) with
-    ``solver``, without solving."""
+    ``solver`` (a SciPy-suite one), without solving.
+
+    FiPy offers no public way to assemble without solving; ``_prepareLinearSystem`` is its assembly step (the
+    one use of it), and the system is then on the solver (:func:`solved_system`)."""
     equation.cacheMatrix()
     equation.cacheRHSvector()
     equation._prepareLinearSystem(var=None, solver=solver, boundaryConditions=(), dt=dt)
-    return solver.matrix.matrix.tocsr().copy(), np.array(solver.RHSvector)
+    A, b = solved_system(solver)
+    return A.tocsr().copy(), np.array(b)
+
+
+def solved_system(solver):
+    """The scipy (A, b) that a SciPy-suite FiPy ``solver`` assembled for its last solve, or None for another
+    suite's solver (a PETSc solver measures its backward error itself, on the distributed system).
+
+    FiPy keeps the system it assembled on the solver, with no public accessor: ``solver.matrix.matrix`` and
+    ``solver.RHSvector`` are read here and nowhere else."""
+    if not isinstance(solver, ScipySolver):
+        return None
+    return solver.matrix.matrix, np.asarray(solver.RHSvector)
 
 
 class ReusedAssembly:
@@ -253,16 +268,17 @@ class ReusedAssembly:
 
     def step(self, dt):
         """Solve the step of ``dt`` whose coefficients ChargeTransport has set (Q and phi updated); return the
-        system (A, b) that was solved, for the caller's residual check."""
+        scipy system (A, b) that was solved, for the caller's residual check (None for a PETSc solver, which
+        checks its own: the cache is for the SciPy suite's solvers only)."""
         t = self.transport
-        inputs = self._current_inputs() if isinstance(t.solver, ScipySolver) else None
-        unchanged = inputs is not None and self._unchanged(inputs)
+        if not isinstance(t.solver, ScipySolver):
+            t.equation.solve(dt=dt, solver=t.solver)
+            return None
+        inputs = self._current_inputs()
+        unchanged = self._unchanged(inputs)
         if not (unchanged and self._static is not None):
             t.equation.solve(dt=dt, solver=t.solver)
-            # FiPy keeps the system it assembled on the solver; it has no public accessor for it
-            A, b = t.solver.matrix.matrix, np.asarray(t.solver.RHSvector)
-            if inputs is None:  # only the scipy suite's solvers take a cached scipy matrix
-                return A, b
+            A, b = solved_system(t.solver)
             if unchanged and self.enabled:  # the second step at the same coefficients: worth splitting
                 A, b = A.tocsr().copy(), b.copy()  # the split assembles again, over the solver's system
                 self._split(dt, A, b)
@@ -312,4 +328,4 @@ class AutoSolver(ScipySolver):
 
 
 __all__ = ["AUTO_LU_MAX_CELLS", "AutoSolver", "BlockSolver", "CoupledBlockSolve", "is_one_dimensional",
-           "named_solver", "ReusedAssembly", "assembled_system", "ROUNDOFF"]
+           "named_solver", "ReusedAssembly", "assembled_system", "solved_system", "ROUNDOFF"]

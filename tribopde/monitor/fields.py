@@ -19,9 +19,17 @@ self-describing, e.g. ``{"x": CellVariable(mesh=mesh, value=mesh.cellCenters[0])
 32.5
 >>> adapter.grid.shape, adapter.grid.periodic
 ((3, 2), [False, False])
+
+On several MPI ranks (issue 15) the adapter works on the global fields: :meth:`FieldAdapter.state` and
+:meth:`FieldAdapter.values` gather ``globalValue`` (every rank gets the whole field, so trackers, guards and
+stop decisions are the same on every rank), the py-pde grid is the whole mesh's, and
+:meth:`FieldAdapter.restore` puts each rank's part back.  Only rank 0 writes the storage
+(:func:`tribopde.io.deferred_storage`).
 """
 import numpy as np
 import pde
+
+from .. import parallel
 
 PERIODIC_MESHES = {
     "PeriodicGrid1D": [True],
@@ -45,7 +53,7 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
     """
     if coordinate not in COORDINATES:
         raise ValueError(f"coordinate = {coordinate!r} is not one of {COORDINATES}")
-    centres = np.atleast_2d(np.asarray(mesh.cellCenters.value))
+    centres = parallel.global_cell_centres(mesh)
     dim = centres.shape[0]
     if dim not in (1, 2):
         raise ValueError(f"only 1-D and 2-D FiPy grids map onto py-pde here, not {dim}-D")
@@ -71,7 +79,7 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
             raise ValueError("the FiPy grid is not uniform; py-pde grids are uniform (watch it on the grid of "
                              "cell indices with coordinate=\"index\")")
         if spacing is None:  # one cell along this axis: take its width from the mesh
-            spacing = float(np.asarray(mesh.cellVolumes).max() ** (1 / dim))
+            spacing = float(parallel.global_cell_volumes(mesh).max() ** (1 / dim))
         bounds.append((a[0] - spacing / 2, a[-1] + spacing / 2))
     return pde.CartesianGrid(bounds, shape, periodic=list(periodic))
 
@@ -121,23 +129,26 @@ class FieldAdapter:
         return list(self.variables)
 
     def field(self, name):
-        """One variable as a py-pde :class:`pde.ScalarField` labelled ``name``."""
-        return pde.ScalarField(self.grid, to_pde_data(self.variables[name].value, self.grid), label=name)
+        """One variable (the whole field, gathered over the ranks) as a py-pde :class:`pde.ScalarField`
+        labelled ``name``."""
+        return pde.ScalarField(self.grid, to_pde_data(parallel.global_values(self.variables[name]), self.grid),
+                               label=name)
 
     def state(self):
         """All variables as a :class:`pde.FieldCollection` (copies), in the dict's order."""
         return pde.FieldCollection([self.field(name) for name in self.variables], copy_fields=False)
 
     def values(self):
-        """``{name: copy of the FiPy cell values}``."""
-        return {name: np.array(var.value, dtype=float) for name, var in self.variables.items()}
+        """``{name: copy of the FiPy cell values}`` of the whole mesh (gathered over the ranks)."""
+        return {name: np.array(parallel.global_values(var), dtype=float) for name, var in self.variables.items()}
 
     def restore(self, values):
-        """Put saved cell values back into the settable variables."""
+        """Put saved cell values (of the whole mesh, as :meth:`values` gives them) back into the settable
+        variables (each rank its own cells)."""
         for name, value in values.items():
             var = self.variables[name]
             if is_settable(var):
-                var.setValue(value)
+                var.setValue(parallel.local_cells(self.mesh, value))
 
     def state_from_values(self, values):
         """A FieldCollection from saved values (as :meth:`values` returns them)."""

@@ -1,0 +1,166 @@
+r"""FiPy PETSc solvers for runs on several MPI ranks (issue 15): KSP type and preconditioner by name, and the
+componentwise backward error of every solve from PETSc's own matrix and vectors.
+
+Under ``FIPY_SOLVERS=petsc`` FiPy assembles a PETSc matrix distributed over the ranks and solves it with a KSP;
+:func:`petsc_solver` makes that FiPy solver object, so equations take it as ``eq.solve(solver=...)`` as usual.
+
+Coupled charge step.  The [Q, phi] matrix of :class:`tribopde.equations.charge.ChargeTransport` has blocks of
+scales ~15 orders of magnitude apart (:mod:`tribopde.equations.charge_solvers`).  Its default PETSc solve is
+the parallel twin of the serial ``block`` solver: GMRES on the system scaled symmetrically by its diagonal
+(``-ksp_diagonal_scale``: D^{-1/2} A D^{-1/2}, so that every block is O(1)), preconditioned by PETSc's
+field split (``pc = "fieldsplit"``) with phi eliminated first and the Schur complement on Q,
+
+    P = [ A_pp   N  ]     S_Q = A_QQ - A_Qphi diag(A_pp)^{-1} N   (PETSc's "selfp"),
+        [ 0     S_Q ],
+
+each block inverse one AMG cycle (``sub_pc``: ``gamg`` or ``hypre``).  FiPy numbers each rank's unknowns as
+its Q cells, then its phi cells (``_PETScMeshMatrix._fipy2petscGhost``), so the two index sets are the halves
+of each rank's ownership range.  Other ``pc`` names are PETSc PCType strings used on the whole matrix (e.g.
+``lu`` for a direct solve, which in parallel needs MUMPS: ``-pc_factor_mat_solver_type mumps`` is set; ``asm``,
+``bjacobi``).  FiPy calls ``KSPSetFromOptions`` after the setup, so any PETSc option in the environment
+(``PETSC_OPTIONS="-ksp_type bcgs -fieldsplit_phi_pc_type hypre"``) overrides these choices.
+
+Backward error.  After each solve (``solver.backward_error``) the componentwise backward error (Oettli-Prager)
+
+    omega = max_i |b - A x|_i / (|A| |x| + |b|)_i
+
+is computed on PETSc's distributed A, x, b (``Mat.mult``, ``Mat.getValuesCSR`` for |A|, and a maximum over
+the ranks), so a Krylov solve that stopped short is caught in parallel as in serial.  omega is unchanged by
+the diagonal scaling.
+"""
+import numpy as np
+
+from ..errors import InputError
+
+#: KSP types offered by name in the case file (any PETSc KSPType also works through PETSC_OPTIONS)
+KSP_TYPES = ("gmres", "fgmres", "bcgs", "preonly")
+#: preconditioners: the coupled field split, or PETSc PCTypes applied to the whole matrix
+PC_TYPES = ("fieldsplit", "lu", "asm", "bjacobi", "gamg", "hypre", "jacobi", "none")
+#: AMG preconditioners for each block of the field split
+SUB_PC_TYPES = ("gamg", "hypre", "lu")
+DEFAULT_TOLERANCE = 1e-12  # relative residual of the scaled system (the backward error then is ~1e-13)
+DEFAULT_ITERATIONS = 500
+
+
+def backward_error(L, x, b):
+    """omega = max_i |b - L x|_i / (|L| |x| + |b|)_i of PETSc's matrix ``L`` and vectors ``x``, ``b`` (over all
+    ranks; rows where the denominator is 0 count with denominator 1)."""
+    from petsc4py import PETSc
+    residual = b.duplicate()
+    L.mult(x, residual)
+    residual.aypx(-1.0, b)                       # b - L x
+    rows, cols, values = L.getValuesCSR()        # this rank's rows, global column numbers
+    magnitude = PETSc.Mat().createAIJ(size=L.getSizes(), csr=(rows, cols, np.abs(values)), comm=L.getComm())
+    x_abs, scale = x.duplicate(), b.duplicate()
+    x.copy(x_abs)
+    x_abs.abs()
+    magnitude.mult(x_abs, scale)                 # |L| |x|
+    b_abs = b.duplicate()
+    b.copy(b_abs)
+    b_abs.abs()
+    scale.axpy(1.0, b_abs)
+    denominator = np.asarray(scale.getArray())
+    local = np.abs(np.asarray(residual.getArray())) / np.where(denominator > 0, denominator, 1.0)
+    local_max = float(np.max(local)) if local.size else 0.0
+    if not np.all(np.isfinite(local)):
+        local_max = np.inf
+    omega = L.getComm().tompi4py().allreduce(local_max, op=_mpi_max())
+    for v in (residual, x_abs, scale, b_abs, magnitude):
+        v.destroy()
+    return float(omega)
+
+
+def _mpi_max():
+    from mpi4py import MPI
+    return MPI.MAX
+
+
+def _set_default_option(name, value):
+    """Put ``-name value`` into PETSc's options database unless the environment gave it already."""
+    from petsc4py import PETSc
+    options = PETSc.Options()
+    if not options.hasName(name):
+        options[name] = value
+
+
+def _preconditioner(pc, sub_pc, scale):
+    from fipy.solvers.petsc.preconditioners.petscPreconditioner import PETScPreconditioner
+
+    class Preconditioner(PETScPreconditioner):
+        """``pc`` on the whole matrix, or the [phi | Q] Schur field split of the coupled charge step."""
+        pctype = pc
+
+        def _applyToSolver(self, solver, matrix):
+            from petsc4py import PETSc
+            if ksp != "preonly":  # the unpreconditioned residual that criterion "RHS" tests needs right PC
+                _set_default_option("ksp_pc_side", "right")
+            if scale:
+                _set_default_option("ksp_diagonal_scale", "true")
+                _set_default_option("ksp_diagonal_scale_fix", "true")  # unscale A afterwards: FiPy may reuse it
+            pc_object = solver.getPC()
+            if pc != "fieldsplit":
+                pc_object.setType(pc)
+                if pc == "lu":
+                    _set_default_option("pc_factor_mat_solver_type", "mumps")
+                return
+            start, end = matrix.getOwnershipRange()
+            if (end - start) % 2:
+                raise InputError("pc = 'fieldsplit' needs the coupled [Q, phi] system of ChargeTransport (an even "
+                                 f"number of unknowns on each rank), got {end - start} on this rank")
+            half = (end - start) // 2
+            comm = matrix.getComm()
+            charge = PETSc.IS().createStride(half, start, 1, comm=comm)
+            potential = PETSc.IS().createStride(half, start + half, 1, comm=comm)
+            pc_object.setType("fieldsplit")
+            pc_object.setFieldSplitIS(("phi", potential), ("Q", charge))
+            pc_object.setFieldSplitType(PETSc.PC.CompositeType.SCHUR)
+            pc_object.setFieldSplitSchurFactType(PETSc.PC.FieldSplitSchurFactType.UPPER)
+            pc_object.setFieldSplitSchurPreType(PETSc.PC.FieldSplitSchurPreType.SELFP)
+            for field in ("phi", "Q"):
+                _set_default_option(f"fieldsplit_{field}_ksp_type", "preonly")
+                _set_default_option(f"fieldsplit_{field}_pc_type", sub_pc)
+                if sub_pc == "lu":
+                    _set_default_option(f"fieldsplit_{field}_pc_factor_mat_solver_type", "mumps")
+
+    return Preconditioner()
+
+
+def petsc_solver(ksp="gmres", pc="fieldsplit", sub_pc="gamg", tolerance=None, iterations=None, scale=True):
+    """A FiPy PETSc-suite solver: KSP ``ksp`` (:data:`KSP_TYPES`) with preconditioner ``pc`` (:data:`PC_TYPES`;
+    ``fieldsplit``: the coupled charge step's Schur split with ``sub_pc`` on each block), tolerance on the
+    unpreconditioned relative residual (default :data:`DEFAULT_TOLERANCE`) of the system scaled by its
+    diagonal (``scale``); after each solve ``backward_error`` holds omega (:func:`backward_error`)."""
+    for key, value, allowed in (("numerics.ksp", ksp, KSP_TYPES), ("numerics.pc", pc, PC_TYPES),
+                                ("numerics.sub_pc", sub_pc, SUB_PC_TYPES)):
+        if value not in allowed:
+            raise InputError(f"{key} = {value!r} is unknown: allowed are {', '.join(allowed)}")
+    try:
+        from fipy.solvers.petsc.petscKrylovSolver import PETScKrylovSolver
+    except ImportError as exc:
+        raise InputError(f"numerics.solver = 'petsc' needs petsc4py ({exc}); install it with "
+                         "scripts/install-mpi.sh and run with FIPY_SOLVERS=petsc") from None
+    tolerance = DEFAULT_TOLERANCE if tolerance is None else float(tolerance)
+    iterations = DEFAULT_ITERATIONS if iterations is None else int(iterations)
+
+    class CheckedSolver(PETScKrylovSolver):
+        """FiPy's PETSc Krylov solver of type ``ksp`` that records the backward error of each solve."""
+        solver = ksp
+        backward_error = None
+
+        def _solve_(self, L, x, b):
+            x = super()._solve_(L, x, b)
+            self.backward_error = backward_error(L, x, b)
+            return x
+
+    made = CheckedSolver(tolerance=tolerance, criterion="RHS", iterations=iterations,
+                         precon=_preconditioner(pc, sub_pc, scale))
+    made.name = f"petsc {ksp} + {pc}" + (f" ({sub_pc})" if pc == "fieldsplit" else "")
+    return made
+
+
+def is_petsc_solver(solver):
+    """True for a FiPy PETSc-suite solver object."""
+    return any(c.__name__ == "PETScSolver" for c in type(solver).__mro__)
+
+
+__all__ = ["KSP_TYPES", "PC_TYPES", "SUB_PC_TYPES", "backward_error", "petsc_solver", "is_petsc_solver"]

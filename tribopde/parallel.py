@@ -1,0 +1,162 @@
+r"""Runs on several MPI ranks through FiPy (issue 15): rank, size, global reductions, global cell values.
+
+Under ``FIPY_SOLVERS=petsc mpirun -np N tribopde run CASE`` FiPy partitions every mesh (a ``Grid2D`` along y)
+and each rank holds its own cells plus a layer of ghost cells; ``var.value`` is then the local (overlapping)
+part, ``var.globalValue`` the whole field (gathered on every rank).  Every quantity a run reports or checks is
+taken from global values, so each rank computes the same number and takes the same decision (stop at steady
+state, divergence), and the result does not depend on the number of ranks:
+
+    integral of f  = sum_i f_i V_i  over the global cells        (:func:`integral`)
+    sum, max       = reductions over the ranks' non-overlapping cells (:func:`global_sum`, :func:`global_max`)
+
+Only rank 0 writes files (:func:`is_root`); a serial run is rank 0 of 1 and everything here is the identity.
+
+FiPy's parallel communicator is ``fipy.tools.parallelComm`` (a PETSc/Trilinos wrapper of MPI when the suite
+is parallel, a dummy otherwise); it is imported lazily, so that importing tribopde does not import FiPy.
+"""
+import os
+
+import numpy as np
+
+from .errors import InputError
+
+#: environment variables by which MPI launchers (Open MPI, MPICH/Hydra, Slurm) announce the number of ranks
+LAUNCHER_SIZE_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "SLURM_NTASKS")
+#: the solver suites of FiPy that partition meshes over MPI ranks
+PARALLEL_SUITES = ("petsc", "trilinos")
+
+
+def launched_ranks():
+    """Number of ranks the MPI launcher started this process among (1 outside mpirun), from its environment."""
+    for name in LAUNCHER_SIZE_VARIABLES[:3]:
+        if os.environ.get(name, "").isdigit():
+            return int(os.environ[name])
+    return 1
+
+
+def configure(environ=os.environ):
+    """Choose FiPy's solver suite before FiPy is imported (tribopde's ``__init__`` calls this), unless
+    ``FIPY_SOLVERS`` is set: ``scipy`` in a serial run (FiPy would otherwise take PETSc whenever petsc4py is
+    importable, changing the serial solvers), ``petsc`` under an MPI launcher with more than one rank."""
+    if not environ.get("FIPY_SOLVERS"):
+        environ["FIPY_SOLVERS"] = "petsc" if launched_ranks() > 1 else "scipy"
+
+
+def check_launch():
+    """InputError if the MPI launcher started several ranks but FiPy runs serially on each (a serial
+    ``FIPY_SOLVERS`` under mpirun, or no petsc4py): each rank would solve the whole problem and write the same
+    files."""
+    ranks = launched_ranks()
+    if ranks > 1 and size() == 1:
+        raise InputError(f"FIPY_SOLVERS = {os.environ.get('FIPY_SOLVERS', '')!r} (suite {suite()!r}) under mpirun "
+                         f"with {ranks} ranks: a parallel run needs FIPY_SOLVERS=petsc (or trilinos) and petsc4py "
+                         "(scripts/install-mpi.sh)")
+
+
+def comm():
+    """FiPy's parallel communicator (``fipy.tools.parallelComm``)."""
+    from fipy.tools import parallelComm
+    return parallelComm
+
+
+def size():
+    """Number of ranks FiPy partitions meshes over (1 in a serial run)."""
+    return comm().Nproc
+
+
+def rank():
+    """This process's rank (0 in a serial run)."""
+    return comm().procID
+
+
+def is_root():
+    """True on the rank that writes files (rank 0)."""
+    return rank() == 0
+
+
+def suite():
+    """The name of FiPy's solver suite in use (``"scipy"``, ``"petsc"``, ...)."""
+    from fipy.solvers import solver_suite
+    return solver_suite
+
+
+def is_parallel():
+    """True when FiPy runs on more than one rank."""
+    return size() > 1
+
+
+def global_sum(local):
+    """Sum of ``local`` (a number or array, each rank's share) over the ranks."""
+    c = comm()
+    return c.sum(np.asarray(local, dtype=float)) if c.Nproc > 1 else np.asarray(local, dtype=float)
+
+
+def global_max(local):
+    """Maximum of the number ``local`` over the ranks."""
+    c = comm()
+    return float(c.MaxAll(float(local))) if c.Nproc > 1 else float(local)
+
+
+def global_values(var):
+    """The whole field of a FiPy cell or face variable (or expression) on every rank: ``var.globalValue``."""
+    return np.asarray(var.globalValue)
+
+
+def global_cell_volumes(mesh):
+    """The cell volumes of the whole mesh on every rank, in the global cell order of :func:`global_values`."""
+    from fipy import CellVariable
+    return global_values(CellVariable(mesh=mesh, value=mesh.cellVolumes))
+
+
+def global_cell_centres(mesh):
+    """The cell centres of the whole mesh, shape (dim, global cells), on every rank."""
+    from fipy import CellVariable
+    return np.atleast_2d(np.array([global_values(CellVariable(mesh=mesh, value=c)) for c in
+                                   np.atleast_2d(np.asarray(mesh.cellCenters.value))]))
+
+
+def global_face_mask(mesh, faces):
+    """A local boolean face mask of ``mesh`` as the mask of the same faces in the global face order."""
+    from fipy import FaceVariable
+    return global_values(FaceVariable(mesh=mesh, value=np.asarray(faces, dtype=float))) > 0.5
+
+
+def integral(var, mesh=None):
+    """Integral of a FiPy cell variable (or expression) over the whole mesh, sum_i f_i V_i [unit of f m^dim]."""
+    mesh = var.mesh if mesh is None else mesh
+    return float(np.sum(global_values(var) * global_cell_volumes(mesh)))
+
+
+def local_cells(mesh, values):
+    """The local (overlapping) part of a global cell array of ``mesh``: what ``var.setValue`` takes on this rank.
+
+    FiPy has no public map from global to local cells; ``mesh._globalOverlappingCellIDs`` is it (the global id
+    of every local cell, ghosts included).  This is the one place that reads it."""
+    values = np.asarray(values)
+    if size() == 1:
+        return values
+    return values[..., np.asarray(mesh._globalOverlappingCellIDs)]
+
+
+def refuse_periodic_partition(mesh, what):
+    """InputError if ``mesh`` is periodic along a direction FiPy partitions over several ranks.
+
+    FiPy issue 518 (open): in parallel each rank's chunk of a periodic grid is made periodic by itself instead
+    of the two ends of the whole grid being joined, and a grid periodic along y (``PeriodicGrid2D``,
+    ``PeriodicGrid2DTopBottom``) is split along y; such a run would be wrong without any error."""
+    name = type(mesh).__name__
+    if size() > 1 and name in ("PeriodicGrid2D", "PeriodicGrid2DTopBottom", "PeriodicGrid1D"):
+        raise InputError(f"{what}: a {name} mesh cannot run on {size()} MPI ranks (FiPy joins a periodic "
+                         "direction only within each rank's part of the mesh, FiPy issue 518); run it serially")
+
+
+def refuse(what, why):
+    """InputError on several ranks for a model that is not yet partition-safe: ``what`` runs serially only
+    because ``why``."""
+    if size() > 1:
+        raise InputError(f"{what} runs on one rank only, not on {size()} MPI ranks: {why}; run it serially")
+
+
+__all__ = ["refuse", "configure", "check_launch", "launched_ranks", "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_sum",
+           "global_max", "global_values", "global_cell_volumes", "global_cell_centres", "global_face_mask",
+           "integral", "local_cells", "refuse_periodic_partition"]
