@@ -70,9 +70,10 @@ def _run(args, registry_name):
     runner = module.run if registry_name == "KINDS" else module.run_dem
     with interrupts.handled():
         summary = runner(case, out=OutputFolder(args.out, args.overwrite), progress=not args.no_progress)
-    if summary.get("stop_reason"):
-        print(f"tribopde: stopped early: {summary['stop_reason']}")
-    print(f"tribopde: results written to {summary['out']}")
+    if parallel.is_root():  # one report for a run on several MPI ranks
+        if summary.get("stop_reason"):
+            print(f"tribopde: stopped early: {summary['stop_reason']}")
+        print(f"tribopde: results written to {summary['out']}")
     return summary
 
 

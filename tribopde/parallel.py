@@ -47,10 +47,16 @@ def check_launch():
     ``FIPY_SOLVERS`` under mpirun, or no petsc4py): each rank would solve the whole problem and write the same
     files."""
     ranks = launched_ranks()
-    if ranks > 1 and size() == 1:
-        raise InputError(f"FIPY_SOLVERS = {os.environ.get('FIPY_SOLVERS', '')!r} (suite {suite()!r}) under mpirun "
+    try:
+        ranks_fipy = size()
+    except ImportError as exc:  # FiPy itself refuses a serial suite it sees under mpirun
+        ranks_fipy, why = 1, f" ({exc})"
+    else:
+        why = ""
+    if ranks > 1 and ranks_fipy == 1:
+        raise InputError(f"FIPY_SOLVERS = {os.environ.get('FIPY_SOLVERS', '')!r} under mpirun "
                          f"with {ranks} ranks: a parallel run needs FIPY_SOLVERS=petsc (or trilinos) and petsc4py "
-                         "(scripts/install-mpi.sh)")
+                         f"(scripts/install-mpi.sh){why}")
 
 
 def comm():
@@ -138,18 +144,6 @@ def local_cells(mesh, values):
     return values[..., np.asarray(mesh._globalOverlappingCellIDs)]
 
 
-def refuse_periodic_partition(mesh, what):
-    """InputError if ``mesh`` is periodic along a direction FiPy partitions over several ranks.
-
-    FiPy issue 518 (open): in parallel each rank's chunk of a periodic grid is made periodic by itself instead
-    of the two ends of the whole grid being joined, and a grid periodic along y (``PeriodicGrid2D``,
-    ``PeriodicGrid2DTopBottom``) is split along y; such a run would be wrong without any error."""
-    name = type(mesh).__name__
-    if size() > 1 and name in ("PeriodicGrid2D", "PeriodicGrid2DTopBottom", "PeriodicGrid1D"):
-        raise InputError(f"{what}: a {name} mesh cannot run on {size()} MPI ranks (FiPy joins a periodic "
-                         "direction only within each rank's part of the mesh, FiPy issue 518); run it serially")
-
-
 def refuse(what, why):
     """InputError on several ranks for a model that is not yet partition-safe: ``what`` runs serially only
     because ``why``."""
@@ -159,4 +153,4 @@ def refuse(what, why):
 
 __all__ = ["refuse", "configure", "check_launch", "launched_ranks", "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_sum",
            "global_max", "global_values", "global_cell_volumes", "global_cell_centres", "global_face_mask",
-           "integral", "local_cells", "refuse_periodic_partition"]
+           "integral", "local_cells"]

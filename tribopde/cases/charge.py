@@ -61,8 +61,8 @@ _COMMON = {
                                "suite and on several MPI ranks: petsc)"),
                  "ksp": Key("gmres", str, choices=KSP_TYPES, doc="PETSc Krylov method of solver = petsc (PETSc "
                             "options in PETSC_OPTIONS override it)"),
-                 "pc": Key("fieldsplit", str, choices=PC_TYPES, doc="PETSc preconditioner of solver = petsc "
-                           "(fieldsplit: phi, then the Schur complement on Q; lu: MUMPS)"),
+                 "pc": Key("lu", str, choices=PC_TYPES, doc="PETSc preconditioner of solver = petsc (lu: "
+                           "MUMPS's parallel LU; fieldsplit: phi, then the Schur complement on Q, sub_pc on each)"),
                  "sub_pc": Key("gamg", str, choices=SUB_PC_TYPES, doc="PETSc preconditioner of each field of "
                                "pc = fieldsplit")},
 }
@@ -111,12 +111,23 @@ class ChargeCase:
         box = self.kind == "periodic_box"
         if box and case["initial"]["mode_y"] and ny is None:
             raise InputError("initial.mode_y needs a 2-D grid: set domain.cells_y (and domain.width)")
+        if box:  # FiPy 4.0.3 cannot build PeriodicGrid2D on several ranks (FiPy issue 518), and the box's gauge
+            parallel.refuse("a periodic_box case", "FiPy cannot join a periodic direction across ranks (FiPy "
+                            "issue 518), and the box's potential is pinned in one cell")
         if ny is None:
+            parallel.refuse(f"a 1-D {self.kind} case", "FiPy splits a 1-D grid along x, and each rank's part would "
+                            "take its own ends for the walls")
             self.mesh = fp.PeriodicGrid1D(nx=nx, dx=L / nx) if box else fp.Grid1D(nx=nx, dx=L / nx)
-        else:
+        elif box or not parallel.is_parallel():
             grid = fp.PeriodicGrid2D if box else fp.PeriodicGrid2DTopBottom
             self.mesh = grid(nx=nx, ny=ny, dx=L / nx, dy=W / ny)
-        parallel.refuse_periodic_partition(self.mesh, f"a {self.kind} case")
+        else:
+            # On several ranks FiPy splits the grid along y and cannot join a periodic y (FiPy issue 518).  The
+            # channel's solution does not depend on y (uniform start, walls and coefficients: no flux crosses a
+            # row), so symmetry planes across the width give the same fields as the periodic width; the storage
+            # still records y as periodic.
+            self.mesh = fp.Grid2D(nx=nx, ny=ny, dx=L / nx, dy=W / ny)
+            self.mesh.periodic_axes = [False, True]
         self.dim = 1 if ny is None else 2
         walls = []
         if not box:

@@ -5,15 +5,19 @@ Under ``FIPY_SOLVERS=petsc`` FiPy assembles a PETSc matrix distributed over the 
 :func:`petsc_solver` makes that FiPy solver object, so equations take it as ``eq.solve(solver=...)`` as usual.
 
 Coupled charge step.  The [Q, phi] matrix of :class:`tribopde.equations.charge.ChargeTransport` has blocks of
-scales ~15 orders of magnitude apart (:mod:`tribopde.equations.charge_solvers`).  Its default PETSc solve is
-the parallel twin of the serial ``block`` solver: GMRES on the system scaled symmetrically by its diagonal
-(``-ksp_diagonal_scale``: D^{-1/2} A D^{-1/2}, so that every block is O(1)), preconditioned by PETSc's
+scales ~15 orders of magnitude apart (:mod:`tribopde.equations.charge_solvers`).  Every PETSc solve here is
+on the system scaled symmetrically by its diagonal (D A D with D = |diag A|^{-1/2}, so that every block is
+O(1)).  The default (``pc = "lu"``) is GMRES preconditioned by MUMPS's parallel LU: one iteration, backward
+error ~1e-16, the same answers as the serial LU to ~1e-14 (tests/test_mpi.py).  The scalable choice for large
+grids on many ranks is the parallel twin of the serial ``block`` solver: GMRES preconditioned by PETSc's
 field split (``pc = "fieldsplit"``) with phi eliminated first and the Schur complement on Q,
 
     P = [ A_pp   N  ]     S_Q = A_QQ - A_Qphi diag(A_pp)^{-1} N   (PETSc's "selfp"),
         [ 0     S_Q ],
 
-each block inverse one AMG cycle (``sub_pc``: ``gamg`` or ``hypre``).  FiPy numbers each rank's unknowns as
+each block inverse one AMG cycle (``sub_pc``: ``gamg`` or ``hypre``).  Measured on a 120 x 4 channel on 2
+ranks (tolerance 1e-12): it follows the LU run for 70 steps, then near steady state its backward error reaches
+the 1e-10 limit and the run stops as diverged, so it is not the default.  FiPy numbers each rank's unknowns as
 its Q cells, then its phi cells (``_PETScMeshMatrix._fipy2petscGhost``), so the two index sets are the halves
 of each rank's ownership range.  Other ``pc`` names are PETSc PCType strings used on the whole matrix (e.g.
 ``lu`` for a direct solve, which in parallel needs MUMPS: ``-pc_factor_mat_solver_type mumps`` is set; ``asm``,
@@ -83,7 +87,7 @@ def _set_default_option(name, value):
         options[name] = value
 
 
-def _preconditioner(pc, sub_pc, scale):
+def _preconditioner(ksp_type, pc, sub_pc):
     from fipy.solvers.petsc.preconditioners.petscPreconditioner import PETScPreconditioner
 
     class Preconditioner(PETScPreconditioner):
@@ -92,11 +96,8 @@ def _preconditioner(pc, sub_pc, scale):
 
         def _applyToSolver(self, solver, matrix):
             from petsc4py import PETSc
-            if ksp != "preonly":  # the unpreconditioned residual that criterion "RHS" tests needs right PC
-                _set_default_option("ksp_pc_side", "right")
-            if scale:
-                _set_default_option("ksp_diagonal_scale", "true")
-                _set_default_option("ksp_diagonal_scale_fix", "true")  # unscale A afterwards: FiPy may reuse it
+            if ksp_type != "preonly":  # the unpreconditioned residual that criterion "RHS" tests needs right PC
+                solver.setPCSide(PETSc.PC.Side.RIGHT)
             pc_object = solver.getPC()
             if pc != "fieldsplit":
                 pc_object.setType(pc)
@@ -114,8 +115,8 @@ def _preconditioner(pc, sub_pc, scale):
             pc_object.setType("fieldsplit")
             pc_object.setFieldSplitIS(("phi", potential), ("Q", charge))
             pc_object.setFieldSplitType(PETSc.PC.CompositeType.SCHUR)
-            pc_object.setFieldSplitSchurFactType(PETSc.PC.FieldSplitSchurFactType.UPPER)
-            pc_object.setFieldSplitSchurPreType(PETSc.PC.FieldSplitSchurPreType.SELFP)
+            pc_object.setFieldSplitSchurFactType(PETSc.PC.SchurFactType.UPPER)
+            pc_object.setFieldSplitSchurPreType(PETSc.PC.SchurPreType.SELFP)
             for field in ("phi", "Q"):
                 _set_default_option(f"fieldsplit_{field}_ksp_type", "preonly")
                 _set_default_option(f"fieldsplit_{field}_pc_type", sub_pc)
@@ -125,7 +126,7 @@ def _preconditioner(pc, sub_pc, scale):
     return Preconditioner()
 
 
-def petsc_solver(ksp="gmres", pc="fieldsplit", sub_pc="gamg", tolerance=None, iterations=None, scale=True):
+def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations=None, scale=True):
     """A FiPy PETSc-suite solver: KSP ``ksp`` (:data:`KSP_TYPES`) with preconditioner ``pc`` (:data:`PC_TYPES`;
     ``fieldsplit``: the coupled charge step's Schur split with ``sub_pc`` on each block), tolerance on the
     unpreconditioned relative residual (default :data:`DEFAULT_TOLERANCE`) of the system scaled by its
@@ -148,12 +149,26 @@ def petsc_solver(ksp="gmres", pc="fieldsplit", sub_pc="gamg", tolerance=None, it
         backward_error = None
 
         def _solve_(self, L, x, b):
-            x = super()._solve_(L, x, b)
+            if not scale:
+                x = super()._solve_(L, x, b)
+            else:  # solve D A D y = D b, x = D y with D = |diag A|^(-1/2), then put A and b back
+                d = L.getDiagonal()
+                values = np.abs(np.asarray(d.getArray()))
+                d.setArray(1.0 / np.sqrt(np.where(values > 0, values, 1.0)))
+                L.diagonalScale(d, d)
+                b.pointwiseMult(b, d)
+                x.pointwiseDivide(x, d)
+                x = super()._solve_(L, x, b)
+                x.pointwiseMult(x, d)
+                d.reciprocal()
+                L.diagonalScale(d, d)
+                b.pointwiseMult(b, d)
+                d.destroy()
             self.backward_error = backward_error(L, x, b)
             return x
 
     made = CheckedSolver(tolerance=tolerance, criterion="RHS", iterations=iterations,
-                         precon=_preconditioner(pc, sub_pc, scale))
+                         precon=_preconditioner(ksp, pc, sub_pc))
     made.name = f"petsc {ksp} + {pc}" + (f" ({sub_pc})" if pc == "fieldsplit" else "")
     return made
 

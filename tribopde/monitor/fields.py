@@ -48,7 +48,8 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
     coordinate: ``"physical"`` -- the support points are the cell centres (uniform grids only);
     ``"index"`` -- the grid of cell indices, bounds (0, n) per axis with n cells (any spacing; see the module
     docstring).  ``periodic`` (one bool per axis) defaults to what the FiPy mesh class says
-    (``PeriodicGrid1D`` etc.).  Raises ``ValueError`` for a non-rectangular mesh, and for a non-uniform one
+    (``PeriodicGrid1D`` etc.) or the mesh's ``periodic_axes`` attribute if it has one.  Raises ``ValueError``
+    for a non-rectangular mesh, and for a non-uniform one
     with ``coordinate="physical"``.
     """
     if coordinate not in COORDINATES:
@@ -67,8 +68,8 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
         j = np.searchsorted(axes[1], np.round(centres[1], 12))
         if not np.array_equal(ids, i + j * shape[0]):
             raise ValueError("the FiPy cells are not numbered i + j nx")
-    if periodic is None:
-        periodic = PERIODIC_MESHES.get(type(mesh).__name__, [False] * dim)
+    if periodic is None:  # a mesh may say it stands for a periodic one (the channel on several ranks)
+        periodic = getattr(mesh, "periodic_axes", None) or PERIODIC_MESHES.get(type(mesh).__name__, [False] * dim)
     if coordinate == "index":
         return pde.CartesianGrid([(0, n) for n in shape], shape, periodic=list(periodic))
     bounds = []

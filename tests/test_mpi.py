@@ -1,0 +1,169 @@
+"""Runs on 2 MPI ranks with FiPy's PETSc solvers against the serial SciPy run (issue 15).
+
+Skipped unless mpirun and petsc4py are there (``bash scripts/install-mpi.sh``).  Each test starts
+``mpirun -np 2 tribopde run`` in a subprocess (FIPY_SOLVERS=petsc is chosen by tribopde under mpirun) and the
+serial run in another (FIPY_SOLVERS=scipy).
+
+Tolerance: both runs solve the same discrete system each step, the serial one by FiPy's SciPy LU, the parallel
+one by GMRES preconditioned by MUMPS's LU (the default ``numerics.pc = "lu"``), each with a componentwise
+backward error ~1e-16 (the run refuses > 1e-10, ChargeTransport.residual_tolerance).  The channel is well
+conditioned in the scaled sense (the summaries agree to ~1e-14 relative, measured); the test allows 1e-10, the
+backward-error limit, so a partitioning error (a wrong wall, a lost ghost row: O(1e-2) and more) fails it.
+"""
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TRIBOPDE = str(Path(sys.executable).with_name("tribopde"))
+needs_mpi = pytest.mark.skipif(shutil.which("mpirun") is None or importlib.util.find_spec("petsc4py") is None
+                                or importlib.util.find_spec("mpi4py") is None,
+                                reason="needs mpirun, petsc4py and mpi4py (bash scripts/install-mpi.sh)")
+RTOL = 1e-10
+# a 2-D channel (walls left and right, 4 rows across the width) to steady state: 120 x 4 cells, 2 ranks
+CHANNEL = ["domain.cells=120", "domain.cells_y=4", "time.t_end_tau=30", "output.plots=false"]
+
+
+def _env(suite):
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
+    env.update(FIPY_SOLVERS=suite, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
+    env.pop("FIPY_SOLVERS") if suite is None else None
+    return env
+
+
+def run(out, case, overrides, ranks=1):
+    """``tribopde run`` (under ``mpirun -np ranks`` if ranks > 1); returns the CompletedProcess."""
+    command = [TRIBOPDE, "run", str(ROOT / case), "--out", str(out), "--no-progress"]
+    for item in overrides:
+        command += ["--set", item]
+    if ranks > 1:
+        command = ["mpirun", "-np", str(ranks)] + command
+    return subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=600,
+                          env=_env("scipy" if ranks == 1 else None))
+
+
+def results(out):
+    return json.loads((Path(out) / "summary.json").read_text())["results"]
+
+
+def test_suite_is_chosen_before_fipy_loads(monkeypatch):
+    from tribopde import parallel
+    for name in parallel.LAUNCHER_SIZE_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    env = {}
+    parallel.configure(env)
+    assert env == {"FIPY_SOLVERS": "scipy"}  # FiPy would take PETSc whenever petsc4py imports
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    env = {}
+    parallel.configure(env)
+    assert env == {"FIPY_SOLVERS": "petsc"}
+    env = {"FIPY_SOLVERS": "trilinos"}
+    parallel.configure(env)
+    assert env == {"FIPY_SOLVERS": "trilinos"}  # a choice made by hand stays
+
+
+# one PETSc solve of a 2-D channel step (1 rank): the backward error from PETSc's distributed matrix, against a
+# solver stopped far short of its tolerance
+_LOOSE = """
+import sys
+from tribopde.cases.charge import build
+from tribopde.equations.petsc_solvers import petsc_solver
+from tribopde.errors import DivergenceError
+cc = build("models/channel.toml", ["domain.cells=40", "domain.cells_y=4", 'numerics.solver="petsc"'])
+cc.transport.step(cc.dt)
+good = cc.transport.backward_error
+cc.transport.solver = petsc_solver(tolerance=float(sys.argv[1]), iterations=int(sys.argv[2]))
+try:
+    cc.transport.step(cc.dt)
+    print("ok", good, cc.transport.backward_error)
+except DivergenceError as exc:
+    print("diverged", good, exc)
+"""
+
+
+@needs_mpi
+def test_petsc_backward_error_refuses_a_short_solve():
+    outcomes = []
+    for tolerance, iterations in (("1e-12", "500"), ("1e-2", "2")):
+        done = subprocess.run([sys.executable, "-c", _LOOSE, tolerance, iterations], capture_output=True,
+                              text=True, cwd=ROOT, timeout=300, env=_env("petsc"))
+        assert done.returncode == 0, done.stderr[-3000:]
+        outcomes.append(done.stdout.split())
+    (status, good, omega), loose = outcomes[0], outcomes[1]
+    assert status == "ok" and float(good) <= 1e-12 and float(omega) <= 1e-12  # 1e-10 allowed
+    assert loose[0] == "diverged" and "componentwise backward error" in " ".join(loose)
+
+
+@pytest.fixture(scope="module")
+def channel_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("mpi")
+    serial, parallel = base / "serial", base / "parallel"
+    for out, ranks in ((serial, 1), (parallel, 2)):
+        done = run(out, "models/channel.toml", CHANNEL, ranks)
+        assert done.returncode == 0, done.stderr[-3000:]
+    return serial, parallel
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_channel_on_two_ranks_matches_serial(channel_runs):
+    serial, parallel = (results(p) for p in channel_runs)
+    assert serial["steady"] and parallel["steady"]
+    assert parallel["steps"] == serial["steps"]
+    for key in ("wall_charge", "mean_charge", "total_charge", "t_final", "wall_charge_rel_error", "profile_error"):
+        assert parallel[key] == pytest.approx(serial[key], rel=RTOL, abs=1e-30), key
+    # the physics itself: the serial run is within 1e-3 of the exact steady wall charge (test_charge_channel)
+    assert abs(serial["wall_charge_rel_error"]) < 2e-2
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
+    from tribopde.monitor import read_storage
+    serial, parallel = channel_runs
+    assert sorted(p.name for p in parallel.iterdir()) == ["fields.h5", "summary.json"]
+    summary = json.loads((parallel / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    stored = {}
+    for out in channel_runs:
+        storage = read_storage(out / "fields.h5")
+        stored[out.name] = (np.asarray(storage.times), np.asarray(storage[-1]["Q"].data),
+                            list(storage.grid.periodic), storage.grid.shape)
+        storage.close()
+    (t_s, q_s, per_s, shape_s), (t_p, q_p, per_p, shape_p) = stored["serial"], stored["parallel"]
+    assert shape_p == shape_s == (120, 4) and per_p == per_s == [False, True]
+    np.testing.assert_allclose(t_p, t_s, rtol=1e-12)
+    # the gathered field in the global cell order: the same profile as serial, every row alike
+    assert np.max(np.abs(q_p - q_s)) <= RTOL * np.max(np.abs(q_s))
+    assert np.max(np.abs(q_p - q_p[:, :1])) <= 1e-12 * np.max(np.abs(q_p))
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_periodic_box_and_bubbling_bed_are_refused_on_two_ranks(tmp_path):
+    for case, overrides, needle in (
+            ("models/periodic_box.toml", ["domain.cells=16", "domain.cells_y=4", "domain.width=1e-3"], "periodic_box"),
+            ("models/bubbling_bed.toml", [], "bubbling_bed")):
+        done = run(tmp_path / Path(case).stem, case, overrides, ranks=2)
+        assert done.returncode == 2, done.stderr[-2000:]
+        assert needle in done.stderr and "MPI ranks" in done.stderr
+        assert not (tmp_path / Path(case).stem).exists()  # refused before anything was written
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_serial_suite_under_mpirun_is_refused(tmp_path):
+    env = _env("scipy")
+    done = subprocess.run(["mpirun", "-np", "2", TRIBOPDE, "run", str(ROOT / "models/channel.toml"), "--out",
+                           str(tmp_path / "x"), "--no-progress"] + sum((["--set", c] for c in CHANNEL), []),
+                          capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
+    assert done.returncode == 2 and "FIPY_SOLVERS = 'scipy'" in done.stderr
+    assert not (tmp_path / "x").exists()
