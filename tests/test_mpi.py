@@ -27,8 +27,10 @@ needs_mpi = pytest.mark.skipif(shutil.which("mpirun") is None or importlib.util.
                                 or importlib.util.find_spec("mpi4py") is None,
                                 reason="needs mpirun, petsc4py and mpi4py (bash scripts/install-mpi.sh)")
 RTOL = 1e-10
-# a 2-D channel (walls left and right, 4 rows across the width) to steady state: 120 x 4 cells, 2 ranks
-CHANNEL = ["domain.cells=120", "domain.cells_y=4", "time.t_end_tau=30", "output.plots=false"]
+# a 2-D channel (walls left and right, 12 rows across the width) to steady state: 80 x 12 cells, 2 ranks.  FiPy
+# splits the rows, each rank holding its 6 and 2 ghost rows, so no rank sees the whole grid (with 4 rows each
+# would, and a field read without gathering would pass unnoticed)
+CHANNEL = ["domain.cells=80", "domain.cells_y=12", "time.t_end_tau=30", "output.plots=false"]
 
 
 def _env(suite):
@@ -139,7 +141,7 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
                             list(storage.grid.periodic), storage.grid.shape)
         storage.close()
     (t_s, q_s, per_s, shape_s), (t_p, q_p, per_p, shape_p) = stored["serial"], stored["parallel"]
-    assert shape_p == shape_s == (120, 4) and per_p == per_s == [False, True]
+    assert shape_p == shape_s == (80, 12) and per_p == per_s == [False, True]
     np.testing.assert_allclose(t_p, t_s, rtol=1e-12)
     # the gathered field in the global cell order: the same profile as serial, every row alike
     assert np.max(np.abs(q_p - q_s)) <= RTOL * np.max(np.abs(q_s))

@@ -129,7 +129,7 @@ def _preconditioner(ksp_type, pc, sub_pc):
 def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations=None, scale=True):
     """A FiPy PETSc-suite solver: KSP ``ksp`` (:data:`KSP_TYPES`) with preconditioner ``pc`` (:data:`PC_TYPES`;
     ``fieldsplit``: the coupled charge step's Schur split with ``sub_pc`` on each block), tolerance on the
-    unpreconditioned relative residual (default :data:`DEFAULT_TOLERANCE`) of the system scaled by its
+    unpreconditioned relative residual (default ``DEFAULT_TOLERANCE``) of the system scaled by its
     diagonal (``scale``); after each solve ``backward_error`` holds omega (:func:`backward_error`)."""
     for key, value, allowed in (("numerics.ksp", ksp, KSP_TYPES), ("numerics.pc", pc, PC_TYPES),
                                 ("numerics.sub_pc", sub_pc, SUB_PC_TYPES)):

@@ -20,10 +20,11 @@ self-describing, e.g. ``{"x": CellVariable(mesh=mesh, value=mesh.cellCenters[0])
 >>> adapter.grid.shape, adapter.grid.periodic
 ((3, 2), [False, False])
 
-On several MPI ranks (issue 15) the adapter works on the global fields: :meth:`FieldAdapter.state` and
-:meth:`FieldAdapter.values` gather ``globalValue`` (every rank gets the whole field, so trackers, guards and
-stop decisions are the same on every rank), the py-pde grid is the whole mesh's, and
-:meth:`FieldAdapter.restore` puts each rank's part back.  Only rank 0 writes the storage
+On several MPI ranks (issue 15) the adapter works on the global fields:
+:meth:`~tribopde.monitor.fields.FieldAdapter.state` and :meth:`~tribopde.monitor.fields.FieldAdapter.values`
+gather ``globalValue`` (every rank gets the whole field, so trackers, guards and stop decisions are the same
+on every rank), the py-pde grid is the whole mesh's, and :meth:`~tribopde.monitor.fields.FieldAdapter.restore`
+puts each rank's part back.  Only rank 0 writes the storage
 (:func:`tribopde.io.deferred_storage`).
 """
 import numpy as np
