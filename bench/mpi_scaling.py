@@ -41,11 +41,12 @@ def worker(n, steps, solver):
         cc.transport.step(dt)
         parallel.comm().Barrier()
         t.append(time.perf_counter() - t0)
+    wall_charge = cc.transport.wall_charge()  # a gather: every rank takes part
     if parallel.is_root():
         print(json.dumps({"cells": n * n, "ranks": parallel.size(), "suite": parallel.suite(), "solver": solver,
                           "solver_name": cc.transport.solver_name, "step_s": t[2:], "first_s": t[:2],
                           "backward_error": cc.transport.backward_error,
-                          "wall_charge": cc.transport.wall_charge()}))
+                          "wall_charge": wall_charge}))
 
 
 def launch(n, steps, solver, ranks):
