@@ -4,8 +4,9 @@ warm-up steps, on
 
   - 1 rank, serial SciPy (``solver = "auto"``: the block-preconditioned GMRES + PyAMG above 2500 cells, with
     the reused assembly);
-  - 1 and 2 ranks, FiPy's PETSc suite (``solver = "petsc"``: GMRES + Schur field split, GAMG on each block,
-    the system scaled by its diagonal; FiPy assembles each step).
+  - 1 and 2 ranks, FiPy's PETSc suite (``solver = "petsc"``, the system scaled by its diagonal, FiPy assembles
+    each step): GMRES + MUMPS LU (``pc = "lu"``, the default), and GMRES + Schur field split with GAMG on each
+    block (``pc = "fieldsplit"``).
 
 Every step's componentwise backward error is checked (<= 1e-10) as in a run.  The machine (cores, load) is
 recorded: on a shared 2-core machine the 2-rank figure is a lower bound of what 2 free cores give.
@@ -26,14 +27,15 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
 
-def worker(n, steps, solver):
+def worker(n, steps, solver, pc):
     """Time ``steps`` channel steps on this process's ranks; rank 0 prints one JSON line."""
     import time
 
     from tribopde import parallel
     from tribopde.cases.charge import build
     cc = build(ROOT / "models/channel.toml", [f"domain.cells={n}", f"domain.cells_y={n}",
-                                              "domain.width=4.8e-3", f'numerics.solver="{solver}"'])
+                                              "domain.width=4.8e-3", f'numerics.solver="{solver}"',
+                                              f'numerics.pc="{pc}"'])
     dt, t = cc.dt, []
     for k in range(steps + 2):
         parallel.comm().Barrier()
@@ -49,11 +51,11 @@ def worker(n, steps, solver):
                           "wall_charge": wall_charge}))
 
 
-def launch(n, steps, solver, ranks):
+def launch(n, steps, solver, ranks, pc="lu"):
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", FIPY_SOLVERS="scipy" if solver != "petsc" else "petsc")
     command = [sys.executable, str(Path(__file__)), "--worker", "--n", str(n), "--steps", str(steps),
-               "--solver", solver]
+               "--solver", solver, "--pc", pc]
     if ranks > 1:
         command = ["mpirun", "-np", str(ranks)] + command
     done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
@@ -67,14 +69,16 @@ def main():
     parser.add_argument("--n", type=int, default=256)
     parser.add_argument("--steps", type=int, default=5)
     parser.add_argument("--solver", default="auto")
+    parser.add_argument("--pc", default="lu")
     parser.add_argument("--worker", action="store_true")
     parser.add_argument("--out", default=str(HERE / "mpi_scaling_results.md"))
     args = parser.parse_args()
     if args.worker:
-        return worker(args.n, args.steps, args.solver)
+        return worker(args.n, args.steps, args.solver, args.pc)
     before = machine()
     rows = [launch(args.n, args.steps, "auto", 1), launch(args.n, args.steps, "petsc", 1),
-            launch(args.n, args.steps, "petsc", 2)]
+            launch(args.n, args.steps, "petsc", 2), launch(args.n, args.steps, "petsc", 1, "fieldsplit"),
+            launch(args.n, args.steps, "petsc", 2, "fieldsplit")]
     after = machine()
     serial = min(rows[0]["step_s"])
     lines = [f"# MPI strong scaling of the 2-D charge step ({args.n} x {args.n} channel)", "",
