@@ -34,6 +34,7 @@ the diagonal scaling.
 """
 import numpy as np
 
+from .. import parallel
 from ..errors import InputError
 
 #: KSP types offered by name in the case file (any PETSc KSPType also works through PETSC_OPTIONS)
@@ -68,15 +69,10 @@ def backward_error(L, x, b):
     local_max = float(np.max(local)) if local.size else 0.0
     if not np.all(np.isfinite(local)):
         local_max = np.inf
-    omega = L.getComm().tompi4py().allreduce(local_max, op=_mpi_max())
+    omega = parallel.global_max(local_max)
     for v in (residual, x_abs, scale, b_abs, magnitude):
         v.destroy()
     return float(omega)
-
-
-def _mpi_max():
-    from mpi4py import MPI
-    return MPI.MAX
 
 
 def _set_default_option(name, value):
