@@ -7,7 +7,7 @@ taken from global values, so each rank computes the same number and takes the sa
 state, divergence), and the result does not depend on the number of ranks:
 
     integral of f  = sum_i f_i V_i  over the global cells        (:func:`integral`)
-    sum, max       = reductions over the ranks' non-overlapping cells (:func:`global_sum`, :func:`global_max`)
+    max            = the largest of the ranks' values (:func:`global_max`)
 
 Only rank 0 writes files (:func:`is_root`); a serial run is rank 0 of 1 and everything here is the identity.
 
@@ -91,12 +91,6 @@ def is_parallel():
     return size() > 1
 
 
-def global_sum(local):
-    """Sum of ``local`` (a number or array, each rank's share) over the ranks."""
-    c = comm()
-    return c.sum(np.asarray(local, dtype=float)) if c.Nproc > 1 else np.asarray(local, dtype=float)
-
-
 def global_max(local):
     """Maximum of the number ``local`` over the ranks."""
     c = comm()
@@ -151,6 +145,6 @@ def refuse(what, why):
         raise InputError(f"{what} runs on one rank only, not on {size()} MPI ranks: {why}; run it serially")
 
 
-__all__ = ["refuse", "configure", "check_launch", "launched_ranks", "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_sum",
-           "global_max", "global_values", "global_cell_volumes", "global_cell_centres", "global_face_mask",
-           "integral", "local_cells"]
+__all__ = ["refuse", "configure", "check_launch", "launched_ranks", "comm", "size", "rank", "is_root", "suite",
+           "is_parallel", "global_max", "global_values", "global_cell_volumes", "global_cell_centres",
+           "global_face_mask", "integral", "local_cells"]
