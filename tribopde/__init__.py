@@ -11,7 +11,11 @@ equation sheet.  Sign convention: J = sigma_q E - kappa_eff grad Q, d(nQ)/dt + d
     result = tribopde.solve(model, tracker=["progress"])      # one signature for every kind
     model.results()["wall_charge"], model.fields()["Q"]
 """
-from .cases import as_case, case_from_dict, load_case
+from . import parallel
+
+parallel.configure()  # FiPy's solver suite (scipy serially, petsc under mpirun) before FiPy is imported
+
+from .cases import as_case, case_from_dict, load_case  # noqa: E402
 from .errors import DivergenceError, InputError
 from .materials import EPS0, Gas, Particle, Wall
 

@@ -58,8 +58,9 @@ def cmd_keys(args):
 
 
 def _run(args, registry_name):
-    from . import cases, interrupts, runner
+    from . import cases, interrupts, parallel, runner
     from .io import OutputFolder
+    parallel.check_launch()
     case = _case(args)
     _warn(case)
     cases.kind_module(case.kind, getattr(cases, registry_name))      # an unknown kind for this command: refused
@@ -70,9 +71,10 @@ def _run(args, registry_name):
         solve = runner.run_dem
     with interrupts.handled():
         summary = solve(case, out=OutputFolder(args.out, args.overwrite), progress=not args.no_progress)
-    if summary.get("stop_reason"):
-        print(f"tribopde: stopped early: {summary['stop_reason']}")
-    print(f"tribopde: results written to {summary['out']}")
+    if parallel.is_root():  # one report for a run on several MPI ranks
+        if summary.get("stop_reason"):
+            print(f"tribopde: stopped early: {summary['stop_reason']}")
+        print(f"tribopde: results written to {summary['out']}")
     return summary
 
 

@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from . import interrupts, io
+from . import interrupts, io, parallel
 from .cases import DEM_KINDS, as_case, kind_module
 from .cases.model import Model
 from .errors import DivergenceError, InputError
@@ -140,7 +140,7 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
             with interrupts.deferred():
                 np.savez(out / "profiles.npz", **arrays)
             summary["files"]["profiles"] = "profiles.npz"
-        if case["output"]["plots"] and stores:
+        if case["output"]["plots"] and stores and parallel.is_root():
             summary["files"]["plots"] = model.plot(out)
     summary["wall_clock_s"] = time.perf_counter() - wall0
     summary["summary_path"] = str(io.write_summary(out, summary))

@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import parallel
 from ..closures.friction import FRICTION_MODELS
 from ..equations.twofluid2d import WALL_SOLIDS
 from ..errors import InputError
@@ -146,6 +147,8 @@ class BubblingBed(Model):
         from ..equations.charged2d import ChargedTwoFluid2D
         from ..equations.twofluid2d import TwoFluid2D
         check_inputs(case)
+        parallel.refuse("the bubbling_bed kind", "its pressure start and sampling sum the local cells of each "
+                        "column (tribopde.equations.twofluid2d), which FiPy splits over the ranks")
         self.case = case
         d, ini, fr = case["domain"], case["initial"], case["friction"]
         self.width, self.height, self.nx, self.ny = d["width"], d["height"], d["nx"], d["ny"]

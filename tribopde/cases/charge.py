@@ -29,9 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import analytic
+from .. import analytic, parallel
 from ..errors import InputError
 from ..equations.charge import SCHEMES, SOLVERS
+from ..equations.petsc_solvers import KSP_TYPES, PC_TYPES, SUB_PC_TYPES
 from ..equations.electrostatics import PERMITTIVITY_MODELS
 from .casefile import REQUIRED, Key, as_case, load_case, time_span
 from .model import Bounded, Conserved, Model, Series
@@ -55,7 +56,14 @@ _COMMON = {
                                                     "(maxwell-garnett)")},
     "numerics": {"scheme": Key("bdf2", str, choices=SCHEMES, doc="time scheme"),
                  "solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled step (auto: LU "
-                               "on 1-D and small 2-D grids, block-preconditioned GMRES above)")},
+                               "on 1-D and small 2-D grids, block-preconditioned GMRES above; under FiPy's PETSc "
+                               "suite and on several MPI ranks: petsc)"),
+                 "ksp": Key("gmres", str, choices=KSP_TYPES, doc="PETSc Krylov method of solver = petsc (PETSc "
+                            "options in PETSC_OPTIONS override it)"),
+                 "pc": Key("lu", str, choices=PC_TYPES, doc="PETSc preconditioner of solver = petsc (lu: "
+                           "MUMPS's parallel LU; fieldsplit: phi, then the Schur complement on Q, sub_pc on each)"),
+                 "sub_pc": Key("gamg", str, choices=SUB_PC_TYPES, doc="PETSc preconditioner of each field of "
+                               "pc = fieldsplit")},
 }
 
 BOX_SCHEMA = {**_COMMON, "initial": {
@@ -107,11 +115,23 @@ class ChargeCase(Model):
         box = self.kind == "periodic_box"
         if box and case["initial"]["mode_y"] and ny is None:
             raise InputError("initial.mode_y needs a 2-D grid: set domain.cells_y (and domain.width)")
+        if box:  # FiPy 4.0.3 cannot build PeriodicGrid2D on several ranks (FiPy issue 518), and the box's gauge
+            parallel.refuse("a periodic_box case", "FiPy cannot join a periodic direction across ranks (FiPy "
+                            "issue 518), and the box's potential is pinned in one cell")
         if ny is None:
+            parallel.refuse(f"a 1-D {self.kind} case", "FiPy splits a 1-D grid along x, and each rank's part would "
+                            "take its own ends for the walls")
             self.mesh = fp.PeriodicGrid1D(nx=nx, dx=L / nx) if box else fp.Grid1D(nx=nx, dx=L / nx)
-        else:
+        elif box or not parallel.is_parallel():
             grid = fp.PeriodicGrid2D if box else fp.PeriodicGrid2DTopBottom
             self.mesh = grid(nx=nx, ny=ny, dx=L / nx, dy=W / ny)
+        else:
+            # On several ranks FiPy splits the grid along y and cannot join a periodic y (FiPy issue 518).  The
+            # channel's solution does not depend on y (uniform start, walls and coefficients: no flux crosses a
+            # row), so symmetry planes across the width give the same fields as the periodic width; the storage
+            # still records y as periodic.
+            self.mesh = fp.Grid2D(nx=nx, ny=ny, dx=L / nx, dy=W / ny)
+            self.mesh.periodic_axes = [False, True]
         self.dim = 1 if ny is None else 2
         walls = []
         if not box:
@@ -125,14 +145,15 @@ class ChargeCase(Model):
         self.transport = ChargeTransport(
             self.mesh, case.particle, case.state.alpha, case.state.theta, case.closures, g0=case.g0, walls=walls,
             permittivity_model=es["permittivity"], particle_permittivity=es["particle_permittivity"],
-            scheme=num["scheme"], solver=num["solver"])
+            scheme=num["scheme"], solver=num["solver"],
+            petsc={"ksp": num["ksp"], "pc": num["pc"], "sub_pc": num["sub_pc"]})
         self.Q, self.phi = self.transport.Q, self.transport.phi
-        centres = np.atleast_2d(np.asarray(self.mesh.cellCenters.value))
+        centres = parallel.global_cell_centres(self.mesh)  # every result is taken from the global fields
         self.x = centres[0]
         self.y = centres[1] if self.dim == 2 else None
         self.L = L
         self.t_end, self.dt = self.span()
-        self.Q.setValue(self.initial_charge())
+        self.Q.setValue(parallel.local_cells(self.mesh, self.initial_charge()))
         self.transport.solve_potential()
         if self.kind == "channel":
             self.stop_when_steady, self.steady_fields = case["time"]["steady_rtol"], ["Q"]
@@ -166,7 +187,7 @@ class ChargeCase(Model):
     # -- coefficients of the uniform state ------------------------------------------------------------
     def coefficient(self, name):
         """A uniform coefficient as a float: ``sigma``, ``kappa_eff``, ``n`` or ``eps``."""
-        return float(np.mean(getattr(self.transport, name).value))
+        return float(np.mean(parallel.global_values(getattr(self.transport, name))))
 
     @property
     def wavenumber(self):
@@ -188,7 +209,7 @@ class ChargeCase(Model):
 
     def mode_amplitude(self, Q=None):
         """Amplitude of the tracked Fourier mode in the cell values: (2/N) sum Q sin(k.x) [C]."""
-        Q = np.asarray(self.Q.value if Q is None else Q)
+        Q = parallel.global_values(self.Q) if Q is None else np.asarray(Q)
         kx, ky = self.wavenumber
         phase = kx * self.x + (ky * self.y if self.dim == 2 else 0.0)
         return 2 * float(np.mean(Q * np.sin(phase)))
@@ -269,7 +290,7 @@ class ChargeCase(Model):
         Channel: none beyond finite fields (the walls exchange charge, the energy grows while charging)."""
         if self.kind != "periodic_box":
             return []
-        volume = np.asarray(self.mesh.cellVolumes)
+        volume = parallel.global_cell_volumes(self.mesh)  # the time loop's values are the global fields
 
         def density(v):
             return v["n"] * v["Q"]
@@ -293,14 +314,13 @@ class ChargeCase(Model):
         return float(-np.polyfit(t[keep], np.log(a[keep]), 1)[0])
 
     def mean_charge(self):
-        """Particle-averaged charge sum(n Q V)/sum(n V) [C]."""
-        nV = np.asarray(self.transport.n.value) * np.asarray(self.mesh.cellVolumes)
-        return float(np.sum(nV * self.Q.value) / np.sum(nV))
+        """Particle-averaged charge sum(n Q V)/sum(n V) [C] (over the whole mesh)."""
+        return parallel.integral(self.transport.n * self.Q, self.mesh) / parallel.integral(self.transport.n, self.mesh)
 
     def profile_error(self):
         """max |Q - Q_exact| / max |Q_exact| over the cells (exact cell averages), or None without an exact solution."""
         exact = self.exact_profile()
-        return float(np.max(np.abs(self.Q.value - exact)) / np.max(np.abs(exact)))
+        return float(np.max(np.abs(parallel.global_values(self.Q) - exact)) / np.max(np.abs(exact)))
 
     def plot(self, out):
         """profiles.png and, for the box, mode_decay.png (see :func:`_plot`)."""

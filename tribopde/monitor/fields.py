@@ -19,9 +19,18 @@ self-describing, e.g. ``{"x": CellVariable(mesh=mesh, value=mesh.cellCenters[0])
 32.5
 >>> adapter.grid.shape, adapter.grid.periodic
 ((3, 2), [False, False])
+
+On several MPI ranks (issue 15) the adapter works on the global fields:
+:meth:`~tribopde.monitor.fields.FieldAdapter.state` and :meth:`~tribopde.monitor.fields.FieldAdapter.values`
+gather ``globalValue`` (every rank gets the whole field, so trackers, guards and stop decisions are the same
+on every rank), the py-pde grid is the whole mesh's, and :meth:`~tribopde.monitor.fields.FieldAdapter.restore`
+puts each rank's part back.  Only rank 0 writes the storage
+(:func:`tribopde.io.deferred_storage`).
 """
 import numpy as np
 import pde
+
+from .. import parallel
 
 PERIODIC_MESHES = {
     "PeriodicGrid1D": [True],
@@ -40,12 +49,13 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
     coordinate: ``"physical"`` -- the support points are the cell centres (uniform grids only);
     ``"index"`` -- the grid of cell indices, bounds (0, n) per axis with n cells (any spacing; see the module
     docstring).  ``periodic`` (one bool per axis) defaults to what the FiPy mesh class says
-    (``PeriodicGrid1D`` etc.).  Raises ``ValueError`` for a non-rectangular mesh, and for a non-uniform one
+    (``PeriodicGrid1D`` etc.) or the mesh's ``periodic_axes`` attribute if it has one.  Raises ``ValueError``
+    for a non-rectangular mesh, and for a non-uniform one
     with ``coordinate="physical"``.
     """
     if coordinate not in COORDINATES:
         raise ValueError(f"coordinate = {coordinate!r} is not one of {COORDINATES}")
-    centres = np.atleast_2d(np.asarray(mesh.cellCenters.value))
+    centres = parallel.global_cell_centres(mesh)
     dim = centres.shape[0]
     if dim not in (1, 2):
         raise ValueError(f"only 1-D and 2-D FiPy grids map onto py-pde here, not {dim}-D")
@@ -59,8 +69,8 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
         j = np.searchsorted(axes[1], np.round(centres[1], 12))
         if not np.array_equal(ids, i + j * shape[0]):
             raise ValueError("the FiPy cells are not numbered i + j nx")
-    if periodic is None:
-        periodic = PERIODIC_MESHES.get(type(mesh).__name__, [False] * dim)
+    if periodic is None:  # a mesh may say it stands for a periodic one (the channel on several ranks)
+        periodic = getattr(mesh, "periodic_axes", None) or PERIODIC_MESHES.get(type(mesh).__name__, [False] * dim)
     if coordinate == "index":
         return pde.CartesianGrid([(0, n) for n in shape], shape, periodic=list(periodic))
     bounds = []
@@ -71,7 +81,7 @@ def pde_grid(mesh, periodic=None, coordinate="physical"):
             raise ValueError("the FiPy grid is not uniform; py-pde grids are uniform (watch it on the grid of "
                              "cell indices with coordinate=\"index\")")
         if spacing is None:  # one cell along this axis: take its width from the mesh
-            spacing = float(np.asarray(mesh.cellVolumes).max() ** (1 / dim))
+            spacing = float(parallel.global_cell_volumes(mesh).max() ** (1 / dim))
         bounds.append((a[0] - spacing / 2, a[-1] + spacing / 2))
     return pde.CartesianGrid(bounds, shape, periodic=list(periodic))
 
@@ -121,23 +131,26 @@ class FieldAdapter:
         return list(self.variables)
 
     def field(self, name):
-        """One variable as a py-pde :class:`pde.ScalarField` labelled ``name``."""
-        return pde.ScalarField(self.grid, to_pde_data(self.variables[name].value, self.grid), label=name)
+        """One variable (the whole field, gathered over the ranks) as a py-pde :class:`pde.ScalarField`
+        labelled ``name``."""
+        return pde.ScalarField(self.grid, to_pde_data(parallel.global_values(self.variables[name]), self.grid),
+                               label=name)
 
     def state(self):
         """All variables as a :class:`pde.FieldCollection` (copies), in the dict's order."""
         return pde.FieldCollection([self.field(name) for name in self.variables], copy_fields=False)
 
     def values(self):
-        """``{name: copy of the FiPy cell values}``."""
-        return {name: np.array(var.value, dtype=float) for name, var in self.variables.items()}
+        """``{name: copy of the FiPy cell values}`` of the whole mesh (gathered over the ranks)."""
+        return {name: np.array(parallel.global_values(var), dtype=float) for name, var in self.variables.items()}
 
     def restore(self, values):
-        """Put saved cell values back into the settable variables."""
+        """Put saved cell values (of the whole mesh, as :meth:`values` gives them) back into the settable
+        variables (each rank its own cells)."""
         for name, value in values.items():
             var = self.variables[name]
             if is_settable(var):
-                var.setValue(value)
+                var.setValue(parallel.local_cells(self.mesh, value))
 
     def state_from_values(self, values):
         """A FieldCollection from saved values (as :meth:`values` returns them)."""
