@@ -1,0 +1,59 @@
+"""Run the bubbling bed long enough for a time average and write tests/fixtures/bubbling_bed_<nx>x<ny>.json,
+which tests/test_twofluid2d_bubbling.py checks against issue 12's criteria.
+
+    nice -n 10 .venv/bin/python scripts/make_bubbling_fixture.py [--nx 20 --ny 100 --t-end 2 --average-from 0.5]
+
+The case is models/bubbling_bed.toml with the grid and times overridden (no plots, no storage).  The JSON holds
+the summary results of :meth:`tribopde.cases.bubbling_bed.BubblingBed.results` (time averages from
+``average_from``; alpha_min / alpha_max_reached and solids_mass_drift over every step), the pressure-drop and
+wall-shear series of the averaging window, the overrides, the CPU and wall time, the load average, and the git
+commit it was made at with ``sources_clean`` (whether tribopde/ had no uncommitted change).
+"""
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tribopde.cases.bubbling_bed import build  # noqa: E402
+
+
+def git(*args):
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--nx", type=int, default=20)
+    parser.add_argument("--ny", type=int, default=100)
+    parser.add_argument("--t-end", type=float, default=2.0)
+    parser.add_argument("--average-from", type=float, default=0.5)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args()
+    overrides = [f"domain.nx={args.nx}", f"domain.ny={args.ny}", f"time.t_end={args.t_end}",
+                 f"time.average_from={args.average_from}", "output.plots=false"]
+    commit, clean = git("rev-parse", "HEAD"), git("status", "--porcelain", "tribopde") == ""
+    bed = build(ROOT / "models" / "bubbling_bed.toml", overrides)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    bed.solve()
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    s = np.asarray(bed.samples)
+    record = {"overrides": overrides, "git_commit": commit, "sources_clean": clean,
+              "results": bed.results(), "cpu_s": cpu, "wall_s": wall,
+              "load_after": subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip(),
+              "buoyant_weight": bed.buoyant_weight(),
+              "series": {"dt": s[:, 0].tolist(), "pressure_drop": s[:, 1].tolist(), "wall_shear": s[:, 2].tolist(),
+                         "bed_height": s[:, 3].tolist(), "bubble_diameter": s[:, 4].tolist()}}
+    out = Path(args.out or ROOT / "tests" / "fixtures" / f"bubbling_bed_{args.nx}x{args.ny}.json")
+    out.write_text(json.dumps(record, indent=1) + "\n")
+    print(json.dumps({k: v for k, v in record.items() if k != "series"}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
