@@ -50,6 +50,7 @@ it with half the step (DivergenceError when the step falls below its floor).
 import numpy as np
 
 from ..closures import kinetic
+from .assembly import MeshOperators, solve, value_constraints
 from ..errors import DivergenceError
 from .twofluid import drag_coefficient_beta
 
@@ -223,7 +224,6 @@ class TwoFluid2D:
             return fp.CellVariable(mesh=mesh, value=value, name=name, hasOld=old)
 
         self.alpha = cell(alpha0, "alpha", True)
-        self.alpha_iterate = cell(alpha0, "alpha*")
         self.theta = cell(theta0, "theta", True)
         self.g0 = cell(choice.g0_of(np.asarray(alpha0)), "g0")
         self.P = cell(0.0, "P")
@@ -237,26 +237,10 @@ class TwoFluid2D:
         self.solids_flux_n = np.zeros(mesh.numberOfFaces)
         self.solids_upwind_alpha = np.zeros(mesh.numberOfFaces)
         self.gas_flux_n = (1 - np.asarray(self.alpha.arithmeticFaceValue)) * self.u_gas_n
-        self.solids_velocity = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.correction = fp.FaceVariable(mesh=mesh, value=0.0)
-        self.continuity = solids_fraction_equation(self.alpha, self.alpha_iterate, self.solids_velocity,
-                                                   self.correction)
-        self.D_P = fp.FaceVariable(mesh=mesh, value=0.0)
-        self.F0 = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
         self.P.constrain(0.0, where=mesh.facesTop)
-        self.pressure_eq = pressure_equation(self.P, self.D_P, self.F0)
         self.beta = cell(0.0, "beta")
-        self.inertia_g, self.inertia_s = cell(1.0, "inertia_g"), cell(1.0, "inertia_s")
-        self.flux_g = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.flux_s = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.stiff_g = [fp.FaceVariable(mesh=mesh, value=0.0) for _ in range(2)]
-        self.stiff_s = [fp.FaceVariable(mesh=mesh, value=0.0) for _ in range(2)]
-        self.extra_g = [cell(0.0, "extra_g") for _ in range(2)]
-        self.extra_s = [cell(0.0, "extra_s") for _ in range(2)]
-        self.momentum = [momentum_component_equations(c, self.U_g, self.U_s, self.inertia_g, self.inertia_s,
-                                                      self.flux_g, self.flux_s, self.stiff_g[c], self.stiff_s[c],
-                                                      self.beta, self.extra_g[c], self.extra_s[c])
-                         for c in range(2)]
+        self.ops = MeshOperators(mesh)
+        self._constraints = {id(u): value_constraints(u) for u in self.U_g + self.U_s + [self.P]}
         self.production = cell(0.0, "production")
         self.compression_sink = cell(0.0, "compression_sink")
         self.compression_source = cell(0.0, "compression_source")
@@ -327,8 +311,7 @@ class TwoFluid2D:
         self.mu_solids = self.mu_kinetic + self.friction.viscosity(alpha, self.I_2D, self.I_floor)
 
     def _face(self, cell_values):
-        import fipy as fp
-        return np.asarray(fp.CellVariable(mesh=self.mesh, value=cell_values).arithmeticFaceValue)
+        return self.ops.face_value(np.asarray(cell_values))
 
     # -- one step ------------------------------------------------------------------------------------
     def _store(self):
@@ -372,28 +355,40 @@ class TwoFluid2D:
         self._update_coefficients(np.asarray(self.alpha.value))
 
     def _outer_iteration(self, dt):
-        import fipy as fp
         mesh, p, gas = self.mesh, self.p, self.gas
         alpha = np.array(self.alpha.value)
-        self.alpha_iterate.setValue(alpha)
         self._update_coefficients(alpha)
-        alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
+        alpha_f = self._face(alpha)
         mu_s_f, lam_f = self._face(self.mu_solids), self._face(self.lam)
         mu_g_f = gas.mu * (1 - alpha_f)
         beta = np.asarray(self.beta.value)
         inertia_g, inertia_s = (1 - alpha) * gas.rho, alpha * p.rho
-        self.inertia_g.setValue(inertia_g)
-        self.inertia_s.setValue(inertia_s)
-        self.flux_g.setValue(gas.rho * np.where(self.top, 0.0, self.gas_flux_n) * self.normals)
-        self.flux_s.setValue(p.rho * self.solids_flux_n * self.normals)
+        ops = self.ops
+        flux_g_n = gas.rho * np.where(self.top, 0.0, self.gas_flux_n)
+        flux_s_n = p.rho * self.solids_flux_n
         # 2: momentum predictor, component by component, drag implicit in both phases
+        # (the matrices of momentum_component_equations, assembled directly)
+        N = ops.N
+        diag_g = inertia_g / dt + beta - ops.divergence(flux_g_n)
+        diag_s = inertia_s / dt + beta - ops.divergence(flux_s_n)
+        coupling = (np.arange(N), np.arange(N) + N, -beta * ops.volumes, np.zeros(N))
+        # the lagged stresses div E_c of both components from the velocities before the predictor
+        extra = [[ops.divergence(normal_component(explicit_stress_flux(c, u, mu_f, lam, mesh), mesh))
+                  for c in range(2)] for u, mu_f, lam in ((self.U_g, mu_g_f, 0 * mu_g_f), (self.U_s, mu_s_f, lam_f))]
         for c in range(2):
-            self.stiff_g[c].setValue(implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh))
-            self.stiff_s[c].setValue(implicit_stress_coefficient(c, mu_s_f, lam_f, mesh))
-            self.extra_g[c].setValue(explicit_stress_flux(c, self.U_g, mu_g_f, 0 * mu_g_f, mesh).divergence.value)
-            self.extra_s[c].setValue(explicit_stress_flux(c, self.U_s, mu_s_f, lam_f, mesh).divergence.value)
-        for eq in self.momentum:
-            eq.solve(dt=dt, solver=self.solver)
+            ug, us = self.U_g[c], self.U_s[c]
+            stiff_g = implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh)
+            stiff_s = implicit_stress_coefficient(c, mu_s_f, lam_f, mesh)
+            extra_g, extra_s = extra[0][c], extra[1][c]
+            rg, cg, dg, bg = ops.scalar(diag_g, flux_g_n, stiff_g, *self._constraints[id(ug)])
+            rs, cs, ds, bs = ops.scalar(diag_s, flux_s_n, stiff_s, *self._constraints[id(us)])
+            blocks = [(rg, cg, dg), (rs + N, cs + N, ds), coupling[:3],
+                      (coupling[1], coupling[0], coupling[2])]
+            rhs = np.concatenate([bg + (extra_g + inertia_g / dt * np.asarray(ug.old)) * ops.volumes,
+                                  bs + (extra_s + inertia_s / dt * np.asarray(us.old)) * ops.volumes])
+            x = solve(ops.matrix(blocks, 2 * N), rhs)
+            ug.setValue(x[:N])
+            us.setValue(x[N:])
         U_g = np.array([u.value for u in self.U_g])
         U_s = np.array([u.value for u in self.U_s])
         # 3: face balance (F), pressure equation (V)
@@ -403,7 +398,7 @@ class TwoFluid2D:
         H_s_n = normal_component([self._face(h) for h in H_s], mesh)
         body_n = 0.0 if self.body_force is None else normal_component([self._face(b) for b in
                                                                        self.body_force(self)], mesh)
-        grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
+        grad_Ps_n = self.ops.normal_gradient(np.asarray(self.P_s.value))
         a_s = np.where(self.top, 0.0, alpha_f)
         a_g = 1 - a_s
         beta_f = np.where(self.top, 0.0, self._face(beta))
@@ -414,25 +409,26 @@ class TwoFluid2D:
         F0 = a_g * u0_g + a_s * u0_s
         D_P = a_g * d_g + a_s * d_s
         F0 = np.where(self.closed, self.u_gas_n * np.where(self.bottom, 1.0, 0.0), F0)
-        self.F0.setValue(F0 * self.normals)
-        self.D_P.setValue(np.where(self.closed, 0.0, D_P))
-        self.pressure_eq.solve(var=self.P, solver=self.solver)
-        dP_n = normal_component(self.P.faceGrad, mesh)
+        D_P = np.where(self.closed, 0.0, D_P)
+        # the matrix of pressure_equation: -div(D_P grad P) = -div F0, P = 0 at the top
+        rows, cols, data, rhs = ops.scalar(np.zeros(N), None, D_P, *self._constraints[id(self.P)])
+        self.P.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs - ops.divergence(F0) * ops.volumes))
+        dP_n = ops.normal_gradient(np.asarray(self.P.value), *self._constraints[id(self.P)])
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
-        total_n = np.where(self.closed, F0, F0 - np.asarray(self.D_P) * dP_n)
-        # 4: solids fraction with the phase-pressure correction
+        total_n = np.where(self.closed, F0, F0 - D_P * dP_n)
+        # 4: solids fraction with the phase-pressure correction (the matrix of solids_fraction_equation)
         K = np.where(self.exterior, 0.0, alpha_f * c_s * self._face(self.slope))
-        self.correction.setValue(K)
-        self.solids_velocity.setValue(u_s_n * self.normals)
-        self.continuity.solve(var=self.alpha, dt=dt, solver=self.solver)
+        rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
+        rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
+        self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))
         new_alpha = np.asarray(self.alpha.value)
         self._check_bounds(new_alpha)
-        d_alpha_n = normal_component(fp.CellVariable(mesh=mesh, value=new_alpha - alpha).faceGrad, mesh)
+        d_alpha_n = ops.normal_gradient(new_alpha - alpha)
         self.solids_upwind_alpha = upwind_face_values(new_alpha, u_s_n, mesh)
         self.solids_flux_n = self.solids_upwind_alpha * u_s_n - K * d_alpha_n
         u_s_n = u_s_n - np.where(self.exterior, 0.0, c_s * self._face(self.slope) * d_alpha_n)
         self.gas_flux_n = total_n - self.solids_flux_n
-        new_alpha_f = np.asarray(self.alpha.arithmeticFaceValue)
+        new_alpha_f = self._face(new_alpha)
         self.u_solids_n = u_s_n
         self.u_gas_n = np.where(self.closed, self.u_gas_n, self.gas_flux_n / (1 - np.where(self.top, 0.0,
                                                                                              new_alpha_f)))
