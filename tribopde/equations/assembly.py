@@ -17,7 +17,7 @@ matrix and right-hand side against FiPy's own from the term builders of twofluid
 
 The systems are solved by SuperLU with the minimum-degree ordering of A^T + A (on the bed's 6000-cell momentum
 pair it fills about half as much as FiPy's COLAMD: 23 against 37 ms a factorisation) and one step of
-iterative refinement.
+iterative refinement, after row equilibration.
 """
 import numpy as np
 import scipy.sparse as sp
@@ -132,9 +132,16 @@ def value_constraints(var):
 
 
 def solve(matrix, rhs):
-    """x with matrix x = rhs: SuperLU (minimum degree on A^T + A, partial pivoting) and one step of iterative
-    refinement.  Raises ArithmeticError when the result is not finite (a singular or overflowing system)."""
-    lu = splu(matrix, permc_spec="MMD_AT_PLUS_A")
+    """x with matrix x = rhs: rows equilibrated (each divided by its largest magnitude: the solids rows of a
+    near-empty cell scale with alpha, 1e-20 and below in a drained freeboard, and would otherwise give zero
+    pivots), SuperLU (minimum degree on A^T + A, partial pivoting) and one step of iterative refinement.
+    Raises ArithmeticError when the result is not finite (a singular or overflowing system)."""
+    scale = abs(matrix).max(axis=1).toarray().ravel()
+    if not np.all(scale > 0):
+        raise ArithmeticError(f"the sparse system has {int(np.sum(scale <= 0))} empty rows")
+    matrix = sp.diags(1 / scale) @ matrix
+    rhs = rhs / scale
+    lu = splu(matrix.tocsc(), permc_spec="MMD_AT_PLUS_A")
     x = lu.solve(rhs)
     x -= lu.solve(matrix @ x - rhs)
     if not np.all(np.isfinite(x)):
@@ -142,4 +149,16 @@ def solve(matrix, rhs):
     return x
 
 
-__all__ = ["MeshOperators", "solve", "value_constraints"]
+def equilibrated_solver():
+    """A FiPy solver that solves by :func:`solve` (row equilibration, SuperLU, one refinement), for the FiPy
+    equations whose rows scale with alpha (the granular energy: FiPy's LU scales the whole matrix by its largest
+    diagonal, so the rows of a cell with alpha ~ 1e-15 sit below round-off and its Theta becomes noise)."""
+    from fipy.solvers.scipy import LinearLUSolver
+
+    class EquilibratedLUSolver(LinearLUSolver):
+        def _solve_(self, L, x, b):
+            return solve(sp.csc_matrix(L), np.asarray(b))
+    return EquilibratedLUSolver()
+
+
+__all__ = ["MeshOperators", "solve", "value_constraints", "equilibrated_solver"]

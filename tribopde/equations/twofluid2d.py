@@ -50,7 +50,7 @@ it with half the step (DivergenceError when the step falls below its floor).
 import numpy as np
 
 from ..closures import kinetic
-from .assembly import MeshOperators, solve, value_constraints
+from .assembly import MeshOperators, equilibrated_solver, solve, value_constraints
 from ..errors import DivergenceError
 from .twofluid import drag_coefficient_beta
 
@@ -205,13 +205,12 @@ class TwoFluid2D:
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True):
         import fipy as fp
 
-        from .granular import direct_solver
         from .vertical import energy_equation
         self.mesh, self.p, self.gas, self.choice, self.friction = mesh, particle, gas, choice, friction
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
-        self.solver = direct_solver()
+        self.solver = equilibrated_solver()
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
         self.top = np.asarray(mesh.facesTop.value, dtype=bool)
@@ -245,9 +244,8 @@ class TwoFluid2D:
         self.compression_sink = cell(0.0, "compression_sink")
         self.compression_source = cell(0.0, "compression_source")
         self.heat_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        kappa = kinetic.granular_conductivity(self.alpha.arithmeticFaceValue, particle.rho, particle.d,
-                                              self.theta.arithmeticFaceValue, particle.e,
-                                              self.g0.arithmeticFaceValue, choice.dilute)
+        kappa = kinetic.granular_conductivity(self.alpha, particle.rho, particle.d, self.theta, particle.e, self.g0,
+                                              choice.dilute).harmonicFaceValue
         self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, kappa, self.heat_flux,
                                       self.production, self.beta, self.compression_sink, self.compression_source,
                                       theta_min)
@@ -417,7 +415,7 @@ class TwoFluid2D:
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
         total_n = np.where(self.closed, F0, F0 - D_P * dP_n)
         # 4: solids fraction with the phase-pressure correction (the matrix of solids_fraction_equation)
-        K = np.where(self.exterior, 0.0, alpha_f * c_s * self._face(self.slope))
+        K = np.where(self.exterior, 0.0, np.minimum(alpha[ops.first], alpha[ops._second]) * c_s * self._face(self.slope))
         rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
         rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
         self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))

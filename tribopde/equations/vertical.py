@@ -106,13 +106,16 @@ def momentum_system(u_old, alpha, theta, g0, charge_density, phi, dz, dt, u_gs, 
 
 def pressure_slope(alpha, theta, particle, choice, step=1e-7):
     """(dP_p/dalpha) at fixed Theta [Pa], by a central difference of Eq. 2.23 with the choice's g0 model
-    (relative step 1e-7: the derivative to ~1e-8, ample for a linearisation)."""
+    (relative step 1e-7: the derivative to ~1e-8, ample for a linearisation); one-sided from alpha where
+    alpha < the step (a near-empty cell, alpha < 1e-19: alpha - h would leave the closures' domain)."""
     h = step * np.maximum(alpha, 1e-12)
     p = particle
 
     def pressure(a):
         return kinetic.granular_pressure(a, p.rho, theta, p.e, choice.g0_of(a))
-    return (pressure(alpha + h) - pressure(alpha - h)) / (2 * h)
+    central = alpha >= h
+    lo = np.where(central, alpha - h, alpha)
+    return (pressure(alpha + h) - pressure(lo)) / np.where(central, 2 * h, h)
 
 
 def gas_pressure_gradient(u_faces, alpha, u_gs, gravity, particle, gas, choice):
