@@ -148,3 +148,52 @@ def test_time_loop_stops_a_step_that_loses_solids(tmp_path):
     with pytest.raises(DivergenceError, match="solids volume"):
         bed.solve(storage=tmp_path / "fields.h5")
     assert len(read_storage(tmp_path / "fields.h5")) >= 1
+
+
+@pytest.fixture(scope="module")
+def rested():
+    """The settling bed of ``settled`` after 1000 steps of 5 ms (5 s), then 1000 further steps: the largest
+    speed of both phases in the bed cells (alpha > 0.3, the surface cell included) over those 1000 steps."""
+    bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0"])
+    for _ in range(1000):
+        bed.step(5e-3)
+    m = bed.model
+    dense = np.asarray(m.alpha.value) > 0.3
+    top = 0.0
+    for _ in range(1000):
+        bed.step(5e-3)
+        top = max(top, np.abs(np.array([u.value for u in m.U_s + m.U_g]))[:, dense].max())
+    return bed, top
+
+
+@pytest.mark.slow
+def test_settled_bed_stays_at_rest(rested):
+    """Issue 12: the settled bed stays at rest, both phases below 1e-8 m/s in the bed over 1000 further steps
+    (measured 9e-9 at 4 s, 1e-10..1e-9 from 5 s on; the freeboard's last solids still fall onto it at 0.02-0.2
+    m/s with alpha < 1e-12), with no rejected step."""
+    bed, top = rested
+    assert top < 1e-8, top
+    assert bed.model.rejected == 0
+
+
+@pytest.mark.slow
+def test_rested_bed_frictional_pressure_carries_the_weight(rested):
+    """At rest the solids pressure (frictional + kinetic, from the closures at the final alpha, Theta) falls
+    from the bottom cell to the surface cell by the buoyant weight of the layer between them, integrated
+    independently (trapezoid over the cell centres, 544 Pa): measured within 0.5 %, the gas carrying the rest
+    (its pressure jumps by 2.6 Pa at the bed surface, where the arithmetic face alpha sits between a dense and
+    an empty cell).  Tolerance 1 % of the bed's weight; the frictional part alone carries > 99 % of it."""
+    bed, _ = rested
+    case = bed.case
+    alpha = bed.rows(bed.model.alpha.value)[:, 0]
+    theta = bed.rows(bed.model.theta.value)[:, 0]
+    p, ch = case.particle, case.closures
+    frictional = johnson_jackson_pressure(alpha, 0.5, ch.alpha_max, 0.05, 2.0, 5.0, 0.05)
+    P_s = frictional + kinetic.granular_pressure(alpha, p.rho, theta, p.e, ch.g0_of(alpha))
+    y = bed.rows(bed.mesh.cellCenters.value[1])[:, 0]
+    weight = alpha * (p.rho - case.gas.rho) * case["flow"]["gravity"]
+    surface = int(np.nonzero(alpha > 0.3)[0].max())
+    integral = np.array([np.trapezoid(weight[j:surface + 1], y[j:surface + 1]) for j in range(surface + 1)])
+    assert integral[0] > 400
+    np.testing.assert_allclose(P_s[:surface + 1] - P_s[surface], integral, atol=0.01 * integral[0])
+    assert frictional[0] - frictional[surface] > 0.99 * integral[0]
