@@ -11,10 +11,14 @@ import argparse
 import json
 import re
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from benchutil import machine  # noqa: E402
 
 
 def tribopde_cost(nx, ny, t_end):
@@ -29,6 +33,7 @@ def tribopde_cost(nx, ny, t_end):
             "cpu_per_simulated_s": cpu / t_end, "steps": r["steps"], "mean_dt": r["mean_dt"],
             "rejected_steps": r["rejected_steps"], "wall_per_step_s": wall / r["steps"],
             "wall_per_simulated_s": wall / t_end, "cell_steps_per_second": r["cell_steps_per_second"],
+            "cell_steps_per_cpu_second": r["steps"] * nx * ny / cpu,
             "solids_mass_drift": r["solids_mass_drift"], "pressure_drop": r["pressure_drop"],
             "bed_height": r["bed_height"]}
 
@@ -42,7 +47,7 @@ def openfoam_cost(end):
     return {"nx": 30, "ny": 200, "t_end": end, "dt": 2e-4, "wall_s": wall, "cpu_s": cpu, "cpu_per_step_s": cpu / steps,
             "cpu_per_simulated_s": cpu / end, "steps": steps,
             "wall_per_step_s": wall / steps, "wall_per_simulated_s": wall / end,
-            "cell_steps_per_second": steps * 6000 / wall}
+            "cell_steps_per_second": steps * 6000 / wall, "cell_steps_per_cpu_second": steps * 6000 / cpu}
 
 
 def main():
@@ -54,12 +59,12 @@ def main():
     parser.add_argument("--no-openfoam", action="store_true")
     parser.add_argument("--out", default=str(HERE / "bubbling_bed.json"))
     args = parser.parse_args()
-    record = {"machine": "shared, 2 cores, other jobs running (loaded)",
-              "tribopde": tribopde_cost(args.nx, args.ny, args.t_end)}
+    record = {"machine": machine(), "tribopde": tribopde_cost(args.nx, args.ny, args.t_end)}
     if not args.no_openfoam:
         record["openfoam"] = openfoam_cost(args.of_end)
         for key in ("wall_per_simulated_s", "cpu_per_simulated_s"):
             record[f"ratio_{key}"] = record["tribopde"][key] / record["openfoam"][key]
+    record["load_after"] = machine()["uptime"]
     Path(args.out).write_text(json.dumps(record, indent=1) + "\n")
     print(json.dumps(record, indent=1))
 

@@ -37,12 +37,20 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
    compact, so there is no checkerboard;
 4. the solids fraction (C) with the face velocity of (F), implicit upwind, plus the phase-pressure
    correction (OpenFOAM's): the response of u_s to its own P_s, -C_s dP_s/dalpha grad(alpha - alpha*),
-   enters implicitly (:func:`solids_fraction_equation`).  Its solids face flux S is the one the granular
+   enters implicitly (:func:`solids_fraction_equation`) as the flux -K grad(alpha - alpha*) with
+   K = min(alpha_P, alpha_N) c_s dP_s/dalpha (the smaller alpha of the face's cells: with the arithmetic face
+   alpha the linearised flux could empty the near-empty cell above a bed surface below zero).  Its solids
+   face flux S is the one the granular
    energy, the momentum advection and the charge use; the gas flux is the total minus S, so both
    continuity equations hold discretely;
 5. cell velocities reconstructed from the face velocities (gas: the mean volume flux of the two faces normal
    to each component over alpha_g; solids: the two face velocities weighted by the upwind alpha each
-   carries); granular temperature.
+   carries); granular temperature (the face conductivity the harmonic mean of the cells', so that a hot,
+   near-empty freeboard does not conduct into the bed).
+
+The momentum pair, the pressure equation and the solids fraction are the matrices of the term builders
+below, assembled directly (:mod:`tribopde.equations.assembly`, equal to FiPy's to round-off); the granular
+energy is solved as a FiPy equation.
 
 Bounds: alpha is never clipped; :class:`TwoFluid2D` rejects a step that leaves [0, alpha_max] and retries
 it with half the step (DivergenceError when the step falls below its floor).
