@@ -26,7 +26,10 @@ summary.json results (time averages over t >= ``[time] average_from``, one sampl
 dt): ``pressure_drop`` [Pa] (mean gas pressure of the bottom cell row minus that of the top row),
 ``pressure_drop_weight_ratio`` ((pressure_drop - rho_g g (y_top - y_bottom)) W over the bed's buoyant
 weight int alpha (rho_p - rho_g) g dA, per unit depth), ``wall_shear_share`` (the vertical shear force
-of both phases on the side walls over the same weight; 0 with periodic sides), ``bed_height`` [m] (where
+of both phases on the side walls over the same weight; 0 with periodic sides), ``distributor_solids_share``
+(the solids pressure P_s of the bottom cell row times the width over the weight: the share the distributor
+carries through the solids' normal stress, which the issue's balance of pressure drop and wall shear leaves
+out), ``bed_height`` [m] (where
 the laterally averaged alpha falls through half of ``bed_alpha``, searching down from the top),
 ``bubble_diameter`` [m] (mean equivalent diameter 2 sqrt(A/pi) of the connected regions with alpha < 0.2
 below the bed height; 0 if none), ``solids_mass_drift`` (max |M(t) - M(0)|/M(0) over every step),
@@ -229,12 +232,13 @@ class BubblingBed:
         return float(force)
 
     def sample(self):
-        """(pressure drop [Pa], wall shear force [N/m], bed height [m], mean bubble diameter [m]) now."""
+        """(pressure drop [Pa], wall shear force [N/m], bed height [m], mean bubble diameter [m], solids pressure
+        of the bottom cell row [Pa]) now."""
         P = self.rows(self.model.P.value)
         height = self.bed_height()
         bubbles = self.bubble_diameters(height)
         return (float(P[0].mean() - P[-1].mean()), self.wall_shear_force(), height,
-                float(bubbles.mean()) if len(bubbles) else 0.0)
+                float(bubbles.mean()) if len(bubbles) else 0.0, float(self.rows(self.model.P_s.value)[0].mean()))
 
     def results(self):
         """The summary scalars (see the module docstring) with their units under ``units``."""
@@ -245,12 +249,13 @@ class BubblingBed:
         if self.samples:
             s = np.asarray(self.samples)
             w = s[:, 0] / s[:, 0].sum()
-            dp, shear, height, bubble = (float(np.sum(w * s[:, k])) for k in range(1, 5))
+            dp, shear, height, bubble, bottom_Ps = (float(np.sum(w * s[:, k])) for k in range(1, 6))
         else:
-            dp, shear, height, bubble = self.sample()
+            dp, shear, height, bubble, bottom_Ps = self.sample()
         steps = self.model.steps
         return {"pressure_drop": dp, "pressure_drop_weight_ratio": (dp - gas_column) * self.width / weight,
-                "wall_shear_share": shear / weight, "bed_height": height, "bubble_diameter": bubble,
+                "wall_shear_share": shear / weight, "distributor_solids_share": bottom_Ps * self.width / weight,
+                "bed_height": height, "bubble_diameter": bubble,
                 "solids_mass_drift": self.mass_drift, "alpha_min": self.alpha_extremes[0],
                 "alpha_max_reached": self.alpha_extremes[1], "steps": steps,
                 "rejected_steps": self.model.rejected, "mean_dt": self.model.t / steps if steps else None,
