@@ -59,6 +59,9 @@ def test_momentum_pair_matches_fipy(kind):
         u.setValue(rng.random(N))
     inertia = {k: rng.random(N) + 0.5 for k in "gs"}
     flux_n = {k: rng.standard_normal(F) for k in "gs"}            # in- and outflow on every kind of face
+    bottom = np.nonzero(np.asarray(mesh.facesBottom.value))[0]
+    for k in "gs":                                                # both through the constrained inlet
+        flux_n[k][bottom] = np.abs(flux_n[k][bottom]) * np.where(np.arange(len(bottom)) % 2, 1.0, -1.0)
     stiff = {k: rng.random(F) for k in "gs"}
     beta, source = rng.random(N) * 5, {k: rng.standard_normal(N) for k in "gs"}
     dt = 0.01
