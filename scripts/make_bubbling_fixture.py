@@ -50,7 +50,7 @@ def main():
               "buoyant_weight": bed.buoyant_weight(),
               "series": {"dt": s[:, 0].tolist(), "pressure_drop": s[:, 1].tolist(), "wall_shear": s[:, 2].tolist(),
                          "bed_height": s[:, 3].tolist(), "bubble_diameter": s[:, 4].tolist(),
-                         "bottom_solids_pressure": s[:, 5].tolist()}}
+                         "bottom_solids_pressure": s[:, 5].tolist(), "face_pressure_drop": s[:, 6].tolist()}}
     out = Path(args.out or ROOT / "tests" / "fixtures" / f"bubbling_bed_{args.nx}x{args.ny}.json")
     out.write_text(json.dumps(record, indent=1) + "\n")
     print(json.dumps({k: v for k, v in record.items() if k != "series"}, indent=1))

@@ -42,6 +42,7 @@ RESULT_UNITS = {
     "lowest_theta": "m2/s2", "highest_theta": "m2/s2", "drag_time": "s",
     # bubbling_bed
     "pressure_drop_weight_ratio": "-", "wall_shear_share": "-", "distributor_solids_share": "-",
+    "face_pressure_drop_weight_ratio": "-",
     "bubble_diameter": "m", "alpha_min": "-",
     "alpha_max_reached": "-", "rejected_steps": "-", "mean_dt": "s", "wall_clock_s": "s",
     "cell_steps_per_second": "1/s",

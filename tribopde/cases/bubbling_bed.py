@@ -29,7 +29,8 @@ weight int alpha (rho_p - rho_g) g dA, per unit depth), ``wall_shear_share`` (th
 of both phases on the side walls over the same weight; 0 with periodic sides), ``distributor_solids_share``
 (the solids pressure P_s of the bottom cell row times the width over the weight: the share the distributor
 carries through the solids' normal stress, which the issue's balance of pressure drop and wall shear leaves
-out), ``bed_height`` [m] (where
+out), ``face_pressure_drop_weight_ratio`` (the same ratio with the pressure drop from the distributor face,
+extrapolated from the two bottom rows, to the outlet face, less the gas column of the whole height), ``bed_height`` [m] (where
 the laterally averaged alpha falls through half of ``bed_alpha``, searching down from the top),
 ``bubble_diameter`` [m] (mean equivalent diameter 2 sqrt(A/pi) of the connected regions with alpha < 0.2
 below the bed height; 0 if none), ``solids_mass_drift`` (max |M(t) - M(0)|/M(0) over every step),
@@ -233,12 +234,15 @@ class BubblingBed:
 
     def sample(self):
         """(pressure drop [Pa], wall shear force [N/m], bed height [m], mean bubble diameter [m], solids pressure
-        of the bottom cell row [Pa]) now."""
+        of the bottom cell row [Pa], pressure drop from the distributor face to the outlet [Pa]: the bottom rows'
+        mean pressures extrapolated linearly to the distributor, 1.5 P_0 - 0.5 P_1 on a uniform grid, minus the
+        outlet's P = 0) now."""
         P = self.rows(self.model.P.value)
         height = self.bed_height()
         bubbles = self.bubble_diameters(height)
         return (float(P[0].mean() - P[-1].mean()), self.wall_shear_force(), height,
-                float(bubbles.mean()) if len(bubbles) else 0.0, float(self.rows(self.model.P_s.value)[0].mean()))
+                float(bubbles.mean()) if len(bubbles) else 0.0, float(self.rows(self.model.P_s.value)[0].mean()),
+                float(1.5 * P[0].mean() - 0.5 * P[1].mean()))
 
     def results(self):
         """The summary scalars (see the module docstring) with their units under ``units``."""
@@ -249,12 +253,14 @@ class BubblingBed:
         if self.samples:
             s = np.asarray(self.samples)
             w = s[:, 0] / s[:, 0].sum()
-            dp, shear, height, bubble, bottom_Ps = (float(np.sum(w * s[:, k])) for k in range(1, 6))
+            dp, shear, height, bubble, bottom_Ps, dp_faces = (float(np.sum(w * s[:, k])) for k in range(1, 7))
         else:
-            dp, shear, height, bubble, bottom_Ps = self.sample()
+            dp, shear, height, bubble, bottom_Ps, dp_faces = self.sample()
         steps = self.model.steps
         return {"pressure_drop": dp, "pressure_drop_weight_ratio": (dp - gas_column) * self.width / weight,
                 "wall_shear_share": shear / weight, "distributor_solids_share": bottom_Ps * self.width / weight,
+                "face_pressure_drop_weight_ratio": (dp_faces - c.gas.rho * c["flow"]["gravity"] * self.height)
+                * self.width / weight,
                 "bed_height": height, "bubble_diameter": bubble,
                 "solids_mass_drift": self.mass_drift, "alpha_min": self.alpha_extremes[0],
                 "alpha_max_reached": self.alpha_extremes[1], "steps": steps,
