@@ -151,8 +151,9 @@ def solve(matrix, rhs):
 
 def equilibrated_solver():
     """A FiPy solver that solves by :func:`solve` (row equilibration, SuperLU, one refinement), for the FiPy
-    equations whose rows scale with alpha (the granular energy: FiPy's LU scales the whole matrix by its largest
-    diagonal, so the rows of a cell with alpha ~ 1e-15 sit below round-off and its Theta becomes noise)."""
+    equations whose rows scale with alpha (the granular energy of a drained cell; FiPy's LU scales the whole
+    matrix by its largest diagonal only).  On the settling bed it changed no reported figure against FiPy's
+    LinearLUSolver; it guards the drained cells' rows the same way as the assembled systems."""
     from fipy.solvers.scipy import LinearLUSolver
 
     class EquilibratedLUSolver(LinearLUSolver):
