@@ -31,8 +31,8 @@ def test_the_run_reached_its_end(run):
 
 
 @pytest.mark.xfail(strict=True, reason="not met yet: the 2 s run carries 0.969 of the weight (pressure drop 0.963, "
-                   "wall shear 0.007, distributor solids pressure 1e-4); about 0.010 of the gap is the half cell below "
-                   "the bottom row's centre that pressure_drop leaves out, the rest not found (bench/bubbling_bed.md)")
+                   "wall shear 0.007, distributor solids pressure 1e-4); with the pressure drop from the distributor "
+                   "face (face_pressure_drop_weight_ratio 0.971) 0.978, still 2.2 % short (bench/bubbling_bed.md)")
 def test_global_momentum_balance_within_2_percent(run):
     r = run["results"]
     width, height, bed, bed_alpha, freeboard_alpha = 0.15, 1.0, 0.5, 0.55, 1e-6   # models/bubbling_bed.toml
