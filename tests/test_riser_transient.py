@@ -73,6 +73,10 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     for name in QUANTITIES:
         assert got[name] == pytest.approx(reference[name], rel=1e-6), name
     assert got["asymmetry"] < 1e-8
+    # the periodic gauge P'(cell 0) = 0 (the pressure matrix's reference row); without it P' floats by a constant
+    # (0.33 Pa measured on the shipped case), with it |P'(cell 0)| is at round-off (5e-17 Pa)
+    P = np.asarray(rt.model.P.value)
+    assert abs(P[0]) <= 1e-9 * (np.ptp(P) + 1.0), P[0]
     if case.q_eq:
         assert 0 < reference["wall_charge"] < case.q_eq       # a charged state, the field holding Q_w below q_eq
         assert got["wall_charge"] == pytest.approx(reference["wall_charge"], rel=1e-6)
