@@ -121,3 +121,23 @@ def test_not_steady_by_t_end_raises():
     with pytest.raises(DivergenceError, match="not steady by time.t_end"):
         rt.settle()
     assert rt.model.steps == 3
+
+
+def test_assembled_predictor_takes_the_latest_wall_slip():
+    """The JJ slip enters the directly assembled momentum predictor as the wall face's value constraint
+    U_w = U_0/(1 + c_s dx/(2 mu_s)), c_s = (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta), of the
+    latest iterate: after a step, with the solids velocity doubled, the values the assembly reads at the wall
+    faces are the new U_w (a copy of the first solve's values, cached, passed the steady-state test above,
+    whose wall value does not move)."""
+    rt = RiserTransient(load_case(RISER, COARSE + ["wall.q_eq=0"]))
+    m = rt.model
+    rt.step(m.t, 1e-4)
+    m.U_s[1].setValue(2.0 * np.asarray(m.U_s[1].value))
+    m._update_wall_slip()
+    mask, values = m._value_constraints(m.U_s[1])
+    i = m.wall_cells
+    alpha, theta, g0 = (np.asarray(v.value)[i] for v in (m.alpha, m.theta, m.g0))
+    c_s = np.pi * np.sqrt(3) / (6 * m.choice.alpha_max) * m.wall.specularity * m.p.rho * alpha * g0 * theta ** 0.5
+    u_w = np.asarray(m.U_s[1].value)[i] / (1 + c_s * m.wall_widths / (2 * m.mu_solids[i]))
+    assert mask[m.wall_faces].all() and np.abs(u_w).min() > 0.1
+    np.testing.assert_allclose(values[m.wall_faces], u_w, rtol=1e-12)
