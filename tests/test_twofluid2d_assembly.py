@@ -131,3 +131,8 @@ def test_face_values_and_normal_gradients_match_fipy(kind):
                                rtol=1e-13, atol=1e-13 * np.abs(fipy_n).max())
     np.testing.assert_allclose(ops.face_value(np.asarray(free.value)), np.asarray(free.arithmeticFaceValue),
                                rtol=1e-14)
+    # the granular conductivity's harmonic face mean (conductivity_mean="harmonic"), one cell's value 0
+    positive = rng.random(mesh.numberOfCells) + 0.1
+    positive[3] = 0.0
+    np.testing.assert_allclose(ops.harmonic_face_value(positive),
+                               np.asarray(fp.CellVariable(mesh=mesh, value=positive).harmonicFaceValue), rtol=1e-14)
