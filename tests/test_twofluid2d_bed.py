@@ -157,12 +157,12 @@ def rested():
     speed of both phases in the bed cells (alpha > 0.3, the surface cell included) over those 1000 steps."""
     bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0"])
     for _ in range(1000):
-        bed.step(5e-3)
+        bed.step(bed.time(), 5e-3)
     m = bed.model
     dense = np.asarray(m.alpha.value) > 0.3
     top = 0.0
     for _ in range(1000):
-        bed.step(5e-3)
+        bed.step(bed.time(), 5e-3)
         top = max(top, np.abs(np.array([u.value for u in m.U_s + m.U_g]))[:, dense].max())
     return bed, top
 

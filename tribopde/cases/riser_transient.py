@@ -111,7 +111,7 @@ class RiserTransient(Model):
             outer=case["numerics"]["outer_iterations"], wall=case.wall, wall_solids=case["wall"]["solids"],
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
             gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True,
-            conductivity_mean="arithmetic", **charge)     # the steady 1-D riser's face conductivity
+            conductivity_mean="arithmetic", shear_work_form="faces", **charge)   # the steady 1-D riser's
         self.change, self.wall_clock = np.inf, 0.0
 
     def fields(self):

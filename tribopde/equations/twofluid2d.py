@@ -11,8 +11,9 @@ with tau_k = mu_k (grad U + grad U^T) + (lambda_k - 2/3 mu_k) div U I (gas: lamb
 solids: the kinetic-theory mu_p, lambda_p of :mod:`tribopde.closures.kinetic` plus the frictional viscosity
 of :mod:`tribopde.closures.friction`), P_s = P_p(alpha, Theta) + P_f(alpha), beta of
 :mod:`tribopde.closures.drag` and f_s a solids body force per volume (the hook for n Q E).  The granular
-temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`, its shear part discretised by
-:func:`shear_work`) through :func:`tribopde.equations.vertical.energy_equation`.  Face coefficients (viscosities,
+temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`: 4 mu I_2D from the cell
+gradients, or, with ``shear_work_form="faces"``, its shear part from the face derivatives, :func:`shear_work`)
+through :func:`tribopde.equations.vertical.energy_equation`.  Face coefficients (viscosities,
 drag, alpha) are the plain means of the two cells, as in the 1-D riser; the granular conductivity's face value
 is the harmonic (default) or the plain mean of the cells' kappa_p (``conductivity_mean``).
 
@@ -76,6 +77,9 @@ WALL_SOLIDS = ("johnson-jackson", "no-slip")
 
 CONDUCTIVITY_MEANS = ("harmonic", "arithmetic")
 """The face means of the cells' granular conductivity (:class:`TwoFluid2D` ``conductivity_mean``)."""
+
+SHEAR_WORK_FORMS = ("cells", "faces")
+"""The discretisations of the granular energy's shear production (:class:`TwoFluid2D` ``shear_work_form``)."""
 
 DILUTE_ALPHA = 1e-12
 """Where the upwind alpha of all of a cell's faces is below this, its solids velocity is the plain face mean."""
@@ -283,12 +287,18 @@ class TwoFluid2D:
     (default; the bed's: with the arithmetic mean a hot, near-empty freeboard conducts into a bed at rest and
     heats it until it creeps) or ``"arithmetic"`` (the plain mean of the two cells, which the steady 1-D riser
     uses: riser_transient passes it, so that the riser is a steady state of the step).
+    shear_work_form: the shear production of the granular energy, ``"cells"`` (default; 4 mu I_2D of the cell
+    gradients, :func:`stress_production`: the bed's, with which its settled bed stays at rest) or ``"faces"``
+    (:func:`shear_work`, the face derivatives, the wall value included: the 1-D riser's face-averaged shear work,
+    which riser_transient passes; on the 2 x 12 settling bed with no-slip walls it heats the near-empty wall
+    cells of the freeboard, Theta 7e-4 against 1e-4 m2/s2 after the first step, and the bed diverges after
+    ~200 steps of 5 ms).
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
-                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic"):
+                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells"):
         import fipy as fp
 
         from .vertical import energy_equation
@@ -299,7 +309,10 @@ class TwoFluid2D:
         if conductivity_mean not in CONDUCTIVITY_MEANS:
             raise InputError(f"conductivity_mean = {conductivity_mean!r} is unknown: allowed are "
                              f"{', '.join(CONDUCTIVITY_MEANS)}")
-        self.conductivity_mean = conductivity_mean
+        if shear_work_form not in SHEAR_WORK_FORMS:
+            raise InputError(f"shear_work_form = {shear_work_form!r} is unknown: allowed are "
+                             f"{', '.join(SHEAR_WORK_FORMS)}")
+        self.conductivity_mean, self.shear_work_form = conductivity_mean, shear_work_form
         self.mesh, self.p, self.gas, self.choice, self.friction = mesh, particle, gas, choice, friction
         self.wall, self.wall_solids, self.gas_viscosity = wall, wall_solids, gas_viscosity
         self.predictor_forces = predictor_forces
@@ -648,8 +661,11 @@ class TwoFluid2D:
         self.kappa.setValue(self.ops.harmonic_face_value(kappa) if self.conductivity_mean == "harmonic"
                             else self._face(kappa))
         per_theta = kinetic.granular_pressure(alpha, p.rho, 1.0, p.e, g0)
-        self.production.setValue(shear_work(self.U_s, self._face(self.mu_kinetic), self.mu_kinetic, self.mesh)
-                                 + self.lam * self.div_u ** 2)
+        if self.shear_work_form == "faces":
+            self.production.setValue(shear_work(self.U_s, self._face(self.mu_kinetic), self.mu_kinetic, self.mesh)
+                                     + self.lam * self.div_u ** 2)
+        else:
+            self.production.setValue(stress_production(self.mu_kinetic, self.lam, self.I_2D, self.div_u))
         self.compression_sink.setValue(per_theta * np.maximum(self.div_u, 0.0))
         self.compression_source.setValue(per_theta * theta * np.maximum(-self.div_u, 0.0))
         sink, source = np.zeros(len(alpha)), np.zeros(len(alpha))
@@ -684,4 +700,4 @@ class TwoFluid2D:
 __all__ = ["normal_component", "implicit_stress_coefficient", "explicit_stress_flux", "strain_rate_parts",
            "stress_production", "shear_work", "momentum_component_equations", "face_balance", "pressure_equation",
            "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D",
-           "DILUTE_ALPHA", "WALL_SOLIDS", "CONDUCTIVITY_MEANS"]
+           "DILUTE_ALPHA", "WALL_SOLIDS", "CONDUCTIVITY_MEANS", "SHEAR_WORK_FORMS"]
