@@ -11,9 +11,11 @@ with tau_k = mu_k (grad U + grad U^T) + (lambda_k - 2/3 mu_k) div U I (gas: lamb
 solids: the kinetic-theory mu_p, lambda_p of :mod:`tribopde.closures.kinetic` plus the frictional viscosity
 of :mod:`tribopde.closures.friction`), P_s = P_p(alpha, Theta) + P_f(alpha), beta of
 :mod:`tribopde.closures.drag` and f_s a solids body force per volume (the hook for n Q E).  The granular
-temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`, its shear part discretised by
-:func:`shear_work`) through :func:`tribopde.equations.vertical.energy_equation`.  Face coefficients (viscosities,
-conductivity, drag, alpha) are the arithmetic means of the two cells, as in the 1-D riser.
+temperature follows Eq. 2.26 with the 2-D production (:func:`stress_production`: 4 mu I_2D from the cell
+gradients, or, with ``shear_work_form="faces"``, its shear part from the face derivatives, :func:`shear_work`)
+through :func:`tribopde.equations.vertical.energy_equation`.  Face coefficients (viscosities,
+drag, alpha) are the plain means of the two cells, as in the 1-D riser; the granular conductivity's face value
+is the harmonic (default) or the plain mean of the cells' kappa_p (``conductivity_mean``).
 
 **Discretisation** (cell-centred, collocated, as FiPy is).  Component c of (M) is split as
 div tau_c = div(K_c grad U_c) + div E_c: the implicit part with the face coefficient K_c = lambda + 4/3 mu on
@@ -40,12 +42,24 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
    compact, so there is no checkerboard;
 4. the solids fraction (C) with the face velocity of (F), implicit upwind, plus the phase-pressure
    correction (OpenFOAM's): the response of u_s to its own P_s, -C_s dP_s/dalpha grad(alpha - alpha*),
-   enters implicitly (:func:`solids_fraction_equation`).  Its solids face flux S is the one the granular
+   enters implicitly (:func:`solids_fraction_equation`) as the flux -K grad(alpha - alpha*) with
+   K = min(alpha_P, alpha_N) c_s dP_s/dalpha (the smaller alpha of the face's cells: with the arithmetic face
+   alpha the linearised flux could empty the near-empty cell above a bed surface below zero).  Its solids
+   face flux S is the one the granular
    energy, the momentum advection and the charge use; the gas flux is the total minus S, so both
    continuity equations hold discretely;
 5. cell velocities reconstructed from the face velocities (gas: the mean volume flux of the two faces normal
    to each component over alpha_g; solids: the two face velocities weighted by the upwind alpha each
-   carries); granular temperature.
+   carries); granular temperature (the face conductivity the harmonic mean of the cells' kappa_p by
+   default, kappa_f = 2 kappa_P kappa_N/(kappa_P + kappa_N) on a uniform grid, so that a hot, near-empty
+   freeboard does not conduct into the bed; ``conductivity_mean="arithmetic"``: (kappa_P + kappa_N)/2, the
+   steady 1-D riser's face mean, which the periodic riser (riser_transient) uses to reproduce it).
+
+The momentum pair, the pressure equation and the solids fraction are the matrices of the term builders
+below, assembled directly (:mod:`tribopde.equations.assembly`, equal to FiPy's to round-off): the walls' (JJ)
+slip value and the distributor's inflow as value constraints of the velocities (read at every solve), the
+periodic gauge as the diagonal r of :func:`pressure_equation`; the granular energy is solved as a FiPy
+equation.
 
 Bounds: alpha is never clipped; :class:`TwoFluid2D` rejects a step that leaves [0, alpha_max] and retries
 it with half the step (DivergenceError when the step falls below its floor).
@@ -54,11 +68,18 @@ import numpy as np
 
 from ..closures import kinetic
 from ..errors import DivergenceError, InputError
+from .assembly import MeshOperators, equilibrated_solver, solve, value_constraints
 from .twofluid import drag_coefficient_beta
 
 
 WALL_SOLIDS = ("johnson-jackson", "no-slip")
 """The solids conditions at the side walls (:class:`TwoFluid2D`)."""
+
+CONDUCTIVITY_MEANS = ("harmonic", "arithmetic")
+"""The face means of the cells' granular conductivity (:class:`TwoFluid2D` ``conductivity_mean``)."""
+
+SHEAR_WORK_FORMS = ("cells", "faces")
+"""The discretisations of the granular energy's shear production (:class:`TwoFluid2D` ``shear_work_form``)."""
 
 DILUTE_ALPHA = 1e-12
 """Where the upwind alpha of all of a cell's faces is below this, its solids velocity is the plain face mean."""
@@ -262,27 +283,43 @@ class TwoFluid2D:
     predictor sees no pressure, gravity or body force and H's stresses are those of a force-free prediction.
     The reconstruction shares a face's force equally between its cells, which throws a near-empty cell next to
     a bed surface (alpha 1e-6 against 0.55) out of bounds in the bed's first step, hence not the default yet.
+    conductivity_mean: the face value of the granular conductivity from the cells' kappa_p, ``"harmonic"``
+    (default; the bed's: with the arithmetic mean a hot, near-empty freeboard conducts into a bed at rest and
+    heats it until it creeps) or ``"arithmetic"`` (the plain mean of the two cells, which the steady 1-D riser
+    uses: riser_transient passes it, so that the riser is a steady state of the step).
+    shear_work_form: the shear production of the granular energy, ``"cells"`` (default; 4 mu I_2D of the cell
+    gradients, :func:`stress_production`: the bed's, with which its settled bed stays at rest) or ``"faces"``
+    (:func:`shear_work`, the face derivatives, the wall value included: the 1-D riser's face-averaged shear work,
+    which riser_transient passes; on the 2 x 12 settling bed with no-slip walls it heats the near-empty wall
+    cells of the freeboard, Theta 7e-4 against 1e-4 m2/s2 after the first step, and the bed diverges after
+    ~200 steps of 5 ms).
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
-                 gas_viscosity=None, predictor_forces=False):
+                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells"):
         import fipy as fp
 
-        from .granular import direct_solver
         from .vertical import energy_equation
         if wall_solids not in WALL_SOLIDS:
             raise InputError(f"wall.solids = {wall_solids!r} is unknown: allowed are {', '.join(WALL_SOLIDS)}")
         if wall_solids == "johnson-jackson" and wall is None:
             raise InputError("wall.solids = 'johnson-jackson' needs the wall's specularity and e (a Wall)")
+        if conductivity_mean not in CONDUCTIVITY_MEANS:
+            raise InputError(f"conductivity_mean = {conductivity_mean!r} is unknown: allowed are "
+                             f"{', '.join(CONDUCTIVITY_MEANS)}")
+        if shear_work_form not in SHEAR_WORK_FORMS:
+            raise InputError(f"shear_work_form = {shear_work_form!r} is unknown: allowed are "
+                             f"{', '.join(SHEAR_WORK_FORMS)}")
+        self.conductivity_mean, self.shear_work_form = conductivity_mean, shear_work_form
         self.mesh, self.p, self.gas, self.choice, self.friction = mesh, particle, gas, choice, friction
         self.wall, self.wall_solids, self.gas_viscosity = wall, wall_solids, gas_viscosity
         self.predictor_forces = predictor_forces
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
-        self.solver = direct_solver()
+        self.solver = equilibrated_solver()
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
         self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)
@@ -309,7 +346,6 @@ class TwoFluid2D:
             return fp.CellVariable(mesh=mesh, value=value, name=name, hasOld=old)
 
         self.alpha = cell(alpha0, "alpha", True)
-        self.alpha_iterate = cell(alpha0, "alpha*")
         self.theta = cell(theta0, "theta", True)
         self.g0 = cell(choice.g0_of(np.asarray(alpha0)), "g0")
         self.P = cell(0.0, "P")
@@ -327,37 +363,19 @@ class TwoFluid2D:
             mesh.cellVolumes), self.u_solids_n, mesh)
         self.solids_flux_n = self.solids_upwind_alpha * self.u_solids_n
         self.gas_flux_n = (1 - self._face(np.asarray(self.alpha.value))) * self.u_gas_n
-        self.solids_velocity = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.correction = fp.FaceVariable(mesh=mesh, value=0.0)
-        self.continuity = solids_fraction_equation(self.alpha, self.alpha_iterate, self.solids_velocity,
-                                                   self.correction)
-        self.D_P = fp.FaceVariable(mesh=mesh, value=0.0)
-        self.F0 = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.pressure_reference = None
-        if self.periodic_y and not np.any(self.top):
-            self.pressure_reference = cell(0.0, "pressure_reference")
-        else:
+        if not self.periodic_y:     # periodic in y: the gauge P'(cell 0) = 0 of the pressure solve instead
             self.P.constrain(0.0, where=mesh.facesTop)
-        self.pressure_eq = pressure_equation(self.P, self.D_P, self.F0, self.pressure_reference)
         self.beta = cell(0.0, "beta")
-        self.inertia_g, self.inertia_s = cell(1.0, "inertia_g"), cell(1.0, "inertia_s")
-        self.flux_g = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.flux_s = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.stiff_g = [fp.FaceVariable(mesh=mesh, value=0.0) for _ in range(2)]
-        self.stiff_s = [fp.FaceVariable(mesh=mesh, value=0.0) for _ in range(2)]
-        self.extra_g = [cell(0.0, "extra_g") for _ in range(2)]
-        self.extra_s = [cell(0.0, "extra_s") for _ in range(2)]
-        self.momentum = [momentum_component_equations(c, self.U_g, self.U_s, self.inertia_g, self.inertia_s,
-                                                      self.flux_g, self.flux_s, self.stiff_g[c], self.stiff_s[c],
-                                                      self.beta, self.extra_g[c], self.extra_s[c])
-                         for c in range(2)]
+        self.ops = MeshOperators(mesh)
+        # the faces of the value constraints (fixed); their values are read at every solve (the JJ wall value moves)
+        self._constraint_masks = {id(u): value_constraints(u)[0] for u in self.U_g + self.U_s + [self.P]}
         self.production = cell(0.0, "production")
         self.compression_sink = cell(0.0, "compression_sink")
         self.compression_source = cell(0.0, "compression_source")
         self.wall_energy_sink = cell(0.0, "wall_energy_sink")        # (JJ) energy flux, linearised
         self.wall_energy_source = cell(0.0, "wall_energy_source")
         self.heat_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
-        self.kappa = fp.FaceVariable(mesh=mesh, value=0.0)   # the face mean of the cells' kappa_p
+        self.kappa = fp.FaceVariable(mesh=mesh, value=0.0)   # the face mean (conductivity_mean) of the cells' kappa_p
         self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, self.kappa, self.heat_flux,
                                       self.production, self.beta, self.compression_sink + self.wall_energy_sink,
                                       self.compression_source + self.wall_energy_source, theta_min)
@@ -443,9 +461,15 @@ class TwoFluid2D:
         values[self.wall_faces] = self.wall_slip()[1]
         self.solids_wall_velocity.setValue(values)
 
+    def _value_constraints(self, var):
+        """(mask, values) face arrays of ``var``'s value constraints now (:meth:`MeshOperators.scalar`'s)."""
+        mask = self._constraint_masks[id(var)]
+        return mask, np.where(mask, np.asarray(var.arithmeticFaceValue), 0.0)
+
     def _face(self, cell_values):
-        """The arithmetic mean of the two cells of each face (a boundary face: its cell's value), as the 1-D riser
-        takes its face coefficients; on a uniform grid FiPy's arithmeticFaceValue."""
+        """The mean of the two cells of each face (a boundary face: its cell's value), as the 1-D riser takes its
+        face coefficients; on a uniform grid FiPy's arithmeticFaceValue (:meth:`MeshOperators.face_value`), on a
+        stretched one not distance-weighted."""
         values = np.asarray(cell_values)
         return 0.5 * (values[..., self._face_cells[0]] + values[..., self._face_cells[1]])
 
@@ -491,10 +515,8 @@ class TwoFluid2D:
         self._update_coefficients(np.asarray(self.alpha.value))
 
     def _outer_iteration(self, dt):
-        import fipy as fp
         mesh, p, gas = self.mesh, self.p, self.gas
         alpha = np.array(self.alpha.value)
-        self.alpha_iterate.setValue(alpha)
         self._update_coefficients(alpha)
         alpha_f = self._face(alpha)
         mu_s_f, lam_f = self._face(self.mu_solids), self._face(self.lam)
@@ -502,28 +524,40 @@ class TwoFluid2D:
         self._update_wall_slip()
         beta = np.asarray(self.beta.value)
         inertia_g, inertia_s = (1 - alpha) * gas.rho, alpha * p.rho
-        self.inertia_g.setValue(inertia_g)
-        self.inertia_s.setValue(inertia_s)
-        self.flux_g.setValue(gas.rho * np.where(self.top, 0.0, self.gas_flux_n) * self.normals)
-        self.flux_s.setValue(p.rho * self.solids_flux_n * self.normals)
-        # 2: momentum predictor, component by component, drag implicit in both phases, with the latest face
-        # forces (pressure, gravity, body force) reconstructed to the cells; they are taken out of H again in 3,
-        # so that at a steady state the predicted velocity is the final one and H holds its stresses
+        ops = self.ops
+        flux_g_n = gas.rho * np.where(self.top, 0.0, self.gas_flux_n)
+        flux_s_n = p.rho * self.solids_flux_n
+        # 2: momentum predictor, component by component, drag implicit in both phases (the matrices of
+        # momentum_component_equations, assembled directly), with the latest face forces (pressure, gravity, body
+        # force) reconstructed to the cells when predictor_forces; they are taken out of H again in 3, so that at
+        # a steady state the predicted velocity is the final one and H holds its stresses
         body_n = self.face_body_force()
-        grad_Ps_n = normal_component(self.P_s.faceGrad, mesh)
+        grad_Ps_n = ops.normal_gradient(np.asarray(self.P_s.value))
         a_s = np.where(self.top, 0.0, alpha_f)
         a_g = 1 - a_s
         force_g, force_s = (self._cell_forces(a_g, a_s, grad_Ps_n, body_n) if self.predictor_forces
                             else (np.zeros((2, len(alpha))), np.zeros((2, len(alpha)))))
+        N = ops.N
+        diag_g = inertia_g / dt + beta - ops.divergence(flux_g_n)
+        diag_s = inertia_s / dt + beta - ops.divergence(flux_s_n)
+        coupling = (np.arange(N), np.arange(N) + N, -beta * ops.volumes, np.zeros(N))
+        # the lagged stresses div E_c of both components from the velocities before the predictor
+        extra = [[ops.divergence(normal_component(explicit_stress_flux(c, u, mu_f, lam, mesh), mesh))
+                  for c in range(2)] for u, mu_f, lam in ((self.U_g, mu_g_f, 0 * mu_g_f), (self.U_s, mu_s_f, lam_f))]
         for c in range(2):
-            self.stiff_g[c].setValue(implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh))
-            self.stiff_s[c].setValue(implicit_stress_coefficient(c, mu_s_f, lam_f, mesh))
-            self.extra_g[c].setValue(explicit_stress_flux(c, self.U_g, mu_g_f, 0 * mu_g_f, mesh).divergence.value
-                                     + force_g[c])
-            self.extra_s[c].setValue(explicit_stress_flux(c, self.U_s, mu_s_f, lam_f, mesh).divergence.value
-                                     + force_s[c])
-        for eq in self.momentum:
-            eq.solve(dt=dt, solver=self.solver)
+            ug, us = self.U_g[c], self.U_s[c]
+            stiff_g = implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh)
+            stiff_s = implicit_stress_coefficient(c, mu_s_f, lam_f, mesh)
+            extra_g, extra_s = extra[0][c] + force_g[c], extra[1][c] + force_s[c]
+            rg, cg, dg, bg = ops.scalar(diag_g, flux_g_n, stiff_g, *self._value_constraints(ug))
+            rs, cs, ds, bs = ops.scalar(diag_s, flux_s_n, stiff_s, *self._value_constraints(us))
+            blocks = [(rg, cg, dg), (rs + N, cs + N, ds), coupling[:3],
+                      (coupling[1], coupling[0], coupling[2])]
+            rhs = np.concatenate([bg + (extra_g + inertia_g / dt * np.asarray(ug.old)) * ops.volumes,
+                                  bs + (extra_s + inertia_s / dt * np.asarray(us.old)) * ops.volumes])
+            x = solve(ops.matrix(blocks, 2 * N), rhs)
+            ug.setValue(x[:N])
+            us.setValue(x[N:])
         U_g = np.array([u.value for u in self.U_g])
         U_s = np.array([u.value for u in self.U_s])
         # 3: face balance (F), pressure equation (V)
@@ -542,23 +576,27 @@ class TwoFluid2D:
         F0 = a_g * u0_g + a_s * u0_s
         D_P = a_g * d_g + a_s * d_s
         F0 = np.where(self.closed, self.u_gas_n * np.where(self.bottom, 1.0, 0.0), F0)
-        self.F0.setValue(F0 * self.normals)
-        self.D_P.setValue(np.where(self.closed, 0.0, D_P))
-        if self.pressure_reference is not None:   # the gauge P'(cell 0) = 0, scaled like the operator
-            h = np.asarray(mesh._cellDistances)[~self.exterior].min()
-            self.pressure_reference.setValue(np.where(np.arange(mesh.numberOfCells) == 0, D_P.max() / h ** 2, 0.0))
-        self.pressure_eq.solve(var=self.P, solver=self.solver)
-        dP_n = normal_component(self.P.faceGrad, mesh)
+        D_P = np.where(self.closed, 0.0, D_P)
+        # the matrix of pressure_equation: -div(D_P grad P) + r P = -div F0, P = 0 at the top; periodic in y, the
+        # gauge r = max D_P / h^2 (scaled like the operator) in cell 0 and 0 elsewhere, so that P'(cell 0) = 0
+        constraints = self._value_constraints(self.P)
+        reference = np.zeros(N)
+        if self.periodic_y:
+            reference[0] = D_P.max() / np.asarray(mesh._cellDistances)[~self.exterior].min() ** 2
+        rows, cols, data, rhs = ops.scalar(reference, None, D_P, *constraints)
+        self.P.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs - ops.divergence(F0) * ops.volumes))
+        dP_n = ops.normal_gradient(np.asarray(self.P.value), *constraints)
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
-        total_n = np.where(self.closed, F0, F0 - np.asarray(self.D_P) * dP_n)
-        # 4: solids fraction with the phase-pressure correction
-        K = np.where(self.exterior, 0.0, alpha_f * c_s * self._face(self.slope))
-        self.correction.setValue(K)
-        self.solids_velocity.setValue(u_s_n * self.normals)
-        self.continuity.solve(var=self.alpha, dt=dt, solver=self.solver)
+        total_n = np.where(self.closed, F0, F0 - D_P * dP_n)
+        # 4: solids fraction with the phase-pressure correction (the matrix of solids_fraction_equation)
+        K = np.where(self.exterior, 0.0,
+                     np.minimum(alpha[ops.first], alpha[ops._second]) * c_s * self._face(self.slope))
+        rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
+        rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
+        self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))
         new_alpha = np.asarray(self.alpha.value)
         self._check_bounds(new_alpha)
-        d_alpha_n = normal_component(fp.CellVariable(mesh=mesh, value=new_alpha - alpha).faceGrad, mesh)
+        d_alpha_n = ops.normal_gradient(new_alpha - alpha)
         self.solids_upwind_alpha = upwind_face_values(new_alpha, u_s_n, mesh)
         self.solids_flux_n = self.solids_upwind_alpha * u_s_n - K * d_alpha_n
         u_s_n = u_s_n - np.where(self.exterior, 0.0, c_s * self._face(self.slope) * d_alpha_n)
@@ -619,11 +657,15 @@ class TwoFluid2D:
         g0 = np.asarray(self.g0.value)
         self.heat_flux.setValue(1.5 * p.rho * self.solids_flux_n * self.normals)
         theta = np.asarray(self.theta.value)
-        self.kappa.setValue(self._face(kinetic.granular_conductivity(alpha, p.rho, p.d, theta, p.e, g0,
-                                                                     self.choice.dilute)))
+        kappa = kinetic.granular_conductivity(alpha, p.rho, p.d, theta, p.e, g0, self.choice.dilute)
+        self.kappa.setValue(self.ops.harmonic_face_value(kappa) if self.conductivity_mean == "harmonic"
+                            else self._face(kappa))
         per_theta = kinetic.granular_pressure(alpha, p.rho, 1.0, p.e, g0)
-        self.production.setValue(shear_work(self.U_s, self._face(self.mu_kinetic), self.mu_kinetic, self.mesh)
-                                 + self.lam * self.div_u ** 2)
+        if self.shear_work_form == "faces":
+            self.production.setValue(shear_work(self.U_s, self._face(self.mu_kinetic), self.mu_kinetic, self.mesh)
+                                     + self.lam * self.div_u ** 2)
+        else:
+            self.production.setValue(stress_production(self.mu_kinetic, self.lam, self.I_2D, self.div_u))
         self.compression_sink.setValue(per_theta * np.maximum(self.div_u, 0.0))
         self.compression_source.setValue(per_theta * theta * np.maximum(-self.div_u, 0.0))
         sink, source = np.zeros(len(alpha)), np.zeros(len(alpha))
@@ -658,4 +700,4 @@ class TwoFluid2D:
 __all__ = ["normal_component", "implicit_stress_coefficient", "explicit_stress_flux", "strain_rate_parts",
            "stress_production", "shear_work", "momentum_component_equations", "face_balance", "pressure_equation",
            "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D",
-           "DILUTE_ALPHA", "WALL_SOLIDS"]
+           "DILUTE_ALPHA", "WALL_SOLIDS", "CONDUCTIVITY_MEANS", "SHEAR_WORK_FORMS"]

@@ -171,13 +171,15 @@ class SolidsMomentum:
 
 def pressure_slope(alpha, theta, particle, choice, step=1e-7):
     """(dP_p/dalpha) at fixed Theta [Pa], by a central difference of Eq. 2.23 with the choice's g0 model
-    (relative step 1e-7: the derivative to ~1e-8, ample for a linearisation)."""
+    (relative step 1e-7: the derivative to ~1e-8, ample for a linearisation); one-sided from alpha where
+    alpha < the step (a near-empty cell, alpha < 1e-19: alpha - h would leave the closures' domain)."""
     h = step * np.maximum(alpha, 1e-12)
     p = particle
 
     def pressure(a):
         return kinetic.granular_pressure(a, p.rho, theta, p.e, choice.g0_of(a))
-    return (pressure(alpha + h) - pressure(alpha - h)) / (2 * h)
+    central = (alpha >= h) * 1.0            # arithmetic, not np.where: stays lazy for a FiPy variable alpha
+    return (pressure(alpha + h) - pressure(alpha - central * h)) / ((1 + central) * h)
 
 
 def gas_pressure_gradient(u_faces, alpha, u_gs, gravity, particle, gas, choice):
