@@ -193,12 +193,7 @@ class BubblingBed(Model):
     def fields(self):
         """The cell fields by name (FiPy CellVariables): alpha, U_gx, U_gy, U_sx, U_sy, P, theta, and for a charged
         bed Q [C] and phi [V]."""
-        m = self.model
-        out = {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
-               "P": m.P, "theta": m.theta}
-        if self.charged:
-            out.update(Q=m.Q, phi=m.phi)
-        return out
+        return self.model.fields()
 
     def step(self, t, dt):
         """Advance from t by dt [s] (rejected tries are retried in halves down to [time] dt_min) and sample."""

@@ -115,13 +115,8 @@ class RiserTransient(Model):
         self.change, self.wall_clock = np.inf, 0.0
 
     def fields(self):
-        """The cell fields by name (FiPy CellVariables)."""
-        m = self.model
-        out = {"alpha": m.alpha, "U_gx": m.U_g[0], "U_gy": m.U_g[1], "U_sx": m.U_s[0], "U_sy": m.U_s[1],
-               "P": m.P, "theta": m.theta}
-        if self.charged:
-            out.update(Q=m.Q, phi=m.phi)
-        return out
+        """The cell fields by name (FiPy CellVariables): the 2-D model's, with Q and phi when charged."""
+        return self.model.fields()
 
     def _scaled(self):
         m = self.model

@@ -91,6 +91,10 @@ class ChargedTwoFluid2D(TwoFluid2D):
         self.charge.restart()  # the first old value n Q is the initial one, before alpha moves
         self.wall_exchange = 0.0
 
+    def fields(self):
+        """The flow's cell fields and the charge Q [C] and potential phi [V]."""
+        return {**super().fields(), "Q": self.Q, "phi": self.phi}
+
     # -- the force ----------------------------------------------------------------------------------
     def face_field(self):
         """E.n [V/m] at every face (FiPy's face normals): -dphi/dn inside, the wall field at conducting walls,

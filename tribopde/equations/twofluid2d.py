@@ -487,6 +487,11 @@ class TwoFluid2D:
         self.u_gas_n, self.u_solids_n, self.solids_flux_n, self.gas_flux_n = [a.copy() for a in faces]
         self._update_coefficients(np.asarray(self.alpha.value))
 
+    def fields(self):
+        """The cell fields by name (FiPy CellVariables): alpha, U_gx, U_gy, U_sx, U_sy, P, theta."""
+        return {"alpha": self.alpha, "U_gx": self.U_g[0], "U_gy": self.U_g[1], "U_sx": self.U_s[0],
+                "U_sy": self.U_s[1], "P": self.P, "theta": self.theta}
+
     def step(self, dt, dt_floor=None):
         """Advance by ``dt`` [s].  A try that takes alpha out of [0, alpha_max) or Theta to <= 0, or whose linear
         solve fails, is undone and its interval covered by two half steps, recursively, down to ``dt_floor``
