@@ -145,6 +145,6 @@ def refuse(what, why):
         raise InputError(f"{what} runs on one rank only, not on {size()} MPI ranks: {why}; run it serially")
 
 
-__all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks", "comm", "size", "rank", "is_root", "suite",
-           "is_parallel", "global_max", "global_values", "global_cell_volumes", "global_cell_centres",
-           "global_face_mask", "integral", "local_cells"]
+__all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks",
+           "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
+           "global_cell_volumes", "global_cell_centres", "global_face_mask", "integral", "local_cells"]
