@@ -46,6 +46,8 @@ BAD = [
     ("run", CHANNEL, ["particle.d=0.01"], ["particle.d", "< domain.length = 0.0048"]),
     ("dem", BOX, ["particle.d=0.004"], ["particle.d", "< domain.width = 0.003"]),
     ("run", COLUMN, ["initial.bed_height=1"], ["initial.bed_height", "<= domain.length"]),
+    ("run", COLUMN, ["gas.rho=1500"], ["gas.rho = 1500", "< particle.rho = 1500", "sink"]),
+    ("run", BED, ["gas.rho=3000"], ["gas.rho = 3000", "< particle.rho = 2500", "sink"]),
     ("dem", BOX, ["dem.dt=200"], ["dem.dt", "<= dem.run = 60"]),
     # memory: the figure and what is available
     ("run", BOX, ["domain.cells=1000000000"], ["domain.cells", "35 TB", "available"]),

@@ -127,8 +127,6 @@ def check_inputs(case):
          "initial.Q0 = 0 and no charging walls: a charged bed (charge.enabled) needs initial.Q0 [C] or walls that "
          "charge (wall.q_eq or wall.dphi and wall.delta_c, charge.wall_charging = true, domain.periodic = false), "
          "or no charge ever appears"),
-        (case.gas.rho < case.particle.rho, f"gas.rho = {case.gas.rho} is out of range: must be < particle.rho = "
-         f"{case.particle.rho} [kg/m3]"),
     ]
     for ok, message in rules:
         if not ok:

@@ -246,10 +246,11 @@ def case_from_dict(raw, overrides=(), source=None):
     check_range("state.alpha", tables["state"]["alpha"], 0, choice.alpha_max, True, True)
     state = State(**tables["state"])
     particle, wall = Particle(**tables["particle"]), Wall(**own_fields(Wall, tables["wall"]))
-    notes = check_rules(kind, tables, particle, wall, state, choice)
+    gas = Gas(**tables["gas"])
+    notes = check_rules(kind, tables, particle, wall, state, choice, gas)
     for note in notes:
         warnings.warn(note, InputWarning, stacklevel=2)
-    return Case(kind=kind, particle=particle, wall=wall, gas=Gas(**tables["gas"]), state=state, closures=choice,
+    return Case(kind=kind, particle=particle, wall=wall, gas=gas, state=state, closures=choice,
                 tables=tables, source=None if source is None else str(source), warnings=notes)
 
 
@@ -289,10 +290,18 @@ def time_span(time, tau):
     return t_end, dt
 
 
-def check_rules(kind, tables, particle, wall, state, choice):
+SINKING_BED_KINDS = ("column", "bubbling_bed")
+"""Kinds with a bed resting on a distributor under gravity: their particles must be denser than the gas."""
+
+
+def check_rules(kind, tables, particle, wall, state, choice, gas=None):
     """The cross-field rules of a case (after every key passed its own range): time.dt <= time.t_end,
-    particle.d below the domain's extents, dem.dt <= dem.run, a run that fits in the available memory.
+    particle.d below the domain's extents, dem.dt <= dem.run, gas lighter than the particles in the kinds whose
+    bed must sink (:data:`SINKING_BED_KINDS`), a run that fits in the available memory.
     Raises InputError; returns the warnings (a channel grid coarser than the screening length)."""
+    if kind in SINKING_BED_KINDS and gas is not None and gas.rho >= particle.rho:
+        raise InputError(f"gas.rho = {gas.rho:g} is out of range: must be < particle.rho = {particle.rho:g} "
+                         "[kg/m3] (the solids must sink)")
     t = tables.get("time", {})
     if _number(t.get("dt")) and _number(t.get("t_end")) and t["dt"] > t["t_end"]:
         raise InputError(f"time.dt = {t['dt']:g} is out of range: must be <= time.t_end = {t['t_end']:g} [s]")

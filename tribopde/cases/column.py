@@ -121,9 +121,6 @@ class Column(Model):
         from ..equations import vertical
         from ..equations.charge import ChargeTransport
         from ..equations.granular import direct_solver
-        if case.gas.rho >= case.particle.rho:
-            raise InputError(f"gas.rho = {case.gas.rho} is out of range: must be < particle.rho = "
-                             f"{case.particle.rho} [kg/m3] (the solids must sink)")
         ini = case["initial"]
         if ini["bed_height"] is not None and ini["bed_height"] > case["domain"]["length"]:
             raise InputError(f"initial.bed_height = {ini['bed_height']} is out of range: must be <= domain.length "
