@@ -9,6 +9,7 @@ pytest.importorskip("fipy")
 
 from tribopde.cases import load_case  # noqa: E402
 from tribopde.cases.riser_transient import RiserTransient  # noqa: E402
+from tribopde.io import RESULT_UNITS  # noqa: E402
 from tribopde.errors import InputError  # noqa: E402
 
 RISER = "models/riser.toml"
@@ -73,6 +74,7 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     for name in QUANTITIES:
         assert got[name] == pytest.approx(reference[name], rel=1e-6), name
     assert got["asymmetry"] < 1e-8
+    assert set(got) <= set(RESULT_UNITS), set(got) - set(RESULT_UNITS)     # every result has its unit
     # the periodic gauge P'(cell 0) = 0 (the pressure matrix's reference row); without it P' floats by a constant
     # (0.33 Pa measured on the shipped case), with it |P'(cell 0)| is at round-off (5e-17 Pa)
     P = np.asarray(rt.model.P.value)
