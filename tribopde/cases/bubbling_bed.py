@@ -64,7 +64,7 @@ from ..equations.twofluid2d import WALL_SOLIDS
 from ..errors import InputError
 from ..equations.charge import SOLVERS
 from .casefile import REQUIRED, Key
-from .model import Conserved, Model
+from .model import Conserved, Model, conserved_solids_volume
 
 POS = dict(lo=0, lo_open=True)
 
@@ -236,10 +236,7 @@ class BubblingBed(Model):
         """The walls, the distributor and the screened outlet keep the solids in: the solids volume is conserved
         (measured drift ~1e-14; the guard allows 1e-10 of it)."""
         volumes = np.asarray(self.mesh.cellVolumes)
-
-        def solids_volume(values):
-            return float(np.sum(values["alpha"] * volumes))
-        guards = [Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))]
+        guards = [conserved_solids_volume(self.mesh, 1e-10)]
         if self.charged and not self.case["charge"]["wall_charging"]:
             # no wall exchange: the total charge is conserved (bound 1e-8 of int n |Q| dV at the start)
             def charge(v):

@@ -34,7 +34,7 @@ from ..analytic import haff_theta
 from ..closures import kinetic
 from ..errors import InputError
 from .casefile import Key, as_case, time_span
-from .model import Bounded, Conserved, Model
+from .model import Bounded, Model, conserved_solids_volume
 
 SCHEMA = {
     "domain": {"length": Key(1e-3, lo=0, lo_open=True, unit="m", doc="periodic extent"),
@@ -121,9 +121,7 @@ class Cooling(Model):
     def guards(self):
         """Checked after every step: the solids volume is conserved (alpha is not solved: to round-off, 1e-12
         allowed), and Theta must not exceed its start value anywhere (a gas-free suspension only dissipates)."""
-        volume = np.asarray(self.mesh.cellVolumes)
-        return [Conserved("solids volume", lambda v: np.sum(v["alpha"] * volume),
-                          tolerance=1e-12 * self.solids_volume()),
+        return [conserved_solids_volume(self.mesh, 1e-12),
                 Bounded("max Theta", lambda v: np.max(v["theta"]), rtol=1e-12)]
 
     def plot(self, out):

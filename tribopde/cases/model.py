@@ -165,6 +165,16 @@ class Conserved:
         return None
 
 
+def conserved_solids_volume(mesh, rtol):
+    """The guard of a model whose solids cannot leave: the solids volume int alpha dV [m3] (the watched field
+    ``alpha`` on the FiPy ``mesh``) stays within ``rtol`` of its start value."""
+    volumes = np.asarray(mesh.cellVolumes)
+
+    def solids_volume(values):
+        return float(np.sum(values["alpha"] * volumes))
+    return Conserved("solids volume", solids_volume, tolerance=lambda v: rtol * solids_volume(v))
+
+
 @dataclass(frozen=True)
 class Bounded:
     """A quantity that physics forbids to grow: ``quantity(values)`` must stay <= its start value times
@@ -183,4 +193,4 @@ class Bounded:
         return None
 
 
-__all__ = ["Model", "Series", "Conserved", "Bounded"]
+__all__ = ["Model", "Series", "Conserved", "Bounded", "conserved_solids_volume"]

@@ -48,7 +48,7 @@ import numpy as np
 
 from ..errors import DivergenceError, InputError
 from .casefile import Key
-from .model import Conserved, Model
+from .model import Model, conserved_solids_volume
 from .riser import SCHEMA as RISER_SCHEMA
 
 POS = dict(lo=0, lo_open=True)
@@ -152,11 +152,7 @@ class RiserTransient(Model):
 
     def guards(self):
         """The periodic rows and the walls keep the solids in: the solids volume is conserved (1e-10 of it)."""
-        volumes = np.asarray(self.mesh.cellVolumes)
-
-        def solids_volume(values):
-            return float(np.sum(values["alpha"] * volumes))
-        return [Conserved("solids volume", solids_volume, tolerance=lambda v: 1e-10 * solids_volume(v))]
+        return [conserved_solids_volume(self.mesh, 1e-10)]
 
     def finish(self, result, steady=None):
         """A solve that ends at t_end before the steady criterion is met is a failure (DivergenceError)."""
