@@ -62,6 +62,7 @@ from .. import parallel
 from ..closures.friction import FRICTION_MODELS
 from ..equations.twofluid2d import WALL_SOLIDS
 from ..errors import InputError
+from ..equations.boundaries import WALL_LAYERS
 from ..equations.charge import SOLVERS
 from .casefile import REQUIRED, Key
 from .model import Conserved, Model, conserved_solids_volume
@@ -80,7 +81,11 @@ SCHEMA = {
                 "Q0": Key(0.0, unit="C", doc="initial uniform charge per particle (with charge.enabled)")},
     "charge": {"enabled": Key(False, bool, doc="transport the particle charge (Gauss's law, n Q E on the solids)"),
                "wall_charging": Key(True, bool, doc="the side walls charge the particles toward wall.q_eq (false: "
-                                    "no charge exchange at the walls)")},
+                                    "no charge exchange at the walls)"),
+               "wall_layer": Key("auto", str, choices=WALL_LAYERS,
+                                 doc="wall closure of the charge: 'auto' gives a wall cell wider than the screening "
+                                     "length the layer's sub-cell profile, 'taylor' always the second-order "
+                                     "expansion (tribopde.equations.boundaries.wall_layer_profile)")},
     "time": {"t_end": Key(REQUIRED, **POS, unit="s"), "dt": Key(REQUIRED, **POS, unit="s", doc="first step"),
              "courant": Key(0.5, **POS, hi=1, doc="Courant number of the adaptive step"),
              "dt_max": Key(None, **POS, unit="s", doc="largest step (default 10 dt)"),
@@ -170,7 +175,8 @@ class BubblingBed(Model):
             self.model = ChargedTwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
                                            case.state.theta, Q0=ini["Q0"],
                                            wall_charging=case["charge"]["wall_charging"],
-                                           solver=case["numerics"]["charge_solver"], **flow)
+                                           solver=case["numerics"]["charge_solver"],
+                                           wall_layer=case["charge"]["wall_layer"], **flow)
             self.charge0, self.charge_drift, self.charge_scale = self.model.total_charge(), 0.0, 0.0
         else:
             self.model = TwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,

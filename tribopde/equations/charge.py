@@ -90,7 +90,7 @@ from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_densi
 from .. import parallel
 from ..errors import DivergenceError, InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
-from .boundaries import side_faces, wall_geometry
+from .boundaries import WALL_LAYERS, side_faces, wall_geometry, wall_layer_profile
 from .charge_solvers import ReusedAssembly, assembled_system, named_solver
 from .electrostatics import electric_field, gauss_terms, periodic_gauge, permittivity
 
@@ -171,7 +171,7 @@ class ChargeTransport:
 
     def __init__(self, mesh, particle, alpha, theta, choice=ClosureChoice(), *, g0=None, U=None, number_flux=None,
                  walls=(), permittivity_model="vacuum", particle_permittivity=None, scheme="bdf2", solver="auto",
-                 Q=None, phi=None, wall_conductivity_factor=1.0, sources=None, petsc=None):
+                 Q=None, phi=None, wall_conductivity_factor=1.0, sources=None, petsc=None, wall_layer="taylor"):
         if scheme not in SCHEMES + (STEADY,):
             raise InputError(f"scheme = {scheme!r} is unknown: allowed are {', '.join(SCHEMES + (STEADY,))}")
         if scheme == STEADY and not walls:
@@ -182,6 +182,9 @@ class ChargeTransport:
                              "flux number_flux [1/(m2 s)], not both")
         self.mesh, self.particle, self.choice, self.scheme = mesh, particle, choice, scheme
         self.wall_conductivity_factor = float(wall_conductivity_factor)
+        if wall_layer not in WALL_LAYERS:
+            raise InputError(f"wall_layer = {wall_layer!r} is unknown: allowed are {', '.join(WALL_LAYERS)}")
+        self.wall_layer = wall_layer
         self.solver = make_solver(solver, petsc=petsc) if isinstance(solver, str) else solver
         self.solver_name = getattr(self.solver, "name", solver if isinstance(solver, str) else type(solver).__name__)
         self.residual_tolerance, self.backward_error = RESIDUAL_TOLERANCE, None
@@ -249,26 +252,37 @@ class ChargeTransport:
     def _wall_terms(self, name, faces, wall, sig_f, kap_f, eps_f, n_f):
         """One conducting wall (boundaries.py): the face vectors whose divergences are the wall-cell
         coefficients [Q and phi coefficients and source of the charge equation, the same of Gauss's law],
-        and its :class:`ConductingWall`."""
-        p, a, th, g = self.particle, self.alpha, self.theta, self.g0
-        sqw = self.wall_conductivity_factor * sigma_qw(p, wall, a, th, g, self.choice.wall_conductivity)
+        and its :class:`ConductingWall`.
+
+        The wall values are linear in the wall cell's Q_P, phi_P (:func:`wall_layer_profile` gives L, a, b, c):
+
+            E_w.k = (phi_w - phi_P)/delta - (n delta/eps)(a Q_w + b Q_P),
+            kappa_eff (Q_w - Q_P)/L + c delta sigma_q n Q_w/(2 eps) + h Q_w = h q_eq + (sigma'_qw - sigma_q) E_w.k,
+
+        and the wall cell gains J.k = h (q_eq - Q_w) + sigma'_qw E_w.k per unit wall area (the charge equation)
+        and eps E_w.k (Gauss's law)."""
+        p, a_, th, g = self.particle, self.alpha, self.theta, self.g0
+        sqw = self.wall_conductivity_factor * sigma_qw(p, wall, a_, th, g, self.choice.wall_conductivity)
         gq = gamma_q(p, wall, th)
         sp_f = (sqw / (1 - gq)).arithmeticFaceValue
         h_f = robin_coefficient(sqw, gq, p.d).arithmeticFaceValue
         q_eq, phi_w = wall.equilibrium_charge(p), wall.potential
         delta, to_cells = wall_geometry(self.mesh, faces)
+        L, a, b, c = wall_layer_profile(self.wall_layer, delta * (sig_f * n_f / (eps_f * kap_f)) ** 0.5, delta)
 
-        stiff = sp_f * delta * n_f / (2 * eps_f)
-        D = kap_f / delta + h_f + stiff
-        w = kap_f / delta / D
-        g_phi = (sig_f + w * (sp_f - sig_f)) / delta
-        coefficients = (w * (h_f + stiff), g_phi, g_phi * phi_w + w * h_f * q_eq,
-                        n_f * w * delta / 2, eps_f / delta - n_f * (sp_f - sig_f) / (2 * D),
-                        eps_f * phi_w / delta - delta * n_f / (2 * D) * (h_f * q_eq + (sp_f - sig_f) * phi_w / delta))
+        moment = n_f * delta / eps_f          # E_w.k per unit of (a Q_w + b Q_P)
+        D = kap_f / L + h_f + moment * ((sp_f - sig_f) * a + c * sig_f / 2)
+        cQ = (kap_f / L - (sp_f - sig_f) * moment * b) / D           # Q_w = cQ Q_P + cphi phi_P + c0
+        cphi = -(sp_f - sig_f) / (delta * D)
+        c0 = (h_f * q_eq + (sp_f - sig_f) * phi_w / delta) / D
+        eQ, ephi = -moment * (a * cQ + b), -1 / delta - moment * a * cphi  # E_w.k = eQ Q_P + ephi phi_P + e0
+        e0 = phi_w / delta - moment * a * c0
+        coefficients = (h_f * cQ - sp_f * eQ, h_f * cphi - sp_f * ephi, h_f * (q_eq - c0) + sp_f * e0,
+                        -eps_f * eQ, -eps_f * ephi, eps_f * e0)
         Q_P, phi_P = self.Q.arithmeticFaceValue, self.phi.arithmeticFaceValue
-        charge = (kap_f / delta * Q_P + h_f * q_eq + (sp_f - sig_f) * (phi_w - phi_P) / delta) / D
-        field = -(phi_P - phi_w) / delta - delta * n_f * charge / (2 * eps_f)
-        return [c * to_cells for c in coefficients], ConductingWall(name, faces, wall, charge, field)
+        charge = cQ * Q_P + cphi * phi_P + c0
+        field = eQ * Q_P + ephi * phi_P + e0
+        return [k * to_cells for k in coefficients], ConductingWall(name, faces, wall, charge, field)
 
     # -- time stepping -------------------------------------------------------------------------------
     def _set_coefficients(self, dt):

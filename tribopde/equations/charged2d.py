@@ -73,7 +73,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
     ChargeTransport), ``Q``, ``phi``, ``number_flux``, ``wall_exchange`` [C per m depth]."""
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, *, wall, Q0=0.0,
-                 wall_charging=True, solver="auto", **flow):
+                 wall_charging=True, solver="auto", wall_layer="auto", **flow):
         import fipy as fp
 
         from .charge import ChargeTransport
@@ -84,7 +84,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
         sides = () if periodic else (("left", wall), ("right", wall))
         self.charge = ChargeTransport(mesh, particle, self.alpha, self.theta, choice, g0=self.g0,
                                       number_flux=self.number_flux, walls=sides, scheme="euler", solver=solver,
-                                      wall_conductivity_factor=self.wall_factor)
+                                      wall_conductivity_factor=self.wall_factor, wall_layer=wall_layer)
         self.Q, self.phi = self.charge.Q, self.charge.phi
         self.Q.setValue(Q0)
         self.charge.solve_potential()

@@ -1,0 +1,109 @@
+"""The wall-charged tiny bubbling bed (tests/test_charge2d_flow.py's TINY + CHARGED) on grids that resolve the
+wall charge layer: is the near-wall solids fraction raised or lowered by the charge, grid-independently?
+
+Measure: the time-averaged (20 steps of 1 ms, one sample per step) solids area within a distance s of the
+nearer side wall, charged minus uncharged on the same grid, over the strip area 2 s H:
+
+    dalpha(s) = [int_{dist < s} (alpha_charged - alpha_uncharged) dA] / (2 s H),
+
+alpha piecewise constant in the cells (a cell cut by dist = s counts with its share of width).  At s = the
+coarse wall-cell width (W/6) on the coarse grid it is the change of the summary's ``wall_alpha``.
+
+    nice -n 10 .venv/bin/python bench/wall_charge_layer.py [grid ...]     # writes bench/wall_charge_layer.json
+"""
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tribopde.cases.bubbling_bed import build
+from tribopde.cases.riser import stretched_widths
+
+HERE = Path(__file__).parent
+MODEL = "models/bubbling_bed.toml"
+TINY = ["domain.ny=12", "domain.height=0.06", "domain.width=0.02", "initial.bed_height=0.03",
+        "time.t_end=1", "time.dt=1e-3", "time.dt_min=1e-9", "time.average_from=0", "output.plots=false", "output.progress=false"]
+CHARGED = ["charge.enabled=true", "wall.q_eq=1e-11"]
+W, STEPS, DT = 0.02, 20, 1e-3
+DISTANCES = np.array([2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, W / 12, W / 6, 5e-3, W / 4, W / 3])
+
+# name: (cells across, wall cell [m] or None for uniform, centre cell [m])
+GRIDS = {"uniform6": (6, None, None), "uniform12": (12, None, None), "uniform24": (24, None, None),
+         "stretch100um": (16, 1e-4, 2.5e-3), "stretch20um": (24, 2e-5, 2.5e-3),
+         "stretch10um": (32, 1e-5, 2e-3), "stretch10um48": (48, 1e-5, 1e-3), "stretch5um": (40, 5e-6, 1.5e-3), "stretch2um": (48, 2e-6, 1.5e-3)}
+
+
+def widths(grid):
+    cells, wall_cell, centre = GRIDS[grid]
+    if wall_cell is None:
+        return np.full(cells, W / cells)
+    half, _ = stretched_widths(W / 2, cells // 2, wall_cell, centre)
+    return np.concatenate([half, half[::-1]])
+
+
+def built(grid, extra, closure=None):
+    """The bed of TINY + extra with the x spacing of ``grid`` (the case builds a uniform Grid2D: its
+    constructor is swapped for the one with the stretched dx while the case builds)."""
+    import fipy as fp
+    dx = widths_ = widths(grid)
+    uniform = fp.Grid2D
+    fp.Grid2D = lambda nx, ny, dx=None, dy=None: uniform(dx=widths_, dy=dy, ny=ny)
+    try:
+        overrides = TINY + [f"domain.nx={len(dx)}"] + extra
+        if closure is not None:
+            overrides = overrides + [f"charge.wall_layer={closure}"]
+        bed = build(MODEL, overrides)
+    finally:
+        fp.Grid2D = uniform
+    return bed, dx
+
+
+def run(grid, extra, closure=None):
+    bed, dx = built(grid, extra, closure)
+    xf = np.concatenate([[0.0], np.cumsum(dx)])
+    dist_lo = np.minimum(xf[:-1], W - xf[1:])           # cell's nearest and farthest distance from the nearer wall
+    dist_hi = np.minimum(xf[1:], W - xf[:-1])
+    dy = 0.06 / 12
+    share = np.clip((DISTANCES[:, None] - dist_lo[None]) / (dist_hi - dist_lo)[None], 0, 1) * dx[None] * dy
+    alpha_mean = np.zeros((12, len(dx)))
+    cpu = time.process_time()
+    for _ in range(STEPS):
+        bed.step(bed.time(), DT)
+        alpha_mean += bed.rows(bed.model.alpha.value) / STEPS
+    cpu = time.process_time() - cpu
+    strip = share @ alpha_mean.sum(axis=0)               # int_{dist < s} alpha dA, per s
+    out = {"dx": dx.tolist(), "alpha_mean": alpha_mean.tolist(), "strip": strip.tolist(), "cpu_s": cpu,
+           "rejected": bed.model.rejected, "wall_alpha": bed.results()["wall_alpha"]}
+    if bed.charged:
+        m = bed.model
+        out.update(Q=bed.rows(m.Q.value).tolist(), phi=bed.rows(m.phi.value).tolist(),
+                   wall_charge=bed.results()["wall_charge"], total_charge=m.total_charge())
+    return out
+
+
+def main(grids, closure=None):
+    path = HERE / "wall_charge_layer.json"
+    data = json.loads(path.read_text()) if path.exists() else {}
+    for grid in grids:
+        key = grid if closure is None else f"{grid}+{closure}"
+        if "uncharged" not in data.get(grid, {}):
+            data.setdefault(grid, {})["uncharged"] = run(grid, [])
+        data.setdefault(key, {})["charged"] = run(grid, CHARGED, closure)
+        data[key].setdefault("uncharged", data[grid]["uncharged"])
+        change = (np.array(data[key]["charged"]["strip"]) - np.array(data[grid]["uncharged"]["strip"])) / (
+            2 * DISTANCES * 0.06)
+        data[key]["dalpha"] = change.tolist()
+        data[key]["distances"] = DISTANCES.tolist()
+        path.write_text(json.dumps(data))
+        print(key, "cpu", round(data[key]["charged"]["cpu_s"], 1), "dalpha(s):",
+              " ".join(f"{s * 1e3:.3g}mm:{c:+.2e}" for s, c in zip(DISTANCES, change)), flush=True)
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    closure = None
+    if args and args[0].startswith("--closure="):
+        closure, args = args[0].split("=", 1)[1], args[1:]
+    main(args or list(GRIDS), closure)
