@@ -9,7 +9,8 @@ nearer side wall, charged minus uncharged on the same grid, over the strip area 
 alpha piecewise constant in the cells (a cell cut by dist = s counts with its share of width).  At s = the
 coarse wall-cell width (W/6) on the coarse grid it is the change of the summary's ``wall_alpha``.
 
-    nice -n 10 .venv/bin/python bench/wall_charge_layer.py [grid ...]     # writes bench/wall_charge_layer.json
+    nice -n 10 .venv/bin/python bench/wall_charge_layer.py [grid ...] [--closure=auto] [--held-theta]
+    # adds to bench/wall_charge_layer.json
 """
 import json
 import sys
@@ -43,7 +44,7 @@ def widths(grid):
     return np.concatenate([half, half[::-1]])
 
 
-def built(grid, extra, closure=None):
+def built(grid, extra, closure="taylor"):
     """The bed of TINY + extra with the x spacing of ``grid`` (the case builds a uniform Grid2D: its
     constructor is swapped for the one with the stretched dx while the case builds)."""
     import fipy as fp
@@ -52,15 +53,13 @@ def built(grid, extra, closure=None):
     fp.Grid2D = lambda nx, ny, dx=None, dy=None: uniform(dx=widths_, dy=dy, ny=ny)
     try:
         overrides = TINY + [f"domain.nx={len(dx)}"] + extra
-        if closure is not None:
-            overrides = overrides + [f"charge.wall_layer={closure}"]
-        bed = build(MODEL, overrides)
+        bed = build(MODEL, overrides + ([f"charge.wall_layer={closure}"] if "charge.enabled=true" in extra else []))
     finally:
         fp.Grid2D = uniform
     return bed, dx
 
 
-def run(grid, extra, closure=None):
+def run(grid, extra, closure="taylor"):
     bed, dx = built(grid, extra, closure)
     xf = np.concatenate([[0.0], np.cumsum(dx)])
     dist_lo = np.minimum(xf[:-1], W - xf[1:])           # cell's nearest and farthest distance from the nearer wall
@@ -75,7 +74,8 @@ def run(grid, extra, closure=None):
     cpu = time.process_time() - cpu
     strip = share @ alpha_mean.sum(axis=0)               # int_{dist < s} alpha dA, per s
     out = {"dx": dx.tolist(), "alpha_mean": alpha_mean.tolist(), "strip": strip.tolist(), "cpu_s": cpu,
-           "rejected": bed.model.rejected, "wall_alpha": bed.results()["wall_alpha"]}
+           "rejected": bed.model.rejected, "wall_alpha": bed.results()["wall_alpha"],
+           "theta": bed.rows(bed.model.theta.value).tolist()}
     if bed.charged:
         m = bed.model
         out.update(Q=bed.rows(m.Q.value).tolist(), phi=bed.rows(m.phi.value).tolist(),
@@ -83,27 +83,32 @@ def run(grid, extra, closure=None):
     return out
 
 
-def main(grids, closure=None):
+def main(grids, closure, held):
+    """Run the charged and uncharged bed on each grid with the wall closure ``closure`` (``taylor`` or ``auto``),
+    Theta solved or, with ``held``, held at its initial 1e-4 m2/s2 (granular.solve = false: the same Theta on
+    every grid, so that the wall cells' charging coefficients do not depend on the grid's near-wall shear)."""
     path = HERE / "wall_charge_layer.json"
     data = json.loads(path.read_text()) if path.exists() else {}
+    extra = ["granular.solve=false"] if held else []
     for grid in grids:
-        key = grid if closure is None else f"{grid}+{closure}"
-        if "uncharged" not in data.get(grid, {}):
-            data.setdefault(grid, {})["uncharged"] = run(grid, [])
-        data.setdefault(key, {})["charged"] = run(grid, CHARGED, closure)
-        data[key].setdefault("uncharged", data[grid]["uncharged"])
-        change = (np.array(data[key]["charged"]["strip"]) - np.array(data[grid]["uncharged"]["strip"])) / (
+        base, key = grid + ("+held" if held else ""), f"{grid}+{closure}" + ("+held" if held else "")
+        if base not in data:
+            data[base] = {"uncharged": run(grid, extra)}
+        data[key] = {"charged": run(grid, CHARGED + extra, closure), "uncharged": data[base]["uncharged"],
+                     "distances": DISTANCES.tolist()}
+        change = (np.array(data[key]["charged"]["strip"]) - np.array(data[base]["uncharged"]["strip"])) / (
             2 * DISTANCES * 0.06)
         data[key]["dalpha"] = change.tolist()
-        data[key]["distances"] = DISTANCES.tolist()
         path.write_text(json.dumps(data))
-        print(key, "cpu", round(data[key]["charged"]["cpu_s"], 1), "dalpha(s):",
-              " ".join(f"{s * 1e3:.3g}mm:{c:+.2e}" for s, c in zip(DISTANCES, change)), flush=True)
+        print(key, "cpu", round(data[key]["charged"]["cpu_s"], 1), "charge", f"{data[key]['charged']['total_charge']:.3g}",
+              "dalpha(s):", " ".join(f"{s * 1e3:.3g}mm:{c:+.2e}" for s, c in zip(DISTANCES, change)), flush=True)
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    closure = None
-    if args and args[0].startswith("--closure="):
-        closure, args = args[0].split("=", 1)[1], args[1:]
-    main(args or list(GRIDS), closure)
+    import argparse
+    parser = argparse.ArgumentParser()
+    parser.add_argument("grids", nargs="*", default=list(GRIDS))
+    parser.add_argument("--closure", default="taylor", choices=["taylor", "auto"])
+    parser.add_argument("--held-theta", action="store_true")
+    args = parser.parse_args()
+    main(args.grids, args.closure, args.held_theta)

@@ -58,33 +58,35 @@ WALL_LAYERS = ("taylor", "auto")  # the wall closure's sub-cell profile: always 
 RESOLVED = 1.0  # delta/lambda up to which "auto" keeps the Taylor closure
 
 
-def wall_layer_profile(choice, r, delta):
-    r"""(L, a, b, c) of the wall closure (``ChargeTransport._wall_terms``) at r = delta/lambda [-], lambda the
-    screening length (eps kappa_eff/(sigma_q n))^(1/2) at the wall face, delta [m] the wall cell's half width:
+def inner_neighbours(mesh, faces):
+    """For each face of the mask ``faces`` (wall faces), the id of the cell next to its wall cell on the side
+    away from the wall (the cell across the wall cell's opposite face); 0 at the other faces."""
+    faces = np.asarray(faces, dtype=bool)
+    cells = np.asarray(mesh.faceCellIDs[0])
+    centres, normals = np.asarray(mesh.cellCenters), np.asarray(mesh.faceNormals)
+    neighbours = np.ma.filled(mesh._cellToCellIDs, -1)  # FiPy: no public name
+    inner = np.zeros(len(faces), dtype=int)
+    for f in np.nonzero(faces)[0]:
+        c = cells[f]
+        candidates = neighbours[:, c][neighbours[:, c] >= 0]
+        along = normals[:, f] @ (centres[:, candidates] - centres[:, [c]])   # outward normal: most negative
+        inner[f] = candidates[np.argmin(along)]
+    return inner
 
-        k.grad Q(0) = -(Q_w - Q_P)/L - c delta sigma_q n Q_w/(2 eps kappa_eff),
-        int_0^delta (1 - x/delta) Q dx = delta (a Q_w + b Q_P)    (the charge moment of phi_P - phi_w, Gauss).
 
-    ``taylor`` (and ``auto`` where r <= RESOLVED): the second-order expansions of the module docstring,
-    L = delta, a = 1/2, b = 0, c = 1 (the quasi-steady Q'' = Q/lambda^2).  ``auto`` where r > RESOLVED: the wall
-    cell (width 2 delta) does not resolve the charge layer, and the charge is given the screening layer's own
-    sub-cell profile Q(x) = Q_inf + (Q_w - Q_inf) exp(-x/lambda), Q_inf fixed by the cell mean Q_P:
+def wall_layer_profile(choice, r):
+    r"""(u, f, g) of the wall closure's sub-cell charge profile (``ChargeTransport._wall_terms``) at
+    r = delta/lambda [-] (lambda = (eps kappa_eff/(sigma_q n))^(1/2) the screening length at the wall face,
+    delta the wall cell's half width): u = 1 where the layer is unresolved (``auto`` and r > RESOLVED), else 0
+    (``taylor``: always 0), and for the profile, with the wall cell spanning 0 < x < 2 delta,
 
-        f = (1 - e^(-2r))/(2r),  Q_P = Q_inf + (Q_w - Q_inf) f,  g = [1 - (1 - e^(-r))/r]/r,
-        L = lambda (1 - f),  a = g - f (1/2 - g)/(1 - f),  b = (1/2 - g)/(1 - f),  c = 0
+        Q(x) = Q_N + (Q_w - Q_N) exp(-x/lambda)                       (Q_N: the next cell's Q, the bulk),
+        f = (1 - e^(-2r))/(2r):   Q_P = Q_N + (Q_w - Q_N) f            (the cell mean),
+        g = [1 - (1 - e^(-r))/r]/r:   int_0^delta (1 - x/delta) Q dx = delta [Q_N/2 + (Q_w - Q_N) g]
 
-    (the profile's exact slope and moment; a + b = 1/2, so a uniform Q has the Taylor moment).  With the
-    Taylor moment a thin layer's Q_w >> Q_P is spread over the half cell and offsets phi_P by ~ -delta^2 n Q_w/
-    (2 eps), and the Taylor slope (Q_w - Q_P)/delta takes the charge in through a gradient delta/lambda too
-    shallow.  The exponential terms are evaluated at max(r, RESOLVED), where they are well conditioned."""
+    (evaluated at max(r, RESOLVED), where they are well conditioned)."""
     from fipy.tools import numerix
     if choice == "taylor":
-        return delta, 0.5, 0.0, 1.0
-    unresolved = 1.0 * (r > RESOLVED)
+        return 0.0, 1.0, 0.5
     q = numerix.maximum(r, RESOLVED)
-    f = (1 - numerix.exp(-2 * q)) / (2 * q)
-    g = (1 - (1 - numerix.exp(-q)) / q) / q
-    L = delta + unresolved * (delta * (1 - f) / q - delta)
-    a = 0.5 + unresolved * (g - f * (0.5 - g) / (1 - f) - 0.5)
-    b = unresolved * (0.5 - g) / (1 - f)
-    return L, a, b, 1.0 - unresolved
+    return 1.0 * (r > RESOLVED), (1 - numerix.exp(-2 * q)) / (2 * q), (1 - (1 - numerix.exp(-q)) / q) / q

@@ -63,6 +63,11 @@ API for reuse (e.g. by the two-fluid model)::
   kappa_eff, eps, the wall terms) is a lazy FiPy expression of them, so a model that updates alpha, theta
   between steps (``alpha.setValue(...)``) gets new coefficients at the next step automatically.  ``g0=None``
   uses the ClosureChoice's g0 model of alpha.
+- ``wall_layer``: the wall closure's sub-cell charge profile (:data:`~tribopde.equations.boundaries.WALL_LAYERS`):
+  ``taylor`` (default) the second-order expansions of boundaries.py, ``auto`` the same where the wall cell's half
+  width delta is at most the screening length lambda, and where it is wider the screening layer's exponential
+  profile anchored to the next cell's charge (:func:`~tribopde.equations.boundaries.wall_layer_profile`,
+  :meth:`ChargeTransport._wall_terms`; that charge lagged by one step, ``bulk``).
 - ``wall_conductivity_factor`` scales sigma_qw (a sensitivity knob: the steady channel does not depend on it,
   closures.md 3.6; only the charging transient does).
 - ``U`` [m/s]: optional particle velocity as a rank-1 FaceVariable; adds ``div(n Q U)`` (upwind, FiPy's
@@ -84,13 +89,13 @@ API for reuse (e.g. by the two-fluid model)::
 from dataclasses import dataclass
 
 import numpy as np
-from fipy import CellVariable, DiffusionTerm, UpwindConvectionTerm, Variable
+from fipy import CellVariable, DiffusionTerm, FaceVariable, UpwindConvectionTerm, Variable
 
 from ..closures import ClosureChoice, gamma_q, kappa_q, kappa_star, number_density, robin_coefficient, sigma_q, sigma_qw
 from .. import parallel
 from ..errors import DivergenceError, InputError
 from .boundaries import AlwaysImplicitSourceTerm as Implicit
-from .boundaries import WALL_LAYERS, side_faces, wall_geometry, wall_layer_profile
+from .boundaries import WALL_LAYERS, inner_neighbours, side_faces, wall_geometry, wall_layer_profile
 from .charge_solvers import ReusedAssembly, assembled_system, named_solver
 from .electrostatics import electric_field, gauss_terms, periodic_gauge, permittivity
 
@@ -214,6 +219,11 @@ class ChargeTransport:
         rhs_Q = DiffusionTerm(coeff=sig_f, var=self.phi) + DiffusionTerm(coeff=kap_f, var=self.Q)
 
         self.walls, wall_fluxes = [], None
+        sides = [side_faces(mesh, side) if isinstance(side, str) else np.asarray(side, dtype=bool)
+                 for side, _ in walls]
+        self._wall_faces = np.any(sides, axis=0) if sides else np.zeros(mesh.numberOfFaces, dtype=bool)
+        self._inner = inner_neighbours(mesh, self._wall_faces)
+        self.bulk = FaceVariable(mesh=mesh, value=0.0, name="bulk")
         for side, wall in walls:
             faces = side_faces(mesh, side) if isinstance(side, str) else np.asarray(side, dtype=bool)
             name = side if isinstance(side, str) else "wall"
@@ -254,29 +264,35 @@ class ChargeTransport:
         coefficients [Q and phi coefficients and source of the charge equation, the same of Gauss's law],
         and its :class:`ConductingWall`.
 
-        The wall values are linear in the wall cell's Q_P, phi_P (:func:`wall_layer_profile` gives L, a, b, c):
+        The wall values are linear in the wall cell's Q_P, phi_P (u, f, g of :func:`wall_layer_profile`):
 
-            E_w.k = (phi_w - phi_P)/delta - (n delta/eps)(a Q_w + b Q_P),
-            kappa_eff (Q_w - Q_P)/L + c delta sigma_q n Q_w/(2 eps) + h Q_w = h q_eq + (sigma'_qw - sigma_q) E_w.k,
+            E_w.k = (phi_w - phi_P)/delta - (n delta/eps) M,
+            resolved (u = 0, Taylor):   M = Q_w/2,  Q_w D = kappa_eff Q_P/delta + h q_eq
+                                        + (sigma'_qw - sigma_q)(phi_w - phi_P)/delta  (module docstring),
+            unresolved (u = 1, layer):  M = Q_N/2 + (Q_w - Q_N) g,  Q_w = Q_N + (Q_P - Q_N)/f,
 
-        and the wall cell gains J.k = h (q_eq - Q_w) + sigma'_qw E_w.k per unit wall area (the charge equation)
-        and eps E_w.k (Gauss's law)."""
-        p, a_, th, g = self.particle, self.alpha, self.theta, self.g0
-        sqw = self.wall_conductivity_factor * sigma_qw(p, wall, a_, th, g, self.choice.wall_conductivity)
+        Q_N the next cell's charge of the previous step (``bulk``); the wall cell gains J.k = h (q_eq - Q_w) +
+        sigma'_qw E_w.k per unit wall area in the charge equation and eps E_w.k in Gauss's law.  In an
+        unresolved layer the Taylor moment Q_w/2 spreads the layer's Q_w >> Q_P over the half cell and offsets
+        phi_P by ~ -delta^2 n Q_w/(2 eps); the profile's moment holds the cell's own charge."""
+        p, a_, th, g_ = self.particle, self.alpha, self.theta, self.g0
+        sqw = self.wall_conductivity_factor * sigma_qw(p, wall, a_, th, g_, self.choice.wall_conductivity)
         gq = gamma_q(p, wall, th)
         sp_f = (sqw / (1 - gq)).arithmeticFaceValue
         h_f = robin_coefficient(sqw, gq, p.d).arithmeticFaceValue
         q_eq, phi_w = wall.equilibrium_charge(p), wall.potential
         delta, to_cells = wall_geometry(self.mesh, faces)
-        L, a, b, c = wall_layer_profile(self.wall_layer, delta * (sig_f * n_f / (eps_f * kap_f)) ** 0.5, delta)
+        u, f, g = wall_layer_profile(self.wall_layer, delta * (sig_f * n_f / (eps_f * kap_f)) ** 0.5)
+        Q_N = self.bulk
 
-        moment = n_f * delta / eps_f          # E_w.k per unit of (a Q_w + b Q_P)
-        D = kap_f / L + h_f + moment * ((sp_f - sig_f) * a + c * sig_f / 2)
-        cQ = (kap_f / L - (sp_f - sig_f) * moment * b) / D           # Q_w = cQ Q_P + cphi phi_P + c0
-        cphi = -(sp_f - sig_f) / (delta * D)
-        c0 = (h_f * q_eq + (sp_f - sig_f) * phi_w / delta) / D
-        eQ, ephi = -moment * (a * cQ + b), -1 / delta - moment * a * cphi  # E_w.k = eQ Q_P + ephi phi_P + e0
-        e0 = phi_w / delta - moment * a * c0
+        D = kap_f / delta + h_f + sp_f * delta * n_f / (2 * eps_f)
+        taylor = (kap_f / delta / D, -(sp_f - sig_f) / (delta * D), (h_f * q_eq + (sp_f - sig_f) * phi_w / delta) / D)
+        layer = (1 / f, 0.0, Q_N * (1 - 1 / f))
+        cQ, cphi, c0 = (t + u * (l - t) for t, l in zip(taylor, layer))   # Q_w = cQ Q_P + cphi phi_P + c0
+        a, b = 0.5 + u * (g - 0.5), u * (0.5 - g)                        # M = a Q_w + b Q_N
+        moment = n_f * delta / eps_f
+        eQ, ephi = -moment * a * cQ, -1 / delta - moment * a * cphi     # E_w.k = eQ Q_P + ephi phi_P + e0
+        e0 = phi_w / delta - moment * (a * c0 + b * Q_N)
         coefficients = (h_f * cQ - sp_f * eQ, h_f * cphi - sp_f * ephi, h_f * (q_eq - c0) + sp_f * e0,
                         -eps_f * eQ, -eps_f * ephi, eps_f * e0)
         Q_P, phi_P = self.Q.arithmeticFaceValue, self.phi.arithmeticFaceValue
@@ -284,8 +300,15 @@ class ChargeTransport:
         field = eQ * Q_P + ephi * phi_P + e0
         return [k * to_cells for k in coefficients], ConductingWall(name, faces, wall, charge, field)
 
+    def _update_bulk(self):
+        """``bulk``: at the wall faces the charge of the cell next to the wall cell, now (Q_N of the layer
+        profile, lagged by one step)."""
+        if self.walls:
+            self.bulk.setValue(np.where(self._wall_faces, np.asarray(self.Q.value)[self._inner], 0.0))
+
     # -- time stepping -------------------------------------------------------------------------------
     def _set_coefficients(self, dt):
+        self._update_bulk()
         if self._dt_prev is None and not self._start_recorded:
             self.nQ_old.setValue((self.n * self.Q).value)
         if self.scheme == "euler" or self._dt_prev is None:
@@ -342,6 +365,7 @@ class ChargeTransport:
         itself on the distributed system (:func:`tribopde.equations.petsc_solvers.backward_error`)."""
         from .charge_solvers import solved_system
         equation, unknowns = (self.equation, [self.Q, self.phi]) if equation is None else (equation, unknowns)
+        self._update_bulk()
         solver = self.solver if solver is None else solver
         equation.solve(var=None if equation is self.equation else unknowns[0], solver=solver)
         self._check_backward_error(solver, solved_system(solver), unknowns, name)

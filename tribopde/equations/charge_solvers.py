@@ -227,7 +227,7 @@ class ReusedAssembly:
 
     def _current_inputs(self):
         t = self.transport
-        fields = ([t.alpha, t.theta, t.g0] + ([t.number_flux] if t.number_flux is not None else [])
+        fields = ([t.alpha, t.theta, t.g0, t.bulk] + ([t.number_flux] if t.number_flux is not None else [])
                   + (t.sources or []))
         volume = np.asarray(t.mesh.cellVolumes)
         old = np.asarray(t.nQ_old.value)
