@@ -104,11 +104,61 @@ def main(grids, closure, held):
               "dalpha(s):", " ".join(f"{s * 1e3:.3g}mm:{c:+.2e}" for s, c in zip(DISTANCES, change)), flush=True)
 
 
+def strip_change(entry, rows=slice(None)):
+    """dalpha(s) at DISTANCES from an entry's time-averaged alpha, over the cell rows ``rows`` (all: the full
+    height H; ``DENSE``: the rows below the initial bed surface, away from the surface row, whose alpha jumps by
+    ~1e-3 when the surface moves by a fraction of a cell)."""
+    dx = np.array(entry["charged"]["dx"])
+    xf = np.concatenate([[0.0], np.cumsum(dx)])
+    lo, hi = np.minimum(xf[:-1], W - xf[1:]), np.minimum(xf[1:], W - xf[:-1])
+    share = np.clip((DISTANCES[:, None] - lo[None]) / (hi - lo)[None], 0, 1) * dx[None]
+    change = np.array(entry["charged"]["alpha_mean"])[rows] - np.array(entry["uncharged"]["alpha_mean"])[rows]
+    return share @ change.mean(axis=0) / (2 * DISTANCES)
+
+
+DENSE = slice(0, 6)  # y < 30 mm
+
+
+def plot():
+    """bench/wall_charge_layer.png: dalpha(s) against s for every grid, closure and Theta setting."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    data = json.loads((HERE / "wall_charge_layer.json").read_text())
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8), sharey=True, sharex=True)
+    for ax, (held, rows) in zip(axes.flat, [(False, slice(None)), (True, slice(None)), (False, DENSE), (True, DENSE)]):
+        for key, entry in sorted(data.items()):
+            if "dalpha" not in entry or key.endswith("+held") != held:
+                continue
+            grid, closure = key.split("+")[:2]
+            s, change = DISTANCES, strip_change(entry, rows)
+            style = dict(ls="-" if closure == "taylor" else "--", marker="o" if grid.startswith("uniform") else "s",
+                         ms=3)
+            ax.plot(s * 1e3, np.sign(change) * np.maximum(np.abs(change), 1e-9), label=f"{grid} {closure}", **style)
+        ax.set_xscale("log")
+        ax.set_yscale("symlog", linthresh=1e-8)
+        ax.axvline(W / 6 * 1e3, color="grey", lw=0.5)
+        ax.set_xlabel("distance s from the wall [mm]")
+        ax.set_title(("Theta held at 1e-4 m2/s2" if held else "Theta solved (the test's bed)")
+                     + (", full height" if rows == slice(None) else ", dense rows y < 30 mm"), fontsize=9)
+        ax.grid(True, lw=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("d alpha(s), charged - uncharged, strip mean")
+    axes[0, 1].legend(fontsize=7, ncol=2)
+    fig.suptitle("Wall-charged tiny bed (q_eq = 10 pC), 20 ms: solids within s of the walls")
+    fig.tight_layout()
+    fig.savefig(HERE / "wall_charge_layer.png", dpi=110)
+
+
 if __name__ == "__main__":
     import argparse
     parser = argparse.ArgumentParser()
     parser.add_argument("grids", nargs="*", default=list(GRIDS))
     parser.add_argument("--closure", default="taylor", choices=["taylor", "auto"])
     parser.add_argument("--held-theta", action="store_true")
+    parser.add_argument("--plot", action="store_true", help="only draw bench/wall_charge_layer.png")
     args = parser.parse_args()
-    main(args.grids, args.closure, args.held_theta)
+    if args.plot:
+        plot()
+    else:
+        main(args.grids, args.closure, args.held_theta)

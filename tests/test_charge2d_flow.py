@@ -199,23 +199,28 @@ def uncharged_wall_alpha():
     return wall_alpha_after([])
 
 
-UNRESOLVED = ("the wall closure's potential in a wall cell that does not resolve the charge layer (delta >> "
-              "sqrt(D_Q t), lambda) is offset by ~ -delta^2 n Q_w/(2 eps0); the offset varies along the wall and its "
-              "spurious downward field at the bed surface empties the surface wall cell (measured alpha change against "
-              "the uncharged bed, 6 x 12 cells after 30 ms: wall cells of the dense bed +2.1e-4..+3.8e-4, the surface "
-              "wall cell -1.8e-3; flipping the sign of n Q E flips the outcome)")
+TAYLOR = ("with the Taylor wall closure (charge.wall_layer = 'taylor') a wall cell that does not resolve the charge "
+          "layer (delta/lambda ~ 6) carries the potential offset ~ -delta^2 n Q_w/(2 eps0) (phi_P ~ -22 kV against "
+          "+80 V resolved); it varies along the wall and its spurious downward field at the bed surface empties the "
+          "surface wall cell (measured wall-cell alpha change -1.05e-5 against +1.3e-5..+1.45e-5 within the same "
+          "3.3 mm of the wall on grids with 20 and 10 um wall cells, bench/wall_charge_layer.md)")
 
 
 @pytest.mark.parametrize("charge", [
-    ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"],
-    pytest.param(CHARGED, marks=pytest.mark.xfail(strict=True, reason=UNRESOLVED))], ids=["pre-charged", "wall-charged"])
+    ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"], CHARGED,
+    pytest.param(CHARGED + ["charge.wall_layer=\"taylor\""], marks=pytest.mark.xfail(strict=True, reason=TAYLOR))],
+    ids=["pre-charged", "wall-charged", "wall-charged-taylor"])
 def test_charge_draws_the_solids_to_the_grounded_walls(charge, uncharged_wall_alpha):
     """Charged against uncharged, the same 20 steps: the time-averaged wall-cell alpha rises.  Why: the grounded
     walls carry the image charge of the particles' space charge, so E points from the charged bed into the walls
     and n Q E (Q^2 E/Q: either sign of Q) pushes the solids toward them.  Pre-charged (uniform Q0 = 10 fC, no
     exchange, so Q_w = Q_P at the walls and the wall closure is exact) the force is the space charge's field.
-    Wall-charged (q_eq = 10 pC from a neutral start) the measured sign is the opposite on this grid, for the reason
-    of ``UNRESOLVED`` (xfail, strict: it reports when that changes)."""
+    Wall-charged (q_eq = 10 pC from a neutral start) the charge sits in a layer much thinner than the wall cell; grids
+    that resolve it (wall cells 100, 20, 10 um, bench/wall_charge_layer.md) show the solids drawn into it, and the
+    default wall closure (charge.wall_layer = 'auto': the screening layer's sub-cell profile where delta > lambda)
+    gives the same sign on these 6 x 12 cells (its size is ~50 times smaller: the sub-cell compaction of the
+    layer and the resolved grids' hotter wall cells, which charge faster, are not on this grid).  The Taylor
+    closure gives the opposite sign (xfail, strict, for the reason of ``TAYLOR``)."""
     with_charge = wall_alpha_after(["charge.enabled=true"] + charge)
     assert with_charge > uncharged_wall_alpha, (with_charge, uncharged_wall_alpha)
 

@@ -169,6 +169,8 @@ class ConductingWall:
     wall: object
     charge: object  # face expression of the wall charge Q_w [C]
     field: object   # face expression of E_w.k [V/m]
+    unresolved: object = 0.0   # face expression: 1 where the wall cell does not resolve the layer (wall_layer)
+    screening: object = None   # face expression of the screening length lambda [m]
 
 
 class ChargeTransport:
@@ -224,6 +226,7 @@ class ChargeTransport:
         self._wall_faces = np.any(sides, axis=0) if sides else np.zeros(mesh.numberOfFaces, dtype=bool)
         self._inner = inner_neighbours(mesh, self._wall_faces)
         self.bulk = FaceVariable(mesh=mesh, value=0.0, name="bulk")
+        self._layers = []  # (wall faces, u) of each wall: u = 1 where its layer is unresolved
         for side, wall in walls:
             faces = side_faces(mesh, side) if isinstance(side, str) else np.asarray(side, dtype=bool)
             name = side if isinstance(side, str) else "wall"
@@ -282,7 +285,9 @@ class ChargeTransport:
         h_f = robin_coefficient(sqw, gq, p.d).arithmeticFaceValue
         q_eq, phi_w = wall.equilibrium_charge(p), wall.potential
         delta, to_cells = wall_geometry(self.mesh, faces)
-        u, f, g = wall_layer_profile(self.wall_layer, delta * (sig_f * n_f / (eps_f * kap_f)) ** 0.5)
+        screening = (eps_f * kap_f / (sig_f * n_f)) ** 0.5
+        u, f, g = wall_layer_profile(self.wall_layer, delta / screening)
+        self._layers.append((faces, u))
         Q_N = self.bulk
 
         D = kap_f / delta + h_f + sp_f * delta * n_f / (2 * eps_f)
@@ -298,13 +303,17 @@ class ChargeTransport:
         Q_P, phi_P = self.Q.arithmeticFaceValue, self.phi.arithmeticFaceValue
         charge = cQ * Q_P + cphi * phi_P + c0
         field = eQ * Q_P + ephi * phi_P + e0
-        return [k * to_cells for k in coefficients], ConductingWall(name, faces, wall, charge, field)
+        return [k * to_cells for k in coefficients], ConductingWall(name, faces, wall, charge, field, u, screening)
 
     def _update_bulk(self):
-        """``bulk``: at the wall faces the charge of the cell next to the wall cell, now (Q_N of the layer
-        profile, lagged by one step)."""
-        if self.walls:
-            self.bulk.setValue(np.where(self._wall_faces, np.asarray(self.Q.value)[self._inner], 0.0))
+        """``bulk``: at the wall faces with an unresolved layer the charge of the cell next to the wall cell, now
+        (Q_N of the layer profile, lagged by one step); 0 elsewhere, so that it changes only where it is used
+        (the reused assembly watches it)."""
+        unresolved = np.zeros(self.mesh.numberOfFaces, dtype=bool)
+        for faces, u in self._layers:
+            unresolved |= faces & (np.asarray(getattr(u, "value", u)) > 0)
+        if unresolved.any() or np.any(self.bulk.value):
+            self.bulk.setValue(np.where(unresolved, np.asarray(self.Q.value)[self._inner], 0.0))
 
     # -- time stepping -------------------------------------------------------------------------------
     def _set_coefficients(self, dt):

@@ -36,16 +36,18 @@ are zero-flux for charge (no solids cross them, and they are not charging surfac
 (phi Neumann), so all of the field's flux leaves through the side walls: int_walls eps E.n dA = int n Q dV.
 With periodic sides there is no wall (ChargeTransport's periodic gauge).
 
-Resolution of the wall layer.  ChargeTransport's wall closure (boundaries.py) is second order when the wall
-cell's half width delta resolves the charge layer (the screening length lambda, ~1 d in a dense bed, and while
-charging the diffusive depth sqrt(kappa_eff t/n), ~0.05 mm after 30 ms).  A bubbling-bed cell does not
-(delta/lambda ~ 5-10).  The charge that enters stays right to ~10 % (1-D, 6 cells against 1600), and the wall
-field E_w obeys Gauss's law exactly, but the wall cell's potential carries the Taylor offset
-~ -delta^2 n Q_w/(2 eps): a 2 cm channel of glass on steel (Y = 63, 200 GPa) at alpha = 0.55, Theta = 1e-4
-m2/s2, q_eq = 1 pC, 100 ms from neutral has phi_P = -551 V on 6 cells against +0.01 V on 1600 (the charge
-taken in: 3.14e-8 against 3.43e-8 C/m2).  Where Q_w changes along the wall (at the bed surface) the offset makes a spurious vertical field, and
-the force it gives empties the surface wall cell (tests/test_charge2d_flow.py, xfail).  A pre-charged bed
-without exchange has Q_w = Q_P and no offset.
+Resolution of the wall layer (``wall_layer``, the case's ``[charge] wall_layer``).  ChargeTransport's Taylor wall
+closure (boundaries.py) is second order when the wall cell's half width delta resolves the charge layer (the
+screening length lambda, ~1 d in a dense bed, and while charging the diffusive depth sqrt(kappa_eff t/n), ~0.05 mm
+after 30 ms).  A bubbling-bed cell does not (delta/lambda ~ 5-10), and there the Taylor moment spreads the layer's
+wall charge Q_w >> Q_P over the half cell: the wall cell's potential carries the offset ~ -delta^2 n Q_w/(2 eps)
+(-22 kV against +80 V on grids that resolve the layer, bench/wall_charge_layer.md), which varies along the wall,
+and its spurious vertical field at the bed surface empties the surface wall cell.  The default ``auto`` gives a
+wall cell with delta > lambda the screening layer's sub-cell profile Q_N + (Q_w - Q_N) exp(-x/lambda), anchored to
+the next cell's charge Q_N (:func:`tribopde.equations.boundaries.wall_layer_profile`): the potential offset goes,
+and the wall-charged bed's solids are drawn to the walls as on the resolved grids (tests/test_charge2d_flow.py).
+Resolved wall cells (delta <= lambda, e.g. the riser's) keep the Taylor closure bit for bit; ``taylor`` keeps it
+everywhere.  A pre-charged bed without exchange has Q_w = Q_P = Q_N and the same (exact) moment in both.
 
 Diagnostics: :meth:`ChargedTwoFluid2D.wall_current` (the charge the walls give to the particles per unit time,
 from the wall exchange law h (q_eq - Q_w) + sigma'_qw E_w.k at the wall faces), ``wall_exchange`` (its
@@ -69,7 +71,8 @@ class ChargedTwoFluid2D(TwoFluid2D):
     Arguments as :class:`TwoFluid2D` (the solids body force is this class's n Q E at the faces), plus: ``wall``
     (:class:`tribopde.materials.Wall`: potential, q_eq or dphi/delta_c, e, Y, nu of the side walls), ``Q0``
     [C] the initial uniform charge per particle, ``wall_charging`` (False: no charge exchange at the walls),
-    ``solver`` (ChargeTransport's linear solver, default ``auto``).  Attributes: ``charge`` (the
+    ``solver`` (ChargeTransport's linear solver, default ``auto``), ``wall_layer`` (ChargeTransport's wall closure:
+    ``auto``, default, or ``taylor``; module docstring).  Attributes: ``charge`` (the
     ChargeTransport), ``Q``, ``phi``, ``number_flux``, ``wall_exchange`` [C per m depth]."""
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, *, wall, Q0=0.0,
@@ -86,6 +89,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
                                       number_flux=self.number_flux, walls=sides, scheme="euler", solver=solver,
                                       wall_conductivity_factor=self.wall_factor, wall_layer=wall_layer)
         self.Q, self.phi = self.charge.Q, self.charge.phi
+        self._inner_faces()
         self.Q.setValue(Q0)
         self.charge.solve_potential()
         self.charge.restart()  # the first old value n Q is the initial one, before alpha moves
@@ -114,8 +118,63 @@ class ChargedTwoFluid2D(TwoFluid2D):
     def face_body_force(self):
         """f_n = (n Q)_f E_n [N/m3] at the faces, (n Q)_f the arithmetic mean of the face's two cells and E_n of
         :meth:`face_field`: the steady riser's lateral balance P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i) is
-        the (F) of a face where the velocities vanish."""
-        return self._face(np.asarray((self.charge.n * self.Q).value)) * self.face_field()
+        the (F) of a face where the velocities vanish.  A wall cell with an unresolved layer
+        (:meth:`layer_force`) enters (n Q)_f with its bulk charge n Q_N, and its inner face takes the layer's
+        force in addition."""
+        nQ = np.array((self.charge.n * self.Q).value)      # a copy: its wall cells may be changed below
+        extra = np.zeros(self.mesh.numberOfFaces)
+        for w in self.charge.walls:
+            u = np.asarray(getattr(w.unresolved, "value", w.unresolved)) > 0
+            if not np.any(u & w.faces):
+                continue
+            faces = np.nonzero(u & w.faces)[0]
+            cells = np.asarray(self.mesh.faceCellIDs[0])[faces]
+            nQ[cells] = np.asarray(self.charge.n.value)[cells] * np.asarray(self.charge.bulk.value)[faces]
+            extra[self._inner_face[faces]] += self.layer_force(w)[faces] * self._inner_sign[faces]
+        return self._face(nQ) * self.face_field() + extra
+
+    def layer_force(self, w):
+        r"""The layer's force on the cell scale [N/m3] along k (into the flow) at the inner face of each wall cell
+        of wall ``w`` (values at its wall faces; use where ``w.unresolved``).  In a wall cell wider than the
+        screening length the charge's excess over the next cell's Q_N lies in the layer
+        rho_l = n (Q_w - Q_N) exp(-x/lambda) (boundaries.wall_layer_profile), of sheet charge sigma_l = n (Q_w -
+        Q_N) lambda, in the field E(x) = E_w.k + (sigma_l/eps0)(1 - exp(-x/lambda)).  Its force rho_l E presses
+        the layer onto the wall (borne there, not by the cell's faces), so the wall cell takes its bulk charge
+        in (n Q)_f; but at rest it raises the solids pressure in the layer (dP_s/dx = rho_l E), and the layer
+        holds the extra solids V_l = int (P_s - P_out)/P_s' dx = M_1/P_s' per unit wall area at the pressure
+        P_out outside it, M_1 = int_0^inf x rho_l E dx = sigma_l lambda (E_w.k + 3 sigma_l/(4 eps0)).  The wall
+        cell's P_s, a function of its mean alpha, is then high by P_s' V_l/(2 delta) = M_1/(2 delta); the inner
+        face (centre distance d_PN) corrects that with
+
+            f.k = M_1/(2 delta d_PN)
+
+        (negative: toward the wall).  It holds up to exp(-2 delta/lambda) (the layer's tail beyond the cell)."""
+        n = np.asarray(self.charge.n.arithmeticFaceValue)
+        lam = np.asarray(w.screening.value)
+        with np.errstate(over="ignore", invalid="ignore"):
+            sheet = n * (np.asarray(w.charge.value) - np.asarray(self.charge.bulk.value)) * lam
+            moment = sheet * lam * (np.asarray(w.field.value) + 0.75 * sheet / np.asarray(
+                self.charge.eps.arithmeticFaceValue))
+            return np.where(w.faces, moment / (2 * self._wall_delta * self._inner_distance), 0.0)
+
+    def _inner_faces(self):
+        """For each wall face: the wall cell's face towards the next cell (``_inner_face``), k.n there
+        (``_inner_sign``, k into the flow), the centre distance of the two cells (``_inner_distance``) and the
+        wall cell's half width (``_wall_delta``)."""
+        m, nf = self.mesh, self.mesh.numberOfFaces
+        ids = np.asarray(m.faceCellIDs.filled(-1)) if hasattr(m.faceCellIDs, "filled") else np.asarray(m.faceCellIDs)
+        centres, normals = np.asarray(m.cellCenters), np.asarray(m.faceNormals)
+        faces_x = np.asarray(m.faceCenters)
+        self._inner_face, self._inner_sign = np.zeros(nf, dtype=int), np.zeros(nf)
+        self._inner_distance, self._wall_delta = np.ones(nf), np.ones(nf)
+        inner = self.charge._inner
+        for f in np.nonzero(self.charge._wall_faces)[0]:
+            c, N = ids[0, f], inner[f]
+            shared = np.nonzero(((ids[0] == c) & (ids[1] == N)) | ((ids[0] == N) & (ids[1] == c)))[0][0]
+            k = -normals[:, f]                       # the outward normal of a boundary face, reversed
+            self._inner_face[f], self._inner_sign[f] = shared, float(k @ normals[:, shared])
+            self._inner_distance[f] = float(np.linalg.norm(centres[:, N] - centres[:, c]))
+            self._wall_delta[f] = abs(float(normals[:, f] @ (faces_x[:, f] - centres[:, c])))
 
     # -- stepping -----------------------------------------------------------------------------------
     def _try_step(self, dt):
