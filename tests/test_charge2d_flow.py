@@ -188,10 +188,15 @@ def test_uniform_charge_stays_uniform_while_the_bed_moves():
 
 
 def wall_alpha_after(extra, steps=20):
+    """(time-averaged wall-cell alpha over the full height, the summary's ``wall_alpha``; the same over the
+    rows of the initial bed, y < 3 cm, away from the bed-surface row) after ``steps`` steps of 1 ms."""
     bed = build(MODEL, TINY + extra)
+    dense = bed.rows(bed.mesh.cellCenters.value[1])[:, 0] < 0.03
+    samples = []
     for _ in range(steps):
         bed.step(bed.time(), 1e-3)
-    return bed.results()["wall_alpha"]
+        samples.append(bed.rows(bed.model.alpha.value)[dense][:, [0, -1]].mean())
+    return bed.results()["wall_alpha"], float(np.mean(samples))
 
 
 @pytest.fixture(scope="module")
@@ -220,9 +225,11 @@ def test_charge_draws_the_solids_to_the_grounded_walls(charge, uncharged_wall_al
     default wall closure (charge.wall_layer = 'auto': the screening layer's sub-cell profile where delta > lambda)
     gives the same sign on these 6 x 12 cells (its size is ~50 times smaller: the sub-cell compaction of the
     layer and the resolved grids' hotter wall cells, which charge faster, are not on this grid).  The Taylor
-    closure gives the opposite sign (xfail, strict, for the reason of ``TAYLOR``)."""
-    with_charge = wall_alpha_after(["charge.enabled=true"] + charge)
-    assert with_charge > uncharged_wall_alpha, (with_charge, uncharged_wall_alpha)
+    closure gives the opposite sign (xfail, strict, for the reason of ``TAYLOR``).  Both the full height (the
+    summary's wall_alpha) and the dense rows below the bed surface rise (measured wall-charged, 'auto': +1.9e-7
+    and +3.5e-7; without the layer's compaction force, charged2d.layer_force, the dense rows fall, -2.3e-7)."""
+    (full, dense), (full0, dense0) = wall_alpha_after(["charge.enabled=true"] + charge), uncharged_wall_alpha
+    assert full > full0 and dense > dense0, (full - full0, dense - dense0)
 
 
 def test_a_charged_bed_without_any_charge_source_is_refused():
