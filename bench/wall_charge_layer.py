@@ -131,10 +131,12 @@ def plot():
             if "dalpha" not in entry or key.endswith("+held") != held:
                 continue
             grid, closure = key.split("+")[:2]
+            if grid.startswith("stretch") and closure == "auto":
+                continue  # the same numbers as taylor: every wall cell resolves the layer
             s, change = DISTANCES, strip_change(entry, rows)
             style = dict(ls="-" if closure == "taylor" else "--", marker="o" if grid.startswith("uniform") else "s",
                          ms=3)
-            ax.plot(s * 1e3, np.sign(change) * np.maximum(np.abs(change), 1e-9), label=f"{grid} {closure}", **style)
+            ax.plot(s * 1e3, change, label=f"{grid} {closure}", **style)
         ax.set_xscale("log")
         ax.set_yscale("symlog", linthresh=1e-8)
         ax.axvline(W / 6 * 1e3, color="grey", lw=0.5)
