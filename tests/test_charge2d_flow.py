@@ -167,6 +167,28 @@ def test_force_field_satisfies_gauss_in_every_cell(charged):
     assert np.all(fx[dense, 0] < 0) and np.all(fx[dense, -1] > 0)
 
 
+def test_layer_force_is_the_first_moment_of_the_layer_force_density(charged):
+    """charged2d.layer_force at the unresolved wall faces of the dense bed against a quadrature of its definition:
+    M_1 = int_0^inf x rho_l E dx with rho_l = n (Q_w - Q_N) exp(-x/lambda) and E = E_w.k + (sigma_l/eps0)(1 -
+    exp(-x/lambda)), sigma_l = n (Q_w - Q_N) lambda (the wall closure's Q_w, E_w.k and Q_N), divided by 2 delta
+    d_PN; and it points toward the wall (the layer's own field dominates its wall field's image part)."""
+    from scipy.integrate import quad
+    m = charged.model
+    w = m.charge.walls[0]
+    faces = np.nonzero(w.faces & (np.asarray(w.unresolved.value) > 0))[0]
+    assert len(faces) >= 5                                   # the dense bed's wall faces
+    force = m.layer_force(w)
+    n = np.asarray(m.charge.n.arithmeticFaceValue)
+    for f in faces:
+        lam, Qw, QN, Ew = (float(np.asarray(v.value)[f]) for v in (w.screening, w.charge, m.charge.bulk, w.field))
+        sheet = n[f] * (Qw - QN) * lam
+        M1 = quad(lambda x: x * n[f] * (Qw - QN) * np.exp(-x / lam) * (Ew + sheet / EPS0 * (1 - np.exp(-x / lam))),
+                  0, 60 * lam, epsabs=0, epsrel=1e-12)[0]
+        x = np.asarray(m.mesh.cellCenters)[0][np.asarray(m.mesh.faceCellIDs[0])[f]]
+        assert force[f] == pytest.approx(M1 / (2 * x * 2 * x), rel=1e-9)   # uniform grid: delta = x_P, d_PN = 2 delta
+        assert force[f] < 0
+
+
 def test_uniform_charge_stays_uniform_while_the_bed_moves():
     """Q0 = 10 fC everywhere, walls exchanging no charge (charge.wall_charging = false, q_eq = 0), Theta held at
     1e-20 m2/s2 (conduction and diffusion, which would move charge in the field of the non-uniform n Q, scale with
