@@ -19,7 +19,8 @@ Force discretisation.  E_n at the faces is compact (-dphi/dn at interior faces, 
 (F)); at a conducting wall face it is the wall field E_w.k of ChargeTransport's second-order wall closure
 (k = -n, the normal into the flow), at the bottom and top faces 0 (zero normal field).  The face force of (F)
 is f_n = (n Q)_f E_n, (n Q)_f the arithmetic mean of the face's two cells
-(:meth:`ChargedTwoFluid2D.face_body_force`, TwoFluid2D's face hook): at a face where the velocities vanish,
+(:meth:`ChargedTwoFluid2D.face_body_force`, TwoFluid2D's face hook; wall cells with an unresolved layer: see
+Resolution of the wall layer below): at a face where the velocities vanish,
 (F) is then the steady riser's lateral balance P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i), and the charged
 1-D riser is a steady state of this step to round-off (tests/test_riser_transient.py).  TwoFluid2D's momentum
 predictor carries no pressure, gravity or body force of its own (they enter the face balance (F), from which
@@ -45,7 +46,10 @@ wall charge Q_w >> Q_P over the half cell: the wall cell's potential carries the
 and its spurious vertical field at the bed surface empties the surface wall cell.  The default ``auto`` gives a
 wall cell with delta > lambda the screening layer's sub-cell profile Q_N + (Q_w - Q_N) exp(-x/lambda), anchored to
 the next cell's charge Q_N (:func:`tribopde.equations.boundaries.wall_layer_profile`): the potential offset goes,
-and the wall-charged bed's solids are drawn to the walls as on the resolved grids (tests/test_charge2d_flow.py).
+and in the face force such a wall cell enters (n Q)_f with its bulk charge n Q_N while its inner face takes the
+layer's compaction force (:meth:`ChargedTwoFluid2D.layer_force`): the wall-charged bed's solids are drawn to the
+walls as on the resolved grids (tests/test_charge2d_flow.py), by a smaller amount (its wall cells take in less
+charge: their Theta, the flow's, is ~100 times lower than in the resolved grids' 10-20 um wall cells).
 Resolved wall cells (delta <= lambda, e.g. the riser's) keep the Taylor closure bit for bit; ``taylor`` keeps it
 everywhere.  A pre-charged bed without exchange has Q_w = Q_P = Q_N and the same (exact) moment in both.
 
@@ -111,7 +115,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
 
     def electric_force(self):
         """n Q E [N/m3] at the cells, (2, N), E the cell field of :meth:`face_field` (a diagnostic: the momentum
-        balance takes :meth:`face_body_force`)."""
+        balance takes :meth:`face_body_force`, which differs from it in wall cells with an unresolved layer)."""
         E = reconstruct_cell_vector(self.face_field(), self.mesh)
         return np.asarray((self.charge.n * self.Q).value) * E
 
