@@ -20,7 +20,10 @@ Charge (``[charge] enabled = true``, e.g. ``models/bubbling_bed_charged.toml``):
 equation's solids flux, conduction and diffusion, Gauss's law, and n Q E on the solids.  The side walls are
 grounded conducting walls at ``[wall] potential`` that charge the particles toward ``[wall] q_eq`` (or
 dphi/delta_c) by the Robin condition (``[charge] wall_charging = false``: no exchange); bottom and top exchange
-no charge and have zero normal field.  ``[initial] Q0``: a uniform initial charge [C].
+no charge and have zero normal field.  ``[initial] Q0``: a uniform initial charge [C].  ``[charge] wall_layer``:
+the wall closure of a charge layer thinner than the wall cell (``auto``, default: the layer's sub-cell profile and
+force where the wall cell is wider than the screening length; ``taylor``: the second-order expansion everywhere;
+:mod:`tribopde.equations.charged2d`).
 
 Time: adaptive steps from the Courant number ``[time] courant`` of the face velocities (at most ``dt_max``,
 first step ``dt``); a step whose alpha leaves [0, alpha_max) is undone and retried in halves, down to
