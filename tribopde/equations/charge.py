@@ -224,7 +224,8 @@ class ChargeTransport:
         sides = [side_faces(mesh, side) if isinstance(side, str) else np.asarray(side, dtype=bool)
                  for side, _ in walls]
         self._wall_faces = np.any(sides, axis=0) if sides else np.zeros(mesh.numberOfFaces, dtype=bool)
-        self._inner = inner_neighbours(mesh, self._wall_faces)
+        self._inner = (inner_neighbours(mesh, self._wall_faces) if wall_layer == "auto"
+                       else np.zeros(mesh.numberOfFaces, dtype=int))
         self.bulk = FaceVariable(mesh=mesh, value=0.0, name="bulk")
         self._layers = []  # (wall faces, u) of each wall: u = 1 where its layer is unresolved
         for side, wall in walls:

@@ -93,7 +93,8 @@ class ChargedTwoFluid2D(TwoFluid2D):
                                       number_flux=self.number_flux, walls=sides, scheme="euler", solver=solver,
                                       wall_conductivity_factor=self.wall_factor, wall_layer=wall_layer)
         self.Q, self.phi = self.charge.Q, self.charge.phi
-        self._inner_faces()
+        if wall_layer == "auto":
+            self._inner_faces()
         self.Q.setValue(Q0)
         self.charge.solve_potential()
         self.charge.restart()  # the first old value n Q is the initial one, before alpha moves
