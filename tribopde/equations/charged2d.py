@@ -146,9 +146,10 @@ class ChargedTwoFluid2D(TwoFluid2D):
         Q_N) lambda, in the field E(x) = E_w.k + (sigma_l/eps0)(1 - exp(-x/lambda)).  Its force rho_l E presses
         the layer onto the wall (borne there, not by the cell's faces), so the wall cell takes its bulk charge
         in (n Q)_f; but at rest it raises the solids pressure in the layer (dP_s/dx = rho_l E), and the layer
-        holds the extra solids V_l = int (P_s - P_out)/P_s' dx = M_1/P_s' per unit wall area at the pressure
-        P_out outside it, M_1 = int_0^inf x rho_l E dx = sigma_l lambda (E_w.k + 3 sigma_l/(4 eps0)).  The wall
-        cell's P_s, a function of its mean alpha, is then high by P_s' V_l/(2 delta) = M_1/(2 delta); the inner
+        holds the extra solids V_l = int (P_s - P_out)/P_s' dx = -M_1/P_s' per unit wall area at the pressure
+        P_out outside it, M_1 = int_0^inf x rho_l E dx = sigma_l lambda (E_w.k + 3 sigma_l/(4 eps0)) (< 0 when the
+        force points to the wall; integrated by parts from P_s - P_out = -int_x^inf rho_l E dx').  The wall
+        cell's P_s, a function of its mean alpha, is then high by P_s' V_l/(2 delta) = -M_1/(2 delta); the inner
         face (centre distance d_PN) corrects that with
 
             f.k = M_1/(2 delta d_PN)
