@@ -461,10 +461,28 @@ class TwoFluid2D:
         values[self.wall_faces] = self.wall_slip()[1]
         self.solids_wall_velocity.setValue(values)
 
-    def _value_constraints(self, var):
-        """(mask, values) face arrays of ``var``'s value constraints now (:meth:`MeshOperators.scalar`'s)."""
+    def _value_constraints(self, var, implicit_slip=False):
+        """(mask, values) face arrays of ``var``'s value constraints now (:meth:`MeshOperators.scalar`'s);
+        ``implicit_slip``: without the JJ wall faces, whose slip the predictor takes as :meth:`_slip_sink`."""
         mask = self._constraint_masks[id(var)]
+        if implicit_slip and self.wall_solids == "johnson-jackson":
+            mask = mask & ~self.walls
         return mask, np.where(mask, np.asarray(var.arithmeticFaceValue), 0.0)
+
+    def _slip_sink(self):
+        """The wall cells' implicit sink [kg/(m3 s)] of (JJ) in the tangential solids momentum,
+        c_s/(1 + c_s dx/(2 mu_s))/dx (:func:`~tribopde.equations.walls.slip_sink`, the 1-D riser's), zero elsewhere
+        and with no-slip solids.  The wall face's viscous flux to the value U_w = U_0/(1 + c_s dx/(2 mu_s)) is
+        this sink times U_0 of the cell, so taking U_0 implicitly is the same discrete condition; the value
+        constraint of the latest iterate instead moves U_w by only c_s dx/(2 mu_s) of its error per outer
+        iteration (5e-6 in the riser's wall cell, specularity 1e-3), a drift that never settles."""
+        from .walls import slip_sink
+        sink = np.zeros(self.mesh.numberOfCells)
+        if self.wall_solids == "johnson-jackson":
+            i = self.wall_cells
+            c_s, _ = self.wall_slip()
+            np.add.at(sink, i, slip_sink(c_s, self.mu_solids[i], self.wall_widths))
+        return sink
 
     def _face(self, cell_values):
         """The mean of the two cells of each face (a boundary face: its cell's value), as the 1-D riser takes its
@@ -549,13 +567,15 @@ class TwoFluid2D:
         # the lagged stresses div E_c of both components from the velocities before the predictor
         extra = [[ops.divergence(normal_component(explicit_stress_flux(c, u, mu_f, lam, mesh), mesh))
                   for c in range(2)] for u, mu_f, lam in ((self.U_g, mu_g_f, 0 * mu_g_f), (self.U_s, mu_s_f, lam_f))]
+        slip = self._slip_sink()
         for c in range(2):
             ug, us = self.U_g[c], self.U_s[c]
             stiff_g = implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh)
             stiff_s = implicit_stress_coefficient(c, mu_s_f, lam_f, mesh)
             extra_g, extra_s = extra[0][c] + force_g[c], extra[1][c] + force_s[c]
             rg, cg, dg, bg = ops.scalar(diag_g, flux_g_n, stiff_g, *self._value_constraints(ug))
-            rs, cs, ds, bs = ops.scalar(diag_s, flux_s_n, stiff_s, *self._value_constraints(us))
+            rs, cs, ds, bs = ops.scalar(diag_s + (slip if c == 1 else 0.0), flux_s_n, stiff_s,
+                                        *self._value_constraints(us, implicit_slip=c == 1))
             blocks = [(rg, cg, dg), (rs + N, cs + N, ds), coupling[:3],
                       (coupling[1], coupling[0], coupling[2])]
             rhs = np.concatenate([bg + (extra_g + inertia_g / dt * np.asarray(ug.old)) * ops.volumes,
