@@ -17,35 +17,6 @@ COARSE = ["case.kind=riser_transient", "domain.cells=12"]
 QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient")
 
 
-def start_on_the_steady_riser(rt, reference):
-    """Put the steady riser's profiles (half width, mirrored; Q, phi when charged) and G into the 2-D model as its
-    state."""
-    from tribopde.equations.charged2d import number_flux_vector
-    from tribopde.equations.twofluid2d import upwind_face_values
-    m = rt.model
-
-    def full(v):
-        return np.tile(np.concatenate([v, v[::-1]]), rt.ny)
-
-    m.alpha.setValue(full(reference["alpha"]))
-    m.theta.setValue(full(reference["theta"]))
-    m.U_g[1].setValue(full(reference["U_g"]))
-    m.U_s[1].setValue(full(reference["U_p"]))
-    n_y = m.normals[1]
-    m.u_gas_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_g[1].value)) * n_y)
-    m.u_solids_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_s[1].value)) * n_y)
-    m.solids_upwind_alpha = upwind_face_values(np.asarray(m.alpha.value), m.u_solids_n, m.mesh)
-    m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
-    m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
-    m.G = reference["pressure_gradient"]
-    m._update_coefficients(np.asarray(m.alpha.value))
-    if rt.charged:
-        m.Q.setValue(full(reference["Q"]))
-        m.phi.setValue(full(reference["phi"]))
-        m.number_flux.setValue(number_flux_vector(m.solids_flux_n, m.mesh, m.p.d))
-        m.charge.restart()   # the old n Q of the first charge step: the steady riser's
-
-
 OTHER = ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]
 
 
@@ -66,7 +37,7 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     case = load_case(RISER, COARSE + ["time.dt=0.05"] + overrides)
     rt = RiserTransient(case)
     reference = rt.riser.solve_steady()
-    start_on_the_steady_riser(rt, reference)
+    rt.start_from_steady(reference)
     for _ in range(5):
         rt.step(rt.model.t, 0.05)
     assert rt.change < 1e-7, rt.change
@@ -96,7 +67,7 @@ def test_half_charged_riser_is_charged_by_its_walls():
     the change equals the wall exchange integrated over the step (the charge equation is conservative: measured
     3e-17 of the total)."""
     rt = RiserTransient(load_case(RISER, COARSE))
-    start_on_the_steady_riser(rt, rt.riser.solve_steady())
+    rt.start_from_steady(rt.riser.solve_steady())
     m = rt.model
     steady_total = m.total_charge()
     m.Q.setValue(0.5 * np.asarray(m.Q.value))

@@ -118,6 +118,33 @@ class RiserTransient(Model):
         """The cell fields by name (FiPy CellVariables): the 2-D model's, with Q and phi when charged."""
         return self.model.fields()
 
+    def start_from_steady(self, reference):
+        """Put the steady riser's profiles (``reference``: :meth:`tribopde.cases.riser.Riser.solve_steady`'s dict,
+        half width; mirrored here; Q, phi when charged) and G into the 2-D model as its state, with the face
+        velocities and fluxes of those cell values (the steady riser has no lateral flow)."""
+        from ..equations.charged2d import number_flux_vector
+        from ..equations.twofluid2d import upwind_face_values
+        m = self.model
+
+        def full(v):
+            return np.tile(np.concatenate([v, v[::-1]]), self.ny)
+
+        for var, name in ((m.alpha, "alpha"), (m.theta, "theta"), (m.U_g[1], "U_g"), (m.U_s[1], "U_p")):
+            var.setValue(full(reference[name]))
+        n_y = m.normals[1]
+        m.u_gas_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_g[1].value)) * n_y)
+        m.u_solids_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_s[1].value)) * n_y)
+        m.solids_upwind_alpha = upwind_face_values(np.asarray(m.alpha.value), m.u_solids_n, m.mesh)
+        m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
+        m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
+        m.G = reference["pressure_gradient"]
+        m._update_coefficients(np.asarray(m.alpha.value))
+        if self.charged:
+            m.Q.setValue(full(reference["Q"]))
+            m.phi.setValue(full(reference["phi"]))
+            m.number_flux.setValue(number_flux_vector(m.solids_flux_n, m.mesh, m.p.d))
+            m.charge.restart()   # the old n Q of the first charge step: the steady riser's
+
     def _scaled(self):
         m = self.model
         parts = [np.asarray(m.alpha.value) / self.abar, np.log(m.theta.value), np.asarray(m.U_g[1].value) / self.U,
