@@ -96,12 +96,12 @@ def test_not_steady_by_t_end_raises():
     assert rt.model.steps == 3
 
 
-def test_assembled_predictor_takes_the_latest_wall_slip():
-    """The JJ slip enters the directly assembled momentum predictor as the wall face's value constraint
-    U_w = U_0/(1 + c_s dx/(2 mu_s)), c_s = (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta), of the
-    latest iterate: after a step, with the solids velocity doubled, the values the assembly reads at the wall
-    faces are the new U_w (a copy of the first solve's values, cached, passed the steady-state test above,
-    whose wall value does not move)."""
+def test_wall_slip_of_the_latest_iterate():
+    """The JJ slip mu_s dU/dk = c_s U_w, c_s = (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta), enters
+    the momentum predictor as the wall cell's implicit sink c_s/(1 + c_s dx/(2 mu_s))/dx of the latest iterate,
+    and the face gradients (strain rate, shear work) see the wall value U_w = U_0/(1 + c_s dx/(2 mu_s)): after a
+    step, with the solids velocity doubled, both are those of the new state (a copy of the first solve's, cached,
+    would pass the steady-state test above, whose wall value does not move)."""
     rt = RiserTransient(load_case(RISER, COARSE + ["wall.q_eq=0"]))
     m = rt.model
     rt.step(m.t, 1e-4)
@@ -111,6 +111,38 @@ def test_assembled_predictor_takes_the_latest_wall_slip():
     i = m.wall_cells
     alpha, theta, g0 = (np.asarray(v.value)[i] for v in (m.alpha, m.theta, m.g0))
     c_s = np.pi * np.sqrt(3) / (6 * m.choice.alpha_max) * m.wall.specularity * m.p.rho * alpha * g0 * theta ** 0.5
-    u_w = np.asarray(m.U_s[1].value)[i] / (1 + c_s * m.wall_widths / (2 * m.mu_solids[i]))
+    ratio = 1 + c_s * m.wall_widths / (2 * m.mu_solids[i])
+    u_w = np.asarray(m.U_s[1].value)[i] / ratio
     assert mask[m.wall_faces].all() and np.abs(u_w).min() > 0.1
     np.testing.assert_allclose(values[m.wall_faces], u_w, rtol=1e-12)
+    assert not m._value_constraints(m.U_s[1], implicit_slip=True)[0][m.wall_faces].any()
+    sink = m._slip_sink()
+    np.testing.assert_allclose(sink[i], c_s / ratio / m.wall_widths, rtol=1e-12)
+    assert np.count_nonzero(sink) == len(i)
+
+
+def test_outer_iterations_converge_with_the_implicit_slip():
+    """From the steady riser with alpha x (1 + 1e-3 cos(2 pi x/W)) (the solids volume kept), one 10 ms step:
+    the change of the scaled unknowns from one outer iteration to the next falls geometrically, to 5.7e-8
+    after 12 (measured).  With the slip as the value constraint of the latest iterate, the wall value moved by only
+    c_s dx/(2 mu_s) ~ 5e-6 of its error per iteration and the change stalled at 2.1e-6 from the 8th iteration
+    on (measured), so the step's equations were never solved and the run drifted for ~1e5 iterations."""
+    case = load_case(RISER, COARSE + ["wall.q_eq=0"])
+    rt = RiserTransient(case)
+    rt.start_from_steady(rt.riser.solve_steady())
+    m = rt.model
+    x = np.asarray(m.mesh.cellCenters.value)[0]
+    volumes = np.asarray(m.mesh.cellVolumes)
+    a0 = np.asarray(m.alpha.value).copy()
+    a = a0 * (1 + 1e-3 * np.cos(2 * np.pi * x / case["domain"]["length"]))
+    m.alpha.setValue(a * np.sum(a0 * volumes) / np.sum(a * volumes))
+    m._update_coefficients(np.asarray(m.alpha.value))
+    for v in [m.alpha, m.theta] + m.U_g + m.U_s:
+        v.updateOld()
+    changes = []
+    for _ in range(12):
+        before = rt._scaled()
+        m._outer_iteration(1e-2)
+        after = rt._scaled()
+        changes.append(max(np.abs(after[0] - before[0]).max(), abs(after[1] - before[1])))
+    assert changes[-1] < 5e-7 and changes[-1] < 1e-3 * changes[0], changes
