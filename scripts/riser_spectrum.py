@@ -32,9 +32,9 @@ from tribopde.cases.riser_transient import RiserTransient  # noqa: E402
 
 UNCHARGED, OTHER = ["wall.q_eq=0"], ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]
 RUNS = [  # (name, overrides, dt [s], outer iterations)
-    ("shipped", UNCHARGED, 1e-4, 8), ("shipped", UNCHARGED, 1e-3, 15), ("shipped", UNCHARGED, 1e-2, 15),
-    ("shipped", UNCHARGED, 1e-2, 3), ("charged-10fC", [], 1e-2, 3), ("d100um-U3", UNCHARGED + OTHER, 1e-2, 3),
-    ("charged-d100um-U3-5fC", OTHER + ["wall.q_eq=5e-15"], 1e-2, 3)]
+    ("shipped", UNCHARGED, 1e-4, 8), ("shipped", UNCHARGED, 1e-3, 15), ("shipped", UNCHARGED, 1e-2, 3),
+    ("charged-10fC", [], 1e-2, 3), ("d100um-U3", UNCHARGED + OTHER, 1e-2, 3),
+    ("charged-d100um-U3-5fC", OTHER + ["wall.q_eq=5e-15"], 1e-2, 3), ("shipped", UNCHARGED, 1e-2, 15)]
 
 
 def git(*args):
@@ -105,11 +105,10 @@ def main():
         print(f"{name} dt={dt:g} outer={outer}: |mu|max {top['abs_mu']:.6f}, lambda {top['lambda'][0]:.4g} "
               f"{top['lambda'][1]:+.4g}i /s, cpu {r['cpu_s']:.0f} s", flush=True)
         records.append(r)
-    if args.quick:
-        return
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    Path(args.out).write_text(json.dumps({"git_commit": commit, "sources_clean": clean, "load_after": load,
-                                          "runs": records}, indent=1) + "\n")
+        if not args.quick:     # after every configuration: a partial file is still a stamped record
+            load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+            Path(args.out).write_text(json.dumps({"git_commit": commit, "sources_clean": clean, "load_after": load,
+                                                  "runs": records}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
