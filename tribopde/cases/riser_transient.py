@@ -26,13 +26,21 @@ by ``t_end``: :class:`DivergenceError`.
 Verified (tests/test_riser_transient.py): the converged Newton riser, uncharged and charged (q_eq = 10 fC of
 models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state of this model's step to
 round-off (6e-13 to 6e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
-within 1e-11), so both are the same discrete equations.  Not shown: that the
-transient reaches it from the uniform start.  Measured on 12 half-width cells (2 x 24 x 2 cells): from the
-uniform start with dt from 1e-5 s up to 5 ms the profiles still move by tens of percent after 0.2 s, and with
-20-50 ms steps they oscillate by O(1); from the steady state with alpha perturbed by 1 % (a cosine across W)
-the alpha_center deviation grows from 1.2 % at t = 0.1 s to 1.70 % at 0.3 s with dt = 2 ms, but only to 1.37 %
-with dt = 0.5 ms: the growth shrinks with dt, so at least part of it is the segregated step's (its explicit
-couplings), not the physics; whether the 1-D riser is an attracting state of the continuous model is open.
+within 1e-11), so both are the same discrete equations.
+
+Not an attracting state (scripts/riser_spectrum.py, tests/fixtures/riser_transient_spectrum.json,
+bench/riser_transient.md): the step map linearised about the steady riser, over laterally varying
+perturbations on 12 half-width cells, has eigenvalues |mu| > 1 at every step measured (dt = 0.1, 1 and 10 ms),
+with converged outer iterations as with the default 3, uncharged and charged, for both particle/flow pairs.
+The leading mode lives in the coarse centre cells, alpha and Theta in antiphase (denser where colder, the
+clustering of the kinetic-theory model), antisymmetric about the mid-plane; with lambda = (1 - 1/mu)/dt
+(implicit Euler) it grows at Re lambda ~ 6 /s at dt = 0.1 and 1 ms (~8 /s at 10 ms; 2.4 /s at 10 ms on 24
+half-width cells), and further modes grow at 0.6-3 /s.  So the 2-D model in the 1-D limit does not settle on the
+1-D riser, from the uniform start or from the perturbed steady state, at any step: a perturbation of 1e-3 of
+alpha grows to O(1) within 3-4 s (dt = 10 ms).  Implicit Euler would damp a mode only with
+dt > 2 Re lambda/|lambda|^2 (~2 s for the slowest growing one), where the segregated outer iterations no longer
+converge (measured: dt = 0.5 s stalls at 1e-4, 5 s diverges).  Whether the instability survives grid refinement
+is not shown (its rate falls with it).
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ``wall_charge``, ``center_charge``, ``wall_field``,
@@ -192,7 +200,8 @@ class RiserTransient(Model):
         if self.change > times["steady_tolerance"]:
             raise DivergenceError(f"the periodic riser is not steady by time.t_end = {times['t_end']:g} s (last "
                                   f"change {self.change:.3g} > time.steady_tolerance = "
-                                  f"{times['steady_tolerance']:g}); raise time.t_end or time.dt")
+                                  f"{times['steady_tolerance']:g}); the steady 1-D riser is not an attracting state of "
+                                  "this model (see the kind's documentation)")
 
     def settle(self, progress=False):
         """Step by :meth:`next_dt` until steady (change <= [time] steady_tolerance) without the run layer;
