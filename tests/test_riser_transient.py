@@ -2,6 +2,8 @@
 bounded, vertically periodic domain on the riser's stretched grid, driven by the mean pressure gradient that
 gives the prescribed gas superficial velocity, with Johnson-Jackson walls, against the steady 1-D riser
 (Newton on its discrete system) of the same case on the same grid."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -146,3 +148,34 @@ def test_outer_iterations_converge_with_the_implicit_slip():
         after = rt._scaled()
         changes.append(max(np.abs(after[0] - before[0]).max(), abs(after[1] - before[1])))
     assert changes[-1] < 5e-7 and changes[-1] < 1e-3 * changes[0], changes
+
+
+SPECTRUM = Path(__file__).parent / "fixtures" / "riser_transient_spectrum.json"
+
+
+def test_the_steady_riser_is_a_repelling_fixed_point():
+    """The step map linearised about the steady riser (scripts/riser_spectrum.py, commit-stamped fixture: ~10 min
+    of CPU): forward differences over the laterally varying perturbations of 12 half-width cells.  Checks of the
+    linearisation itself: it is taken at a fixed point (defect <= 1e-10; measured <= 2e-13) and one eigenvalue
+    is 1 (the conserved solids volume: the neighbouring steady state of another mean alpha; measured within
+    5e-9, a linearisation about a drifting or non-conserving step has none).  The finding: in every
+    configuration (dt = 0.1, 1, 10 ms; 3 or 15 outer iterations; uncharged, 10 fC, 100 um at 3 m/s with 0 and
+    5 fC) an eigenvalue has |mu| > 1, the growth rate Re lambda = Re (1 - 1/mu)/dt above 1 /s (measured 6-9
+    /s for the shipped case), 10 times the slowest rate of the flow (lateral solids diffusion over the half
+    width, 1/16 /s): the 1-D riser repels, so the periodic riser cannot settle on it.  The leading rate does
+    not depend on the outer-iteration count (3 against 15 at 10 ms within 15 %): not the segregated iteration."""
+    import json
+    record = json.loads(SPECTRUM.read_text())
+    sha = record["git_commit"]
+    assert len(sha) == 40 and all(c in "0123456789abcdef" for c in sha), sha
+    assert record["sources_clean"] is True, "the fixture was made from uncommitted sources"
+    runs = {(r["name"], r["dt"], r["outer"]): r for r in record["runs"]}
+    assert {name for name, _, _ in runs} == {"shipped", "charged-10fC", "d100um-U3", "charged-d100um-U3-5fC"}
+    for key, r in runs.items():
+        assert r["fixed_point_defect"] <= 1e-10, key
+        assert r["neutral_abs_mu_minus_1"] <= 1e-6, key
+        top = r["modes"][0]
+        assert top["abs_mu"] > 1 and top["lambda"][0] > 1.0, (key, top)
+    if ("shipped", 1e-2, 15) in runs:
+        rates = [runs[("shipped", 1e-2, n)]["modes"][0]["lambda"][0] for n in (3, 15)]
+        assert rates[0] == pytest.approx(rates[1], rel=0.15), rates
