@@ -34,8 +34,8 @@ perturbations on 12 half-width cells, has eigenvalues |mu| > 1 at every step mea
 with converged outer iterations as with the default 3, uncharged and charged, for both particle/flow pairs.
 The leading mode lives in the coarse centre cells, alpha and Theta in antiphase (denser where colder, the
 clustering of the kinetic-theory model), antisymmetric about the mid-plane; with lambda = (1 - 1/mu)/dt
-(implicit Euler) it grows at Re lambda ~ 6 /s at dt = 0.1 and 1 ms (~8 /s at 10 ms; 2.4 /s at 10 ms on 24
-half-width cells), and further modes grow at 0.6-3 /s.  So the 2-D model in the 1-D limit does not settle on the
+(implicit Euler) it grows at Re lambda = 7.9, 5.7 and 8.2 /s at dt = 0.1, 1 and 10 ms (2.4 /s at 10 ms on 24
+half-width cells, 20 /s on 8), and further modes grow at 0.04-4 /s, mirror-symmetric ones among them.  So the 2-D model in the 1-D limit does not settle on the
 1-D riser, from the uniform start or from the perturbed steady state, at any step: a perturbation of 1e-3 of
 alpha grows to O(1) within 3-4 s (dt = 10 ms).  Implicit Euler would damp a mode only with
 dt > 2 Re lambda/|lambda|^2 (~2 s for the slowest growing one), where the segregated outer iterations no longer
