@@ -154,16 +154,16 @@ SPECTRUM = Path(__file__).parent / "fixtures" / "riser_transient_spectrum.json"
 
 
 def test_the_steady_riser_is_a_repelling_fixed_point():
-    """The step map linearised about the steady riser (scripts/riser_spectrum.py, commit-stamped fixture: ~10 min
-    of CPU): forward differences over the laterally varying perturbations of 12 half-width cells.  Checks of the
-    linearisation itself: it is taken at a fixed point (defect <= 1e-10; measured <= 2e-13) and one eigenvalue
-    is 1 (the conserved solids volume: the neighbouring steady state of another mean alpha; measured within
-    5e-9, a linearisation about a drifting or non-conserving step has none).  The finding: in every
-    configuration (dt = 0.1, 1, 10 ms; 3 or 15 outer iterations; uncharged, 10 fC, 100 um at 3 m/s with 0 and
-    5 fC) an eigenvalue has |mu| > 1, the growth rate Re lambda = Re (1 - 1/mu)/dt above 1 /s (measured 6-9
-    /s for the shipped case), 10 times the slowest rate of the flow (lateral solids diffusion over the half
-    width, 1/16 /s): the 1-D riser repels, so the periodic riser cannot settle on it.  The leading rate does
-    not depend on the outer-iteration count (3 against 15 at 10 ms within 15 %): not the segregated iteration."""
+    """The step map linearised about the steady riser (scripts/riser_spectrum.py, commit-stamped fixture: ~10 min of
+    CPU): forward differences over the laterally varying perturbations of 12 half-width cells. Checks of the
+    linearisation itself: it is taken at a fixed point (defect <= 1e-10; measured <= 2e-13) and one eigenvalue is 1
+    (the conserved solids volume: the neighbouring steady state of another mean alpha; measured within 5e-9, a
+    linearisation about a drifting or non-conserving step has none). The finding: in every configuration (dt = 0.1,
+    1, 10 ms; 3 or 15 outer iterations; uncharged, 10 fC, 100 um at 3 m/s with 0 and 5 fC) an eigenvalue has |mu| >
+    1, the growth rate Re lambda = Re (1 - 1/mu)/dt above 1 /s (measured 5.7-8.2 /s shipped, 10.3 /s at 10 fC, 3.8
+    and 4.0 /s for 100 um at 3 m/s), 16 times the slowest rate of the flow (lateral solids diffusion over the half
+    width, 1/16 /s): the 1-D riser repels, so the periodic riser cannot settle on it. The leading rate does not
+    depend on the outer-iteration count (3 against 15 at 10 ms within 15 %): not the segregated iteration."""
     import json
     record = json.loads(SPECTRUM.read_text())
     sha = record["git_commit"]

@@ -29,18 +29,18 @@ round-off (6e-13 to 6e-12 relative over 50 ms steps, alpha_wall, alpha_center, t
 within 1e-11), so both are the same discrete equations.
 
 Not an attracting state (scripts/riser_spectrum.py, tests/fixtures/riser_transient_spectrum.json,
-bench/riser_transient.md): the step map linearised about the steady riser, over laterally varying
-perturbations on 12 half-width cells, has eigenvalues |mu| > 1 at every step measured (dt = 0.1, 1 and 10 ms),
-with converged outer iterations as with the default 3, uncharged and charged, for both particle/flow pairs.
-The leading mode lives in the coarse centre cells, alpha and Theta in antiphase (denser where colder, the
-clustering of the kinetic-theory model), antisymmetric about the mid-plane; with lambda = (1 - 1/mu)/dt
-(implicit Euler) it grows at Re lambda = 7.9, 5.7 and 8.2 /s at dt = 0.1, 1 and 10 ms (2.4 /s at 10 ms on 24
-half-width cells, 20 /s on 8), and further modes grow at 0.04-4 /s, mirror-symmetric ones among them.  So the 2-D model in the 1-D limit does not settle on the
-1-D riser, from the uniform start or from the perturbed steady state, at any step: a perturbation of 1e-3 of
-alpha grows to O(1) within 3-4 s (dt = 10 ms).  Implicit Euler would damp a mode only with
-dt > 2 Re lambda/|lambda|^2 (~2 s for the slowest growing one), where the segregated outer iterations no longer
-converge (measured: dt = 0.5 s stalls at 1e-4, 5 s diverges).  Whether the instability survives grid refinement
-is not shown (its rate falls with it).
+bench/riser_transient.md): the step map linearised about the steady riser, over laterally varying perturbations on
+12 half-width cells, has eigenvalues |mu| > 1 at every step measured (dt = 0.1, 1 and 10 ms), with converged outer
+iterations as with the default 3, uncharged and charged, for both particle/flow pairs. The leading mode lives in
+the coarse centre cells, alpha and Theta in antiphase (denser where colder, the clustering of the kinetic-theory
+model), antisymmetric about the mid-plane; with lambda = (1 - 1/mu)/dt (implicit Euler) it grows at Re lambda =
+7.9, 5.7 and 8.2 /s at dt = 0.1, 1 and 10 ms (2.4 /s at 10 ms on 24 half-width cells, 20 /s on 8), and further
+modes grow at 0.04-4 /s, mirror-symmetric ones among them. So the 2-D model in the 1-D limit does not settle on the
+1-D riser, from the uniform start or from the perturbed steady state, at any step: a perturbation of 1e-3 of alpha
+grows to O(1) within 3-4 s (dt = 10 ms). Implicit Euler would damp a mode only with dt > 2 Re lambda/|lambda|^2 (~2
+s for the slowest growing one), where the segregated outer iterations no longer converge (measured: dt = 0.5 s
+stalls at 1e-4, 5 s diverges). Whether the instability survives grid refinement is not shown (its rate falls with
+it).
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ``wall_charge``, ``center_charge``, ``wall_field``,
