@@ -156,8 +156,8 @@ SPECTRUM = Path(__file__).parent / "fixtures" / "riser_transient_spectrum.json"
 def test_the_steady_riser_is_a_repelling_fixed_point():
     """The step map linearised about the steady riser (scripts/riser_spectrum.py, commit-stamped fixture: ~10 min of
     CPU): forward differences over the laterally varying perturbations of 12 half-width cells. Checks of the
-    linearisation itself: it is taken at a fixed point (defect <= 1e-10; measured <= 2e-13) and one eigenvalue is 1
-    (the conserved solids volume: the neighbouring steady state of another mean alpha; measured within 5e-9, a
+    linearisation itself: it is taken at a fixed point (defect <= 1e-10; measured <= 5e-12) and one eigenvalue is 1
+    (the conserved solids volume: the neighbouring steady state of another mean alpha; measured within 3e-7, a
     linearisation about a drifting or non-conserving step has none). The finding: in every configuration (dt = 0.1,
     1, 10 ms; 3 or 15 outer iterations; uncharged, 10 fC, 100 um at 3 m/s with 0 and 5 fC) an eigenvalue has |mu| >
     1, the growth rate Re lambda = Re (1 - 1/mu)/dt above 1 /s (measured 5.7-8.2 /s shipped, 10.3 /s at 10 fC, 3.8
