@@ -56,8 +56,9 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
    steady 1-D riser's face mean, which the periodic riser (riser_transient) uses to reproduce it).
 
 The momentum pair, the pressure equation and the solids fraction are the matrices of the term builders
-below, assembled directly (:mod:`tribopde.equations.assembly`, equal to FiPy's to round-off): the walls' (JJ)
-slip value and the distributor's inflow as value constraints of the velocities (read at every solve), the
+below, assembled directly (:mod:`tribopde.equations.assembly`, equal to FiPy's to round-off): the walls'
+no-slip and the distributor's inflow as value constraints of the velocities (read at every solve), the JJ slip
+as the wall cells' implicit sink (:meth:`TwoFluid2D._slip_sink`), the
 periodic gauge as the diagonal r of :func:`pressure_equation`; the granular energy is solved as a FiPy
 equation.
 
@@ -256,10 +257,12 @@ class TwoFluid2D:
 
         mu_s dU_s/dk = c_s U_w,     kappa_p dTheta/dk = a_w Theta^(3/2) - c_s U_w^2           (JJ)
 
-    (k into the flow).  The slip enters as the wall face's Dirichlet value U_w = U_0/(1 + c_s dx/(2 mu_s)) of
-    the wall cell's U_0 (:func:`~tribopde.equations.walls.slip_face_value`, from the latest iterate), so the
-    face's viscous flux mu_s (U_w - U_0)/(dx/2) is -c_s U_w, the strain rate of the wall cell sees the wall
-    value, and the energy flux enters the wall cell as the linearised sink and source of
+    (k into the flow).  The wall face's value is U_w = U_0/(1 + c_s dx/(2 mu_s)) of the wall cell's U_0
+    (:func:`~tribopde.equations.walls.slip_face_value`), so that its viscous flux mu_s (U_w - U_0)/(dx/2) is
+    -c_s U_w: the momentum predictor takes it as the wall cell's implicit sink c_s/(1 + c_s dx/(2 mu_s))/dx
+    times U_0 (:meth:`_slip_sink`), the face gradients (strain rate, shear work, E_c) see U_w of the latest
+    iterate as the face's value constraint, and the energy flux enters the wall cell as the linearised sink and
+    source of
     :func:`~tribopde.equations.walls.energy_flux_terms`.
     Top and bottom (y): a distributor at the bottom (gas enters at the superficial velocity
     ``inlet_velocity``, solids kept in) and a pressure outlet at the top (P = 0; gas leaves, the solids are kept
