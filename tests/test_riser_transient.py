@@ -2,6 +2,8 @@
 bounded, vertically periodic domain on the riser's stretched grid, driven by the mean pressure gradient that
 gives the prescribed gas superficial velocity, with Johnson-Jackson walls, against the steady 1-D riser
 (Newton on its discrete system) of the same case on the same grid."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,35 +17,6 @@ from tribopde.errors import InputError  # noqa: E402
 RISER = "models/riser.toml"
 COARSE = ["case.kind=riser_transient", "domain.cells=12"]
 QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient")
-
-
-def start_on_the_steady_riser(rt, reference):
-    """Put the steady riser's profiles (half width, mirrored; Q, phi when charged) and G into the 2-D model as its
-    state."""
-    from tribopde.equations.charged2d import number_flux_vector
-    from tribopde.equations.twofluid2d import upwind_face_values
-    m = rt.model
-
-    def full(v):
-        return np.tile(np.concatenate([v, v[::-1]]), rt.ny)
-
-    m.alpha.setValue(full(reference["alpha"]))
-    m.theta.setValue(full(reference["theta"]))
-    m.U_g[1].setValue(full(reference["U_g"]))
-    m.U_s[1].setValue(full(reference["U_p"]))
-    n_y = m.normals[1]
-    m.u_gas_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_g[1].value)) * n_y)
-    m.u_solids_n = np.where(m.exterior, 0.0, m._face(np.asarray(m.U_s[1].value)) * n_y)
-    m.solids_upwind_alpha = upwind_face_values(np.asarray(m.alpha.value), m.u_solids_n, m.mesh)
-    m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
-    m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
-    m.G = reference["pressure_gradient"]
-    m._update_coefficients(np.asarray(m.alpha.value))
-    if rt.charged:
-        m.Q.setValue(full(reference["Q"]))
-        m.phi.setValue(full(reference["phi"]))
-        m.number_flux.setValue(number_flux_vector(m.solids_flux_n, m.mesh, m.p.d))
-        m.charge.restart()   # the old n Q of the first charge step: the steady riser's
 
 
 OTHER = ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]
@@ -66,7 +39,7 @@ def test_steady_riser_is_a_steady_state_of_the_2d_step(overrides):
     case = load_case(RISER, COARSE + ["time.dt=0.05"] + overrides)
     rt = RiserTransient(case)
     reference = rt.riser.solve_steady()
-    start_on_the_steady_riser(rt, reference)
+    rt.start_from_steady(reference)
     for _ in range(5):
         rt.step(rt.model.t, 0.05)
     assert rt.change < 1e-7, rt.change
@@ -96,7 +69,7 @@ def test_half_charged_riser_is_charged_by_its_walls():
     the change equals the wall exchange integrated over the step (the charge equation is conservative: measured
     3e-17 of the total)."""
     rt = RiserTransient(load_case(RISER, COARSE))
-    start_on_the_steady_riser(rt, rt.riser.solve_steady())
+    rt.start_from_steady(rt.riser.solve_steady())
     m = rt.model
     steady_total = m.total_charge()
     m.Q.setValue(0.5 * np.asarray(m.Q.value))
@@ -125,12 +98,12 @@ def test_not_steady_by_t_end_raises():
     assert rt.model.steps == 3
 
 
-def test_assembled_predictor_takes_the_latest_wall_slip():
-    """The JJ slip enters the directly assembled momentum predictor as the wall face's value constraint
-    U_w = U_0/(1 + c_s dx/(2 mu_s)), c_s = (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta), of the
-    latest iterate: after a step, with the solids velocity doubled, the values the assembly reads at the wall
-    faces are the new U_w (a copy of the first solve's values, cached, passed the steady-state test above,
-    whose wall value does not move)."""
+def test_wall_slip_of_the_latest_iterate():
+    """The JJ slip mu_s dU/dk = c_s U_w, c_s = (pi sqrt3/(6 alpha_max)) phi' rho_p alpha g0 sqrt(Theta), enters
+    the momentum predictor as the wall cell's implicit sink c_s/(1 + c_s dx/(2 mu_s))/dx of the latest iterate,
+    and the face gradients (strain rate, shear work) see the wall value U_w = U_0/(1 + c_s dx/(2 mu_s)): after a
+    step, with the solids velocity doubled, both are those of the new state (a copy of the first solve's, cached,
+    would pass the steady-state test above, whose wall value does not move)."""
     rt = RiserTransient(load_case(RISER, COARSE + ["wall.q_eq=0"]))
     m = rt.model
     rt.step(m.t, 1e-4)
@@ -140,6 +113,69 @@ def test_assembled_predictor_takes_the_latest_wall_slip():
     i = m.wall_cells
     alpha, theta, g0 = (np.asarray(v.value)[i] for v in (m.alpha, m.theta, m.g0))
     c_s = np.pi * np.sqrt(3) / (6 * m.choice.alpha_max) * m.wall.specularity * m.p.rho * alpha * g0 * theta ** 0.5
-    u_w = np.asarray(m.U_s[1].value)[i] / (1 + c_s * m.wall_widths / (2 * m.mu_solids[i]))
+    ratio = 1 + c_s * m.wall_widths / (2 * m.mu_solids[i])
+    u_w = np.asarray(m.U_s[1].value)[i] / ratio
     assert mask[m.wall_faces].all() and np.abs(u_w).min() > 0.1
     np.testing.assert_allclose(values[m.wall_faces], u_w, rtol=1e-12)
+    assert not m._value_constraints(m.U_s[1], implicit_slip=True)[0][m.wall_faces].any()
+    sink = m._slip_sink()
+    np.testing.assert_allclose(sink[i], c_s / ratio / m.wall_widths, rtol=1e-12)
+    assert np.count_nonzero(sink) == len(i)
+
+
+def test_outer_iterations_converge_with_the_implicit_slip():
+    """From the steady riser with alpha x (1 + 1e-3 cos(2 pi x/W)) (the solids volume kept), one 10 ms step:
+    the change of the scaled unknowns from one outer iteration to the next falls geometrically, to 5.7e-8
+    after 12 (measured).  With the slip as the value constraint of the latest iterate, the wall value moved by only
+    c_s dx/(2 mu_s) ~ 5e-6 of its error per iteration and the change stalled at 2.1e-6 from the 8th iteration
+    on (measured), so the step's equations were never solved and the run drifted for ~1e5 iterations."""
+    case = load_case(RISER, COARSE + ["wall.q_eq=0"])
+    rt = RiserTransient(case)
+    rt.start_from_steady(rt.riser.solve_steady())
+    m = rt.model
+    x = np.asarray(m.mesh.cellCenters.value)[0]
+    volumes = np.asarray(m.mesh.cellVolumes)
+    a0 = np.asarray(m.alpha.value).copy()
+    a = a0 * (1 + 1e-3 * np.cos(2 * np.pi * x / case["domain"]["length"]))
+    m.alpha.setValue(a * np.sum(a0 * volumes) / np.sum(a * volumes))
+    m._update_coefficients(np.asarray(m.alpha.value))
+    for v in [m.alpha, m.theta] + m.U_g + m.U_s:
+        v.updateOld()
+    changes = []
+    for _ in range(12):
+        before = rt._scaled()
+        m._outer_iteration(1e-2)
+        after = rt._scaled()
+        changes.append(max(np.abs(after[0] - before[0]).max(), abs(after[1] - before[1])))
+    assert changes[-1] < 5e-7 and changes[-1] < 1e-3 * changes[0], changes
+
+
+SPECTRUM = Path(__file__).parent / "fixtures" / "riser_transient_spectrum.json"
+
+
+def test_the_steady_riser_is_a_repelling_fixed_point():
+    """The step map linearised about the steady riser (scripts/riser_spectrum.py, commit-stamped fixture: ~10 min of
+    CPU): forward differences over the laterally varying perturbations of 12 half-width cells. Checks of the
+    linearisation itself: it is taken at a fixed point (defect <= 1e-10; measured <= 5e-12) and one eigenvalue is 1
+    (the conserved solids volume: the neighbouring steady state of another mean alpha; measured within 3e-7, a
+    linearisation about a drifting or non-conserving step has none). The finding: in every configuration (dt = 0.1,
+    1, 10 ms; 3 or 15 outer iterations; uncharged, 10 fC, 100 um at 3 m/s with 0 and 5 fC) an eigenvalue has |mu| >
+    1, the growth rate Re lambda = Re (1 - 1/mu)/dt above 1 /s (measured 5.7-8.2 /s shipped, 10.3 /s at 10 fC, 3.8
+    and 4.0 /s for 100 um at 3 m/s), 16 times the slowest rate of the flow (lateral solids diffusion over the half
+    width, 1/16 /s): the 1-D riser repels, so the periodic riser cannot settle on it. The leading rate does not
+    depend on the outer-iteration count (3 against 15 at 10 ms within 15 %): not the segregated iteration."""
+    import json
+    record = json.loads(SPECTRUM.read_text())
+    sha = record["git_commit"]
+    assert len(sha) == 40 and all(c in "0123456789abcdef" for c in sha), sha
+    assert record["sources_clean"] is True, "the fixture was made from uncommitted sources"
+    runs = {(r["name"], r["dt"], r["outer"]): r for r in record["runs"]}
+    assert {name for name, _, _ in runs} == {"shipped", "charged-10fC", "d100um-U3", "charged-d100um-U3-5fC"}
+    for key, r in runs.items():
+        assert r["fixed_point_defect"] <= 1e-10, key
+        assert r["neutral_abs_mu_minus_1"] <= 1e-6, key
+        top = r["modes"][0]
+        assert top["abs_mu"] > 1 and top["lambda"][0] > 1.0, (key, top)
+    if ("shipped", 1e-2, 15) in runs:
+        rates = [runs[("shipped", 1e-2, n)]["modes"][0]["lambda"][0] for n in (3, 15)]
+        assert rates[0] == pytest.approx(rates[1], rel=0.15), rates
