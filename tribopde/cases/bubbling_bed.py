@@ -61,6 +61,7 @@ import numpy as np
 from .. import parallel
 from ..closures.friction import FRICTION_MODELS
 from ..equations.twofluid2d import WALL_SOLIDS
+from ..equations.twofluid2d_fipy import ASSEMBLIES
 from ..errors import InputError
 from ..equations.charge import SOLVERS
 from .casefile import REQUIRED, Key
@@ -101,6 +102,9 @@ SCHEMA = {
     "granular": {"solve": Key(True, bool, doc="solve the granular temperature (false: held at state.theta)"),
                  "theta_min": Key(1e-8, **POS, unit="m2/s2", doc="background Theta of the drag sink")},
     "numerics": {"outer_iterations": Key(2, int, lo=1, hi=20),
+                 "assembly": Key("auto", str, choices=ASSEMBLIES, doc="the momentum, pressure and solids-fraction "
+                                 "systems: direct (numpy + SuperLU, serial), fipy (FiPy's equations and solvers, "
+                                 "serial or MPI), auto (direct serially, fipy on several ranks)"),
                  "charge_solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled charge step "
                                       "(auto: LU up to 2500 cells, block-preconditioned GMRES above)")},
 }
@@ -164,7 +168,7 @@ class BubblingBed(Model):
         flow = dict(inlet_velocity=case["flow"]["gas_inlet_velocity"], gravity=case["flow"]["gravity"],
                     shear_rate_floor=fr["shear_rate_floor"], theta_min=case["granular"]["theta_min"],
                     outer=case["numerics"]["outer_iterations"], solve_theta=case["granular"]["solve"],
-                    wall=case.wall, wall_solids=case["wall"]["solids"])
+                    wall=case.wall, wall_solids=case["wall"]["solids"], assembly=case["numerics"]["assembly"])
         self.charged = case["charge"]["enabled"]
         if self.charged:
             self.model = ChargedTwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,

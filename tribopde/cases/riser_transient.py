@@ -46,6 +46,8 @@ import time
 
 import numpy as np
 
+from .. import parallel
+from ..equations.twofluid2d_fipy import ASSEMBLIES
 from ..errors import DivergenceError, InputError
 from .casefile import Key
 from .model import Model, conserved_solids_volume
@@ -68,7 +70,10 @@ SCHEMA = {
                            doc="solids at the walls: Johnson-Jackson partial slip and energy flux, or no slip")},
     "closures": {"friction": Key("none", str, choices=("none", "schaeffer", "johnson-jackson"),
                                  doc="frictional stress")},
-    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="outer iterations per step")},
+    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="outer iterations per step"),
+                 "assembly": Key("auto", str, choices=ASSEMBLIES, doc="the momentum, pressure and solids-fraction "
+                                 "systems: direct (numpy + SuperLU), fipy (FiPy's equations and solvers), auto "
+                                 "(direct)")},
 }
 
 
@@ -89,6 +94,8 @@ class RiserTransient(Model):
         from ..equations.charged2d import ChargedTwoFluid2D
         from ..equations.twofluid2d import TwoFluid2D
         from .riser import Riser
+        parallel.refuse("the riser_transient kind", "its grid is periodic in y, which FiPy cannot split over ranks "
+                        "(FiPy issue 518)")
         self.case = case
         self.riser = Riser(case.updated(domain={"symmetric": True}))   # the half-width grid and the definitions
         dom, flow = case["domain"], case["flow"]
@@ -111,7 +118,7 @@ class RiserTransient(Model):
             outer=case["numerics"]["outer_iterations"], wall=case.wall, wall_solids=case["wall"]["solids"],
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
             gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True,
-            conductivity_mean="arithmetic", shear_work_form="faces", **charge)   # the steady 1-D riser's
+            conductivity_mean="arithmetic", shear_work_form="faces", assembly=case["numerics"]["assembly"], **charge)   # the steady 1-D riser's
         self.change, self.wall_clock = np.inf, 0.0
 
     def fields(self):

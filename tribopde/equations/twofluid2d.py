@@ -59,7 +59,8 @@ The momentum pair, the pressure equation and the solids fraction are the matrice
 below, assembled directly (:mod:`tribopde.equations.assembly`, equal to FiPy's to round-off): the walls' (JJ)
 slip value and the distributor's inflow as value constraints of the velocities (read at every solve), the
 periodic gauge as the diagonal r of :func:`pressure_equation`; the granular energy is solved as a FiPy
-equation.
+equation.  With ``assembly="fipy"`` (and by default on several MPI ranks) the three systems are instead the FiPy
+equations of these term builders, solved through FiPy's solver objects (:mod:`tribopde.equations.twofluid2d_fipy`).
 
 Bounds: alpha is never clipped; :class:`TwoFluid2D` rejects a step that leaves [0, alpha_max] and retries
 it with half the step (DivergenceError when the step falls below its floor).
@@ -68,8 +69,9 @@ import numpy as np
 
 from ..closures import kinetic
 from ..errors import DivergenceError, InputError
-from .assembly import MeshOperators, equilibrated_solver, solve, value_constraints
+from .assembly import MeshOperators, solve, value_constraints
 from .twofluid import drag_coefficient_beta
+from .twofluid2d_fipy import FiPySystems, model_solver, resolve_assembly
 
 
 WALL_SOLIDS = ("johnson-jackson", "no-slip")
@@ -293,12 +295,16 @@ class TwoFluid2D:
     which riser_transient passes; on the 2 x 12 settling bed with no-slip walls it heats the near-empty wall
     cells of the freeboard, Theta 7e-4 against 1e-4 m2/s2 after the first step, and the bed diverges after
     ~200 steps of 5 ms).
+    assembly: the three linear systems, ``"direct"`` (numpy assembly and SuperLU), ``"fipy"`` (FiPy's equations
+    and solver objects) or ``"auto"`` (direct serially, fipy on several ranks): see
+    :func:`tribopde.equations.twofluid2d_fipy.resolve_assembly`.
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
-                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells"):
+                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells",
+                 assembly="auto"):
         import fipy as fp
 
         from .vertical import energy_equation
@@ -319,7 +325,8 @@ class TwoFluid2D:
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
-        self.solver = equilibrated_solver()
+        self.assembly = resolve_assembly(assembly)
+        self.solver = model_solver()
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
         self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)
@@ -379,6 +386,7 @@ class TwoFluid2D:
         self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, self.kappa, self.heat_flux,
                                       self.production, self.beta, self.compression_sink + self.wall_energy_sink,
                                       self.compression_source + self.wall_energy_source, theta_min)
+        self.systems = FiPySystems(self) if self.assembly == "fipy" else None   # None: the direct assembly
         self._init_pressure()
         self._update_coefficients(np.asarray(self.alpha.value))
         self.t, self.steps, self.rejected = 0.0, 0, 0
@@ -554,6 +562,10 @@ class TwoFluid2D:
             stiff_g = implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh)
             stiff_s = implicit_stress_coefficient(c, mu_s_f, lam_f, mesh)
             extra_g, extra_s = extra[0][c] + force_g[c], extra[1][c] + force_s[c]
+            if self.systems is not None:
+                self.systems.momentum(c, dt, (inertia_g, inertia_s), (flux_g_n, flux_s_n), (stiff_g, stiff_s),
+                                      (extra_g, extra_s))
+                continue
             rg, cg, dg, bg = ops.scalar(diag_g, flux_g_n, stiff_g, *self._value_constraints(ug))
             rs, cs, ds, bs = ops.scalar(diag_s, flux_s_n, stiff_s, *self._value_constraints(us))
             blocks = [(rg, cg, dg), (rs + N, cs + N, ds), coupling[:3],
@@ -588,17 +600,23 @@ class TwoFluid2D:
         reference = np.zeros(N)
         if self.periodic_y:
             reference[0] = D_P.max() / np.asarray(mesh._cellDistances)[~self.exterior].min() ** 2
-        rows, cols, data, rhs = ops.scalar(reference, None, D_P, *constraints)
-        self.P.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs - ops.divergence(F0) * ops.volumes))
+        if self.systems is not None:
+            self.systems.pressure(D_P, F0, reference)
+        else:
+            rows, cols, data, rhs = ops.scalar(reference, None, D_P, *constraints)
+            self.P.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs - ops.divergence(F0) * ops.volumes))
         dP_n = ops.normal_gradient(np.asarray(self.P.value), *constraints)
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
         total_n = np.where(self.closed, F0, F0 - D_P * dP_n)
         # 4: solids fraction with the phase-pressure correction (the matrix of solids_fraction_equation)
         K = np.where(self.exterior, 0.0,
                      np.minimum(alpha[ops.first], alpha[ops._second]) * c_s * self._face(self.slope))
-        rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
-        rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
-        self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))
+        if self.systems is not None:
+            self.systems.solids_fraction(dt, u_s_n, K, alpha)
+        else:
+            rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
+            rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
+            self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))
         new_alpha = np.asarray(self.alpha.value)
         self._check_bounds(new_alpha)
         d_alpha_n = ops.normal_gradient(new_alpha - alpha)

@@ -1,0 +1,126 @@
+r"""The FiPy path of :class:`tribopde.equations.twofluid2d.TwoFluid2D`'s three linear systems (issues 11, 15):
+``numerics.assembly = "fipy"``.
+
+The segregated step solves, in each outer iteration, the momentum pair of each component, the pressure
+equation and the solids fraction.  The direct path (``"direct"``, the serial default) assembles their matrices
+in numpy (:mod:`tribopde.equations.assembly`) and solves them with SuperLU; this path poses them as the FiPy
+equations of the term builders of :mod:`tribopde.equations.twofluid2d`
+
+    momentum_component_equations(c, ...)   (eq_g & eq_s, the drag implicit in both)
+    pressure_equation(P, D_P, F0[, r])      div(D_P grad P) [- r P] = div F0
+    solids_fraction_equation(alpha, ...)    d alpha/dt + div(alpha_up u_s) - div(K grad(alpha - alpha*)) = 0
+
+with the velocities' and the pressure's value constraints as the FiPy constraints TwoFluid2D puts on its
+variables, and solves them through a FiPy solver object (``eq.solve(solver=...)``): serially the row-equilibrated
+LU of :func:`tribopde.equations.assembly.equilibrated_solver` (the direct path's solve, so both paths agree to
+round-off times the conditioning), under FiPy's PETSc suite the PETSc solver of
+:func:`tribopde.equations.petsc_solvers.petsc_solver` (GMRES + MUMPS LU on the diagonally scaled system, relative
+residual 1e-12).  The matrices are the same (tests/test_twofluid2d_assembly.py); FiPy builds them term by term,
+which costs more per step (bench/mpi_scaling_results.md), but FiPy builds them on its partitioned mesh, so this
+is the path that runs on several MPI ranks.
+
+The equations are built once, on coefficient variables that each solve refreshes (``setValue``), so that FiPy
+re-evaluates them lazily; the model's own variables (U_g, U_s, P, alpha, beta) are used directly.
+"""
+import numpy as np
+
+from .. import parallel
+from ..errors import InputError
+
+ASSEMBLIES = ("auto", "direct", "fipy")
+"""How TwoFluid2D builds and solves its three systems: ``direct`` (numpy + SuperLU, serial only), ``fipy`` (the
+FiPy equations and solver objects, serial or on several ranks), ``auto`` (direct serially, fipy on several ranks)."""
+
+
+def resolve_assembly(name):
+    """``"direct"`` or ``"fipy"`` for the case key ``numerics.assembly`` (:data:`ASSEMBLIES`); InputError for an
+    unknown name, or for ``direct`` on several MPI ranks (its numpy matrices are those of one rank's cells)."""
+    if name not in ASSEMBLIES:
+        raise InputError(f"numerics.assembly = {name!r} is unknown: allowed are {', '.join(ASSEMBLIES)}")
+    if name == "auto":
+        return "fipy" if parallel.is_parallel() else "direct"
+    if name == "direct" and parallel.is_parallel():
+        raise InputError(f"numerics.assembly = 'direct' assembles one rank's cells only: on {parallel.size()} MPI "
+                         "ranks use 'auto' or 'fipy'")
+    return name
+
+
+def model_solver():
+    """The FiPy solver object of TwoFluid2D's FiPy solves (the granular energy, and the three systems on the fipy
+    path), chosen by FiPy's solver suite (``FIPY_SOLVERS``, set by :func:`tribopde.parallel.configure`):
+    ``petsc``: :func:`~tribopde.equations.petsc_solvers.petsc_solver` with its defaults; ``scipy``: the
+    row-equilibrated SuperLU (:func:`~tribopde.equations.assembly.equilibrated_solver`); InputError otherwise."""
+    suite = parallel.suite()
+    if suite == "petsc":
+        from .petsc_solvers import petsc_solver
+        return petsc_solver()
+    if suite != "scipy":
+        raise InputError(f"FIPY_SOLVERS = {suite!r}: the two-fluid models solve with 'scipy' (serial) or 'petsc'")
+    from .assembly import equilibrated_solver
+    return equilibrated_solver()
+
+
+class FiPySystems:
+    """The momentum pairs, the pressure equation and the solids fraction of ``model`` (a TwoFluid2D) as FiPy
+    equations, each solve taking the same arrays as the direct assembly (face arrays over all faces, in FiPy's
+    normal orientation; cell arrays over the cells of this rank's mesh, ghosts included)."""
+
+    def __init__(self, model):
+        from fipy import CellVariable, FaceVariable
+
+        from .twofluid2d import momentum_component_equations, pressure_equation, solids_fraction_equation
+        mesh = model.mesh
+        self.model, self.normals, self.solver = model, np.asarray(mesh.faceNormals), model.solver
+
+        def cell(name):
+            return CellVariable(mesh=mesh, value=0.0, name=name)
+
+        def face(name, rank=0):
+            return FaceVariable(mesh=mesh, value=0.0, rank=rank, name=name)
+        self.inertia = [cell(f"inertia_{k}") for k in "gs"]
+        self.mass_flux = [face(f"mass_flux_{k}", 1) for k in "gs"]
+        self.stiffness = [face(f"stiffness_{k}") for k in "gs"]
+        self.force = [cell(f"force_{k}") for k in "gs"]
+        self.momentum_equations = [momentum_component_equations(c, model.U_g, model.U_s, *self.inertia,
+                                                                *self.mass_flux, *self.stiffness, model.beta,
+                                                                *self.force) for c in range(2)]
+        self.D_P, self.F0 = face("D_P"), face("F0", 1)
+        self.reference = cell("reference") if model.periodic_y else None
+        self.pressure_equation = pressure_equation(model.P, self.D_P, self.F0, self.reference)
+        self.alpha_iterate, self.solids_velocity, self.correction = cell("alpha_iterate"), face("u_s", 1), face("K")
+        self.alpha_equation = solids_fraction_equation(model.alpha, self.alpha_iterate, self.solids_velocity,
+                                                       self.correction)
+
+    def momentum(self, component, dt, inertia, mass_flux_n, stiffness, force):
+        """Solve component ``component`` of (M) for both phases (U_g[c], U_s[c] take the result).  Each argument a
+        (gas, solids) pair: alpha_k rho_k (cells), m_k . n (faces), K_c (faces), the explicit force per volume
+        (cells, div E_c and the predictor forces); beta is the model's."""
+        for k in range(2):
+            self.inertia[k].setValue(inertia[k])
+            self.mass_flux[k].setValue(mass_flux_n[k] * self.normals)
+            self.stiffness[k].setValue(stiffness[k])
+            self.force[k].setValue(force[k])
+        self.momentum_equations[component].solve(dt=dt, solver=self.solver)
+
+    def pressure(self, D_P, F0_n, reference=None):
+        """Solve the pressure equation for the model's P (P = 0 on its constrained top faces); ``reference``: the
+        gauge cell array r of a domain without a pressure boundary (None otherwise)."""
+        self.D_P.setValue(D_P)
+        self.F0.setValue(F0_n * self.normals)
+        if self.reference is not None:
+            self.reference.setValue(reference)
+        self.pressure_equation.solve(var=self.model.P, solver=self.solver)
+
+    def solids_fraction(self, dt, u_s_n, K, alpha_iterate):
+        """Solve (C) for the model's alpha with the solids face velocity u_s . n and the phase-pressure correction
+        K (both zero on the boundary) around the iterate alpha*."""
+        self.solids_velocity.setValue(u_s_n * self.normals)
+        self.correction.setValue(K)
+        self.alpha_iterate.setValue(alpha_iterate)
+        # FiPy's convection term forms the Peclet number u/K of every face, 0/0 where both vanish (the boundary,
+        # a drained freeboard at rest); that face's flux is zero whatever weight the NaN gives it
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.alpha_equation.solve(var=self.model.alpha, dt=dt, solver=self.solver)
+
+
+__all__ = ["ASSEMBLIES", "resolve_assembly", "model_solver", "FiPySystems"]
