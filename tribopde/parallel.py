@@ -138,6 +138,39 @@ def local_cells(mesh, values):
     return values[..., np.asarray(mesh._globalOverlappingCellIDs)]
 
 
+def global_min(local):
+    """Minimum of the number ``local`` over the ranks."""
+    return -global_max(-float(local))
+
+
+def global_cell_values(mesh, values):
+    """The whole field, in the global cell order, of a local cell array of ``mesh`` (numpy, ghosts included;
+    leading axes kept), on every rank: the owners' values gathered (``CellVariable.globalValue``)."""
+    values = np.asarray(values, dtype=float)
+    if size() == 1:
+        return values
+    from fipy import CellVariable
+    rows = values.reshape(-1, values.shape[-1])
+    return np.array([np.asarray(CellVariable(mesh=mesh, value=row).globalValue) for row in rows]).reshape(
+        values.shape[:-1] + (-1,))
+
+
+def refresh_ghosts(mesh, values):
+    r"""A local cell array of ``mesh`` with every ghost cell's value replaced by its owner's.
+
+    A cell quantity that numpy derives from face values (a cell gradient, a reconstruction from the faces) is
+    right in the owned cells and in the inner ghost cells, but wrong in the outer ghost layer, whose outer faces
+    are the partition's edge (exterior faces of the local mesh, not of the domain); a face value computed from
+    it there, and a cell value from that face, carry the error inward one layer per derivation, so that a chain
+    of two reaches the owned cells.  Refreshing each such derived cell array from the owners after it is
+    computed keeps every local cell right.  It gathers the whole field on every rank
+    (:func:`global_cell_values`): simple and not scalable (O(cells) memory and traffic per call on each rank),
+    the price of keeping the model's numpy face algebra unchanged.  Serially the identity."""
+    if size() == 1:
+        return np.asarray(values)
+    return local_cells(mesh, global_cell_values(mesh, values))
+
+
 def refuse(what, why):
     """InputError on several ranks for a model that is not yet partition-safe: ``what`` runs serially only
     because ``why``."""
@@ -147,4 +180,5 @@ def refuse(what, why):
 
 __all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks",
            "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
-           "global_cell_volumes", "global_cell_centres", "global_face_mask", "integral", "local_cells"]
+           "global_cell_volumes", "global_cell_centres", "global_face_mask", "integral", "local_cells", "global_min",
+           "global_cell_values", "refresh_ghosts"]

@@ -153,10 +153,14 @@ class BubblingBed(Model):
         from ..equations.charged2d import ChargedTwoFluid2D
         from ..equations.twofluid2d import TwoFluid2D
         check_inputs(case)
-        parallel.refuse("the bubbling_bed kind", "its pressure start and sampling sum the local cells of each "
-                        "column (tribopde.equations.twofluid2d), which FiPy splits over the ranks")
         self.case = case
         d, ini, fr = case["domain"], case["initial"], case["friction"]
+        if d["periodic"]:
+            parallel.refuse("a bubbling_bed with domain.periodic = true", "FiPy cannot split a periodic grid over "
+                            "ranks (FiPy issue 518)")
+        if case["charge"]["enabled"]:
+            parallel.refuse("a charged bubbling_bed (charge.enabled)", "the charge model's wall and balance sums "
+                            "are not yet reduced over the ranks")
         self.width, self.height, self.nx, self.ny = d["width"], d["height"], d["nx"], d["ny"]
         grid = fp.PeriodicGrid2DLeftRight if d["periodic"] else fp.Grid2D
         self.mesh = grid(nx=self.nx, ny=self.ny, dx=self.width / self.nx, dy=self.height / self.ny)
@@ -186,7 +190,7 @@ class BubblingBed(Model):
         self.dt_min = t["dt_min"] or t["dt"] / 1000
         self.mass0 = self.model.solids_volume()
         self.samples, self.mass_drift = [], 0.0
-        self.alpha_extremes = [float(alpha0.min()), float(alpha0.max())]
+        self.alpha_extremes = [parallel.global_min(alpha0.min()), parallel.global_max(alpha0.max())]
         self.wall_clock = 0.0
         self.result = None
         self.periodic = [d["periodic"], False]
@@ -202,7 +206,7 @@ class BubblingBed(Model):
         wall0 = time.perf_counter()
         self.model.step(dt, self.dt_min)
         self.wall_clock += time.perf_counter() - wall0
-        a = np.asarray(self.model.alpha.value)
+        a = parallel.global_values(self.model.alpha)
         self.alpha_extremes = [min(self.alpha_extremes[0], float(a.min())), max(self.alpha_extremes[1], float(a.max()))]
         self.mass_drift = max(self.mass_drift, abs(self.model.solids_volume() - self.mass0) / self.mass0)
         if self.charged:
@@ -251,8 +255,11 @@ class BubblingBed(Model):
 
     # -- diagnostics ----------------------------------------------------------------------------------
     def rows(self, values):
-        """Cell values as (ny, nx) rows (FiPy numbers cells x fastest)."""
-        return np.asarray(values).reshape(self.ny, self.nx)
+        """The whole field of a FiPy cell variable, or of a local cell array, as (ny, nx) rows (FiPy numbers cells
+        x fastest), gathered from every rank."""
+        if not isinstance(values, np.ndarray):
+            return parallel.global_values(values).reshape(self.ny, self.nx)
+        return parallel.global_cell_values(self.mesh, values).reshape(self.ny, self.nx)
 
     def buoyant_weight(self):
         """int alpha (rho_p - rho_g) g dA [N/m per unit depth]."""
@@ -261,8 +268,8 @@ class BubblingBed(Model):
 
     def bed_height(self):
         """y [m] where the row-averaged alpha falls through half of [initial] bed_alpha, from the top down."""
-        profile = self.rows(self.model.alpha.value).mean(axis=1)
-        y = self.rows(self.mesh.cellCenters.value[1])[:, 0]
+        profile = self.rows(self.model.alpha).mean(axis=1)
+        y = self.rows(np.asarray(self.mesh.cellCenters.value[1]))[:, 0]
         half = 0.5 * self.case["initial"]["bed_alpha"]
         above = np.nonzero(profile >= half)[0]
         if len(above) == 0:
@@ -276,9 +283,9 @@ class BubblingBed(Model):
     def bubble_diameters(self, bed_height):
         """Equivalent diameters 2 sqrt(A/pi) [m] of the connected regions with alpha < 0.2 below bed_height."""
         from scipy import ndimage
-        alpha = self.rows(self.model.alpha.value)
-        y = self.rows(self.mesh.cellCenters.value[1])
-        area = self.rows(self.mesh.cellVolumes)
+        alpha = self.rows(self.model.alpha)
+        y = self.rows(np.asarray(self.mesh.cellCenters.value[1]))
+        area = self.rows(np.asarray(self.mesh.cellVolumes))
         labels, count = ndimage.label((alpha < BUBBLE_ALPHA) & (y < bed_height))
         if count == 0:
             return np.zeros(0)
@@ -293,10 +300,10 @@ class BubblingBed(Model):
             return 0.0
         m = self.model
         mu_s = self.rows(m.mu_solids)
-        mu_g = self.case.gas.mu * (1 - self.rows(m.alpha.value))
-        wall_value = np.zeros(self.nx * self.ny)
+        mu_g = self.case.gas.mu * (1 - self.rows(m.alpha))
+        wall_value = np.zeros(self.mesh.numberOfCells)
         wall_value[m.wall_cells] = np.asarray(m.solids_wall_velocity.value)[m.wall_faces]
-        u_s, u_g = self.rows(np.asarray(m.U_s[1].value) - wall_value), self.rows(m.U_g[1].value)
+        u_s, u_g = self.rows(np.asarray(m.U_s[1].value) - wall_value), self.rows(m.U_g[1])
         dy = self.height / self.ny
         half = self.width / self.nx / 2
         # the fluid moving down at the wall (U_y < 0) drags the wall down; the wall pushes it up
@@ -309,7 +316,7 @@ class BubblingBed(Model):
         """Mean alpha of the wall cells [-]: the first and last cell columns over the full height (with periodic
         sides, the edge columns).  The solids volume is conserved, so its change measures the solids moved
         to or away from the walls."""
-        alpha = self.rows(self.model.alpha.value)
+        alpha = self.rows(self.model.alpha)
         return float(np.mean(alpha[:, [0, -1]]))
 
     def sample(self):
@@ -317,18 +324,18 @@ class BubblingBed(Model):
         of the bottom cell row [Pa], pressure drop from the distributor face to the outlet [Pa]: the bottom rows'
         mean pressures extrapolated linearly to the distributor, 1.5 P_0 - 0.5 P_1 on a uniform grid, minus the
         outlet's P = 0, wall-cell alpha [-]) now."""
-        P = self.rows(self.model.P.value)
+        P = self.rows(self.model.P)
         height = self.bed_height()
         bubbles = self.bubble_diameters(height)
         return (float(P[0].mean() - P[-1].mean()), self.wall_shear_force(), height,
-                float(bubbles.mean()) if len(bubbles) else 0.0, float(self.rows(self.model.P_s.value)[0].mean()),
+                float(bubbles.mean()) if len(bubbles) else 0.0, float(self.rows(self.model.P_s)[0].mean()),
                 float(1.5 * P[0].mean() - 0.5 * P[1].mean()), self.wall_alpha())
 
     def results(self):
         """The summary scalars (see the module docstring) with their units under ``units``."""
         c = self.case
         weight = self.buoyant_weight()
-        y = self.rows(self.mesh.cellCenters.value[1])[:, 0]
+        y = self.rows(np.asarray(self.mesh.cellCenters.value[1]))[:, 0]
         gas_column = c.gas.rho * c["flow"]["gravity"] * (y[-1] - y[0])
         if self.samples:
             s = np.asarray(self.samples)

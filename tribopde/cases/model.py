@@ -46,6 +46,8 @@ from typing import Callable, Union
 
 import numpy as np
 
+from .. import parallel
+
 
 class Model:
     """Base class of every kind's model; see the module docstring for the surface."""
@@ -168,7 +170,7 @@ class Conserved:
 def conserved_solids_volume(mesh, rtol):
     """The guard of a model whose solids cannot leave: the solids volume int alpha dV [m3] (the watched field
     ``alpha`` on the FiPy ``mesh``) stays within ``rtol`` of its start value."""
-    volumes = np.asarray(mesh.cellVolumes)
+    volumes = parallel.global_cell_volumes(mesh)    # the watched fields are the whole (gathered) fields
 
     def solids_volume(values):
         return float(np.sum(values["alpha"] * volumes))

@@ -67,6 +67,7 @@ it with half the step (DivergenceError when the step falls below its floor).
 """
 import numpy as np
 
+from .. import parallel
 from ..closures import kinetic
 from ..errors import DivergenceError, InputError
 from .assembly import MeshOperators, solve, value_constraints
@@ -331,10 +332,14 @@ class TwoFluid2D:
         self.normals = normals
         self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)
         bottom = np.asarray(mesh.facesBottom.value, dtype=bool)
-        self.periodic_y = not np.any(bottom & self.exterior)   # the bottom faces are interior when y is periodic
+        # the bottom faces are interior when y is periodic (FiPy's facesBottom is the domain's: on one rank only)
+        self.periodic_y = parallel.global_max(np.any(bottom & self.exterior)) == 0
         self.top = np.zeros_like(bottom) if self.periodic_y else np.asarray(mesh.facesTop.value, dtype=bool)
         self.bottom = np.zeros_like(bottom) if self.periodic_y else bottom
         self.closed = self.exterior & ~self.top          # walls and distributor: the normal velocity is given
+        # on several ranks: the exterior faces of this rank's mesh that are not the domain's (its partition's edge)
+        sides = (mesh.facesLeft | mesh.facesRight | mesh.facesTop | mesh.facesBottom).value
+        self.partition_edges = self.exterior & ~np.asarray(sides, dtype=bool)
         self.g_n = -gravity * normals[1]                 # g . n, g = (0, -g)
         self.superficial_velocity, self.G = superficial_velocity, 0.0
         # the side walls: exterior left/right faces of a cell (a FiPy periodic grid keeps unused exterior faces)
@@ -411,16 +416,18 @@ class TwoFluid2D:
         gas flows in (the drag then carries the bed); the outer iterations correct it.  Periodic in y: P' = 0."""
         if self.periodic_y:
             return
-        y = np.asarray(self.mesh.cellCenters.value)[1]
-        height = float(np.asarray(self.mesh.faceCenters.value)[1].max())
+        mesh = self.mesh
+        y = parallel.global_cell_centres(mesh)[1]          # the columns' sums need every rank's rows
+        height = parallel.global_max(np.asarray(mesh.faceCenters.value)[1].max())
         weight = self.gas.rho * self.gravity * (height - y)
         if self.inlet_velocity > 0:
             nx = self._columns()
-            dy = self._cell_widths()[1]
-            layer = (np.asarray(self.alpha.value) * (self.p.rho - self.gas.rho) * self.gravity * dy).reshape(-1, nx)
+            dy = parallel.global_cell_values(mesh, self._cell_widths()[1])
+            layer = (parallel.global_values(self.alpha) * (self.p.rho - self.gas.rho) * self.gravity * dy).reshape(
+                -1, nx)
             above = np.cumsum(layer[::-1], axis=0)[::-1] - layer / 2
             weight = weight + above.mean(axis=1).repeat(nx)
-        self.P.setValue(weight)
+        self.P.setValue(parallel.local_cells(mesh, weight))
 
     def _columns(self):
         x = np.round(np.asarray(self.mesh.cellCenters.value)[0], 12)
@@ -448,7 +455,7 @@ class TwoFluid2D:
         self.slope = pressure_slope(alpha, theta, p, ch) + self.friction.pressure_derivative(alpha)
         slip = np.sqrt(sum((np.asarray(g.value) - np.asarray(s.value)) ** 2 for g, s in zip(self.U_g, self.U_s)))
         self.beta.setValue(drag_coefficient_beta(alpha, slip, p, self.gas, ch))
-        self.I_2D, self.div_u = strain_rate_parts(self.U_s)
+        self.I_2D, self.div_u = (parallel.refresh_ghosts(self.mesh, v) for v in strain_rate_parts(self.U_s))
         self.mu_kinetic = kinetic.shear_viscosity(alpha, p.rho, p.d, theta, p.e, g0, ch.dilute)
         self.lam = kinetic.bulk_viscosity(alpha, p.rho, p.d, theta, p.e, g0)
         self.mu_solids = self.mu_kinetic + self.friction.viscosity(alpha, self.I_2D, self.I_floor)
@@ -599,7 +606,8 @@ class TwoFluid2D:
         constraints = self._value_constraints(self.P)
         reference = np.zeros(N)
         if self.periodic_y:
-            reference[0] = D_P.max() / np.asarray(mesh._cellDistances)[~self.exterior].min() ** 2
+            reference[0] = (parallel.global_max(D_P.max())
+                            / parallel.global_min(np.asarray(mesh._cellDistances)[~self.exterior].min()) ** 2)
         if self.systems is not None:
             self.systems.pressure(D_P, F0, reference)
         else:
@@ -635,7 +643,7 @@ class TwoFluid2D:
         solids = reconstruct_cell_vector(self.u_solids_n, mesh, weights=self.solids_upwind_alpha)
         gas = reconstruct_cell_vector(self.gas_flux_n, mesh) / (1 - new_alpha)
         for u, values in zip(self.U_g + self.U_s, list(gas) + list(solids)):
-            u.setValue(values)
+            u.setValue(parallel.refresh_ghosts(mesh, values))
         if self.solve_theta:
             self._energy(dt, new_alpha)
 
@@ -655,8 +663,8 @@ class TwoFluid2D:
         force_g_n = a_g * (self.gas.rho * self.g_n - dP_n)
         force_s_n = a_s * (self.p.rho * self.g_n - dP_n) - grad_Ps_n + body_n
         weights = np.where(self.closed, 0.0, 1.0)
-        return (reconstruct_cell_vector(force_g_n, self.mesh, weights),
-                reconstruct_cell_vector(force_s_n, self.mesh, weights))
+        return tuple(parallel.refresh_ghosts(self.mesh, reconstruct_cell_vector(f, self.mesh, weights))
+                     for f in (force_g_n, force_s_n))
 
     def _driving_gradient(self, a_g, u0_g, d_g):
         """G [Pa/m] that gives the mean gas superficial velocity over the y-faces, Sum A alpha_g u_g n_y / Sum A =
@@ -667,6 +675,7 @@ class TwoFluid2D:
 
     def _check_bounds(self, alpha):
         amax = self.choice.alpha_max
+        alpha = parallel.global_cell_values(self.mesh, alpha)   # every rank takes the same decision
         if not np.all(np.isfinite(alpha)) or alpha.min() < 0 or alpha.max() >= amax:
             where = int(np.nanargmax(np.where(np.isfinite(alpha), np.abs(alpha - amax / 2), np.inf)))
             raise DivergenceError(f"alpha left [0, closures.alpha_max = {amax}) (min {np.nanmin(alpha):.4g}, max "
@@ -703,20 +712,20 @@ class TwoFluid2D:
         self.wall_energy_sink.setValue(sink)
         self.wall_energy_source.setValue(source)
         self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
-        check_positive(self.theta.value)
+        check_positive(parallel.global_values(self.theta))
 
     # -- diagnostics ---------------------------------------------------------------------------------
     def solids_volume(self):
         """int alpha dV [m3 per m depth]."""
-        return float(np.sum(np.asarray(self.alpha.value) * np.asarray(self.mesh.cellVolumes)))
+        return parallel.integral(self.alpha, self.mesh)
 
     def courant_step(self, courant, dt_max):
         """The step with max over faces of |u_n| dt / h = courant for both phases (h the distance between the
         face's cells), at most dt_max [s]."""
         from .fipy_access import cell_distances
         h = np.asarray(cell_distances(self.mesh))
-        speed = np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h
-        top = speed.max()
+        speed = np.where(self.partition_edges, 0.0, np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h)
+        top = parallel.global_max(speed.max())
         return dt_max if top <= 0 else min(dt_max, courant / top)
 
 
