@@ -122,11 +122,15 @@ def _preconditioner(ksp_type, pc, sub_pc):
     return Preconditioner()
 
 
-def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations=None, scale=True):
+def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations=None, scale=True, zero_guess=False):
     """A FiPy PETSc-suite solver: KSP ``ksp`` (:data:`KSP_TYPES`) with preconditioner ``pc`` (:data:`PC_TYPES`;
     ``fieldsplit``: the coupled charge step's Schur split with ``sub_pc`` on each block), tolerance on the
     unpreconditioned relative residual (default ``DEFAULT_TOLERANCE``) of the system scaled by its
-    diagonal (``scale``); after each solve ``backward_error`` holds omega (:func:`backward_error`)."""
+    diagonal (``scale``); after each solve ``backward_error`` holds omega (:func:`backward_error`).
+    ``zero_guess``: start the Krylov iteration from x = 0 instead of the variable's value.  FiPy scales PETSc's
+    divergence tolerance by |b| (criterion "RHS"), so a start whose residual exceeds that bound (a velocity
+    whose right-hand side is small against its matrix times the old value: the two-fluid momentum pair) is
+    declared diverged at the first iteration; from x = 0 the first residual is b itself."""
     for key, value, allowed in (("numerics.ksp", ksp, KSP_TYPES), ("numerics.pc", pc, PC_TYPES),
                                 ("numerics.sub_pc", sub_pc, SUB_PC_TYPES)):
         if value not in allowed:
@@ -145,6 +149,12 @@ def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations
         backward_error = None
 
         def _solve_(self, L, x, b):
+            if b.norm() == 0:   # x = 0 solves it exactly, and the relative test |r| <= tol |b| can never pass
+                x.set(0.0)
+                self.backward_error = 0.0
+                return x
+            if zero_guess:
+                x.set(0.0)
             if not scale:
                 x = super()._solve_(L, x, b)
             else:  # solve D A D y = D b, x = D y with D = |diag A|^(-1/2), then put A and b back

@@ -27,6 +27,10 @@ import numpy as np
 from .. import parallel
 from ..errors import InputError
 
+BACKWARD_ERROR_LIMIT = 1e-10
+"""Largest componentwise backward error accepted from a PETSc solve (measured ~1e-15 on the bed); above it the
+solve counts as failed and TwoFluid2D retries the step in halves."""
+
 ASSEMBLIES = ("auto", "direct", "fipy")
 """How TwoFluid2D builds and solves its three systems: ``direct`` (numpy + SuperLU, serial only), ``fipy`` (the
 FiPy equations and solver objects, serial or on several ranks), ``auto`` (direct serially, fipy on several ranks)."""
@@ -48,12 +52,12 @@ def resolve_assembly(name):
 def model_solver():
     """The FiPy solver object of TwoFluid2D's FiPy solves (the granular energy, and the three systems on the fipy
     path), chosen by FiPy's solver suite (``FIPY_SOLVERS``, set by :func:`tribopde.parallel.configure`):
-    ``petsc``: :func:`~tribopde.equations.petsc_solvers.petsc_solver` with its defaults; ``scipy``: the
+    ``petsc``: :func:`~tribopde.equations.petsc_solvers.petsc_solver` (GMRES + MUMPS LU, from x = 0); ``scipy``: the
     row-equilibrated SuperLU (:func:`~tribopde.equations.assembly.equilibrated_solver`); InputError otherwise."""
     suite = parallel.suite()
     if suite == "petsc":
         from .petsc_solvers import petsc_solver
-        return petsc_solver()
+        return petsc_solver(zero_guess=True)
     if suite != "scipy":
         raise InputError(f"FIPY_SOLVERS = {suite!r}: the two-fluid models solve with 'scipy' (serial) or 'petsc'")
     from .assembly import equilibrated_solver
@@ -91,6 +95,15 @@ class FiPySystems:
         self.alpha_equation = solids_fraction_equation(model.alpha, self.alpha_iterate, self.solids_velocity,
                                                        self.correction)
 
+    def _solve(self, equation, **kw):
+        """equation.solve through the model's solver; ArithmeticError when a PETSc solve's componentwise backward
+        error (the same on every rank) exceeds :data:`BACKWARD_ERROR_LIMIT`."""
+        equation.solve(solver=self.solver, **kw)
+        omega = getattr(self.solver, "backward_error", None)
+        if omega is not None and not omega <= BACKWARD_ERROR_LIMIT:
+            raise ArithmeticError(f"a PETSc solve's componentwise backward error is {omega:.3g} > "
+                                  f"{BACKWARD_ERROR_LIMIT:g}")
+
     def momentum(self, component, dt, inertia, mass_flux_n, stiffness, force):
         """Solve component ``component`` of (M) for both phases (U_g[c], U_s[c] take the result).  Each argument a
         (gas, solids) pair: alpha_k rho_k (cells), m_k . n (faces), K_c (faces), the explicit force per volume
@@ -100,7 +113,7 @@ class FiPySystems:
             self.mass_flux[k].setValue(mass_flux_n[k] * self.normals)
             self.stiffness[k].setValue(stiffness[k])
             self.force[k].setValue(force[k])
-        self.momentum_equations[component].solve(dt=dt, solver=self.solver)
+        self._solve(self.momentum_equations[component], dt=dt)
 
     def pressure(self, D_P, F0_n, reference=None):
         """Solve the pressure equation for the model's P (P = 0 on its constrained top faces); ``reference``: the
@@ -109,7 +122,7 @@ class FiPySystems:
         self.F0.setValue(F0_n * self.normals)
         if self.reference is not None:
             self.reference.setValue(reference)
-        self.pressure_equation.solve(var=self.model.P, solver=self.solver)
+        self._solve(self.pressure_equation, var=self.model.P)
 
     def solids_fraction(self, dt, u_s_n, K, alpha_iterate):
         """Solve (C) for the model's alpha with the solids face velocity u_s . n and the phase-pressure correction
@@ -120,7 +133,7 @@ class FiPySystems:
         # FiPy's convection term forms the Peclet number u/K of every face, 0/0 where both vanish (the boundary,
         # a drained freeboard at rest); that face's flux is zero whatever weight the NaN gives it
         with np.errstate(invalid="ignore", divide="ignore"):
-            self.alpha_equation.solve(var=self.model.alpha, dt=dt, solver=self.solver)
+            self._solve(self.alpha_equation, var=self.model.alpha, dt=dt)
 
 
-__all__ = ["ASSEMBLIES", "resolve_assembly", "model_solver", "FiPySystems"]
+__all__ = ["BACKWARD_ERROR_LIMIT", "ASSEMBLIES", "resolve_assembly", "model_solver", "FiPySystems"]
