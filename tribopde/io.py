@@ -273,12 +273,16 @@ def write_summary(out, summary):
 
 def deferred_storage(path):
     """A py-pde FileStorage at ``path`` (truncated) whose writes a signal cannot cut in the middle
-    (:func:`tribopde.interrupts.deferred`), so an interrupted run leaves a readable fields.h5.  None on the
-    ranks other than 0 of a parallel run (rank 0 stores the gathered fields)."""
+    (:func:`tribopde.interrupts.deferred`), so an interrupted run leaves a readable fields.h5.  On the ranks
+    other than 0 of a parallel run a storage that keeps nothing: rank 0 stores the gathered fields, and every
+    rank takes part in each gather (a collective), so every rank needs the same storage interrupts."""
     import pde
 
     if not parallel.is_root():
-        return None
+        class DiscardingStorage(pde.MemoryStorage):
+            def _append_data(self, data, time):
+                pass
+        return DiscardingStorage()
 
     from .interrupts import deferred
 
