@@ -11,8 +11,15 @@ warm-up steps, on
 Every step's componentwise backward error is checked (<= 1e-10) as in a run.  The machine (cores, load) is
 recorded: on a shared 2-core machine the 2-rank figure is a lower bound of what 2 free cores give.
 
+``--case bed``: the bubbling bed (models/bubbling_bed.toml, ``--nx`` x ``--ny`` cells, default 30 x 200), steps of
+``--dt`` from rest after one warm-up step, on 1 rank with SciPy and the direct assembly (the serial default), 1 rank
+with SciPy and the FiPy equations (``numerics.assembly = "fipy"``), and 1 and 2 ranks with PETSc (the fipy path,
+GMRES + MUMPS LU).  CPU time per step is each rank's process time (the table gives the sum over the ranks), wall
+time the slowest rank's; the bed's pressure drop after the steps checks that all runs computed the same thing.
+
     .venv/bin/python bench/mpi_scaling.py                  # 256 x 256, 5 steps -> bench/mpi_scaling_results.md
     .venv/bin/python bench/mpi_scaling.py --n 128 --steps 3 --out /tmp/x.md
+    .venv/bin/python bench/mpi_scaling.py --case bed --steps 3   # -> bench/mpi_scaling_bed_results.md
 """
 import argparse
 import json
@@ -21,6 +28,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 from benchutil import machine
 
 HERE = Path(__file__).resolve().parent
@@ -51,6 +59,67 @@ def worker(n, steps, solver, pc):
                           "wall_charge": wall_charge}))
 
 
+def bed_worker(nx, ny, steps, dt, assembly):
+    """Time ``steps`` bed steps of ``dt`` after a warm-up one on this process's ranks; rank 0 prints one JSON line."""
+    import time
+
+    from tribopde import parallel
+    from tribopde.cases.bubbling_bed import build
+    bed = build(ROOT / "models/bubbling_bed.toml", [f"domain.nx={nx}", f"domain.ny={ny}", "time.t_end=1",
+                                                    "time.average_from=0", f'numerics.assembly="{assembly}"'])
+    cpu, wall = [], []
+    for k in range(steps + 1):
+        parallel.comm().Barrier()
+        w0, c0 = time.perf_counter(), time.process_time()
+        bed.step(bed.time(), dt)
+        c1 = time.process_time()
+        parallel.comm().Barrier()
+        cpu.append(float(np.sum(np.atleast_1d(parallel.comm().allgather(c1 - c0)))))  # serially: the value itself
+        wall.append(time.perf_counter() - w0)
+    dp = bed.sample()[0]  # a gather: every rank takes part
+    if parallel.is_root():
+        print(json.dumps({"cells": nx * ny, "ranks": parallel.size(), "suite": parallel.suite(),
+                          "assembly": bed.model.assembly, "cpu_s": cpu[1:], "wall_s": wall[1:], "first_wall_s": wall[0],
+                          "rejected": bed.model.rejected, "pressure_drop": dp}))
+
+
+def launch_bed(nx, ny, steps, dt, assembly, suite, ranks):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
+               OPENBLAS_NUM_THREADS="1", OMPI_MCA_rmaps_base_oversubscribe="1", FIPY_SOLVERS=suite)
+    command = [sys.executable, str(Path(__file__)), "--worker", "--case", "bed", "--nx", str(nx), "--ny", str(ny),
+               "--steps", str(steps), "--dt", str(dt), "--assembly", assembly]
+    if ranks > 1:
+        command = ["mpirun", "-np", str(ranks)] + command
+    done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
+    if done.returncode:
+        raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def bed_main(args):
+    before = machine()
+    rows = [launch_bed(args.nx, args.ny, args.steps, args.dt, "direct", "scipy", 1),
+            launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "scipy", 1),
+            launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "petsc", 1),
+            launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "petsc", 2)]
+    after = machine()
+    serial = min(rows[0]["wall_s"])
+    lines = [f"# MPI strong scaling of the bubbling bed ({args.nx} x {args.ny} cells, steps of {args.dt} s)", "",
+             f"Machine: {before['cpu']}, {before['nproc']} cores, shared; load before: `{before['uptime']}`, "
+             f"after: `{after['uptime']}`; {before['date']}.  `{' '.join(['bench/mpi_scaling.py'] + sys.argv[1:])}`",
+             "", "| suite | ranks | assembly | CPU per step, all ranks (min) [s] | CPU (median) [s] | "
+             "wall per step (min) [s] | wall (median) [s] | first step wall [s] | speed-up (wall) vs serial direct | "
+             "rejected | pressure drop [Pa] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        med = len(r["cpu_s"]) // 2
+        lines.append(f"| {r['suite']} | {r['ranks']} | {r['assembly']} | {min(r['cpu_s']):.3f} | "
+                     f"{sorted(r['cpu_s'])[med]:.3f} | {min(r['wall_s']):.3f} | {sorted(r['wall_s'])[med]:.3f} | "
+                     f"{r['first_wall_s']:.2f} | {serial / min(r['wall_s']):.2f} | {r['rejected']} | "
+                     f"{r['pressure_drop']:.10g} |")
+    Path(args.out or HERE / "mpi_scaling_bed_results.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
 def launch(n, steps, solver, ranks, pc="lu"):
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", FIPY_SOLVERS="scipy" if solver != "petsc" else "petsc")
@@ -71,8 +140,16 @@ def main():
     parser.add_argument("--solver", default="auto")
     parser.add_argument("--pc", default="lu")
     parser.add_argument("--worker", action="store_true")
-    parser.add_argument("--out", default=str(HERE / "mpi_scaling_results.md"))
+    parser.add_argument("--case", choices=("charge", "bed"), default="charge")
+    parser.add_argument("--nx", type=int, default=30)
+    parser.add_argument("--ny", type=int, default=200)
+    parser.add_argument("--dt", type=float, default=5e-4)
+    parser.add_argument("--assembly", default="direct")
+    parser.add_argument("--out", default=None)
     args = parser.parse_args()
+    if args.case == "bed":
+        return bed_worker(args.nx, args.ny, args.steps, args.dt, args.assembly) if args.worker else bed_main(args)
+    args.out = args.out or str(HERE / "mpi_scaling_results.md")
     if args.worker:
         return worker(args.n, args.steps, args.solver, args.pc)
     before = machine()

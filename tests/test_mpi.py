@@ -148,12 +148,67 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
     assert np.max(np.abs(q_p - q_p[:, :1])) <= 1e-12 * np.max(np.abs(q_p))
 
 
+# a bubbling bed of 6 x 20 cells, 5 steps of 1 ms (the Courant step stays at dt_max): each of the 2 ranks holds
+# 10 rows and 2 ghost rows; the serial run takes the direct assembly with SuperLU, the 2-rank run the FiPy
+# equations with PETSc (GMRES + MUMPS LU, relative residual 1e-12, backward error ~1e-15).  Its summary agrees
+# with the serial one to 3e-14 relative (measured), RTOL allows 1e-10; a ghost cell left stale (a derived cell
+# field not refreshed from its owner, parallel.refresh_ghosts) moves it by 1e-6 and more
+BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
+       "output.plots=false", "output.interval=0.001"]
+BED_ROUND_OFF = ("solids_mass_drift",)         # round-off itself (1e-16): compared against a bound instead
+BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
+
+
+@pytest.fixture(scope="module")
+def bed_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("mpi_bed")
+    serial, parallel = base / "serial", base / "parallel"
+    for out, ranks in ((serial, 1), (parallel, 2)):
+        done = run(out, "models/bubbling_bed.toml", BED, ranks)
+        assert done.returncode == 0, done.stderr[-3000:]
+    return serial, parallel
+
+
 @needs_mpi
 @pytest.mark.slow
-def test_periodic_box_and_bubbling_bed_are_refused_on_two_ranks(tmp_path):
+def test_bubbling_bed_on_two_ranks_matches_serial(bed_runs):
+    serial, parallel = (results(p) for p in bed_runs)
+    assert json.loads((bed_runs[1] / "summary.json").read_text())["status"] == "ok"
+    assert parallel["steps"] == serial["steps"] == 5 and parallel["rejected_steps"] == serial["rejected_steps"] == 0
+    assert set(parallel) == set(serial)
+    for key, value in serial.items():
+        if key in BED_ROUND_OFF + BED_TIMING or not isinstance(value, float):
+            continue
+        assert parallel[key] == pytest.approx(value, rel=RTOL, abs=1e-30), key
+    assert serial["solids_mass_drift"] < 1e-13 and parallel["solids_mass_drift"] < 1e-13
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_two_rank_bed_writes_one_summary_and_one_storage(bed_runs):
+    from tribopde.monitor import read_storage
+    assert sorted(p.name for p in bed_runs[1].iterdir()) == ["fields.h5", "summary.json"]
+    stored = []
+    for out in bed_runs:
+        storage = read_storage(out / "fields.h5")
+        stored.append((np.asarray(storage.times), {name: np.asarray(storage[-1][name].data)
+                                                   for name in ("alpha", "P", "U_sy", "theta")}, storage.grid.shape))
+        storage.close()
+    (t_s, f_s, shape_s), (t_p, f_p, shape_p) = stored
+    assert shape_p == shape_s == (6, 20)
+    np.testing.assert_allclose(t_p, t_s, rtol=1e-12)
+    for name in f_s:   # the gathered fields in the global cell order
+        assert np.max(np.abs(f_p[name] - f_s[name])) <= RTOL * np.max(np.abs(f_s[name])), name
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_periodic_cases_are_refused_on_two_ranks(tmp_path):
     for case, overrides, needle in (
             ("models/periodic_box.toml", ["domain.cells=16", "domain.cells_y=4", "domain.width=1e-3"], "periodic_box"),
-            ("models/bubbling_bed.toml", [], "bubbling_bed")):
+            ("models/bubbling_bed.toml", ["domain.periodic=true"], "bubbling_bed with domain.periodic"),
+            ("models/riser.toml", ["case.kind=riser_transient", "domain.cells=12", "wall.q_eq=0"],
+             "riser_transient")):
         done = run(tmp_path / Path(case).stem, case, overrides, ranks=2)
         assert done.returncode == 2, done.stderr[-2000:]
         assert needle in done.stderr and "MPI ranks" in done.stderr
