@@ -1,4 +1,5 @@
-"""Runs on 2 MPI ranks with FiPy's PETSc solvers against the serial SciPy run (issue 15).
+"""Runs on 2 MPI ranks with FiPy's PETSc solvers against the serial SciPy run (issue 15): the 2-D channel and the
+bubbling bed (its tolerance at BED below).
 
 Skipped unless mpirun and petsc4py are there (``bash scripts/install-mpi.sh``).  Each test starts
 ``mpirun -np 2 tribopde run`` in a subprocess (FIPY_SOLVERS=petsc is chosen by tribopde under mpirun) and the
@@ -151,8 +152,9 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # a bubbling bed of 6 x 20 cells, 5 steps of 1 ms (the Courant step stays at dt_max): each of the 2 ranks holds
 # 10 rows and 2 ghost rows; the serial run takes the direct assembly with SuperLU, the 2-rank run the FiPy
 # equations with PETSc (GMRES + MUMPS LU, relative residual 1e-12, backward error ~1e-15).  Its summary agrees
-# with the serial one to 3e-14 relative (measured), RTOL allows 1e-10; a ghost cell left stale (a derived cell
-# field not refreshed from its owner, parallel.refresh_ghosts) moves it by 1e-6 and more
+# with the serial one to 3e-14 relative (measured), RTOL allows 1e-10; with ghost cells left stale (the cell
+# velocities not refreshed from their owners, parallel.refresh_ghosts) the 2-rank run breaks its solids-volume
+# guard (1e-10) in the second step
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
 BED_ROUND_OFF = ("solids_mass_drift",)         # round-off itself (1e-16): compared against a bound instead

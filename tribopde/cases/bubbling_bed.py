@@ -26,6 +26,12 @@ Time: adaptive steps from the Courant number ``[time] courant`` of the face velo
 first step ``dt``); a step whose alpha leaves [0, alpha_max) is undone and retried in halves, down to
 ``dt_min`` (DivergenceError below it: exit 3, last good state in fields.h5).
 
+Solves: ``[numerics] assembly`` (``auto``: the direct numpy assembly with SuperLU serially, the FiPy equations
+through FiPy's solver objects on several ranks; ``direct``; ``fipy``, :mod:`tribopde.equations.twofluid2d_fipy`).
+``FIPY_SOLVERS=petsc mpirun -np N tribopde run`` partitions the bed over N ranks (PETSc solves, global
+reductions, rank 0 writes summary.json, the gathered fields.h5 and the plots; the same summary as serial to
+~1e-14, tests/test_mpi.py); periodic sides and a charged bed run serially only.
+
 Python API::
 
     import tribopde

@@ -75,6 +75,22 @@ def backward_error(L, x, b):
     return float(omega)
 
 
+def normwise_backward_error(L, x, b):
+    """eta = |b - L x|_inf / (|L|_inf |x|_inf + |b|_inf) of PETSc's matrix ``L`` and vectors ``x``, ``b`` (over all
+    ranks; 0 when the denominator is 0): the normwise backward error, for systems whose rows span scales that a
+    componentwise measure cannot resolve (the two-fluid momentum pair: rows of a component at rest have
+    |A||x| + |b| at round-off level, where omega of :func:`backward_error` is O(1) for an exact LU solve)."""
+    from petsc4py import PETSc
+    residual = b.duplicate()
+    L.mult(x, residual)
+    residual.aypx(-1.0, b)
+    inf = PETSc.NormType.INFINITY
+    denominator = L.norm(inf) * x.norm(inf) + b.norm(inf)
+    eta = residual.norm(inf) / denominator if denominator > 0 else 0.0
+    residual.destroy()
+    return float(eta)
+
+
 def _set_default_option(name, value):
     """Put ``-name value`` into PETSc's options database unless the environment gave it already."""
     from petsc4py import PETSc
@@ -126,7 +142,8 @@ def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations
     """A FiPy PETSc-suite solver: KSP ``ksp`` (:data:`KSP_TYPES`) with preconditioner ``pc`` (:data:`PC_TYPES`;
     ``fieldsplit``: the coupled charge step's Schur split with ``sub_pc`` on each block), tolerance on the
     unpreconditioned relative residual (default ``DEFAULT_TOLERANCE``) of the system scaled by its
-    diagonal (``scale``); after each solve ``backward_error`` holds omega (:func:`backward_error`).
+    diagonal (``scale``); after each solve ``backward_error`` holds omega (:func:`backward_error`) and
+    ``normwise_error`` eta (:func:`normwise_backward_error`).
     ``zero_guess``: start the Krylov iteration from x = 0 instead of the variable's value.  FiPy scales PETSc's
     divergence tolerance by |b| (criterion "RHS"), so a start whose residual exceeds that bound (a velocity
     whose right-hand side is small against its matrix times the old value: the two-fluid momentum pair) is
@@ -146,12 +163,12 @@ def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations
     class CheckedSolver(PETScKrylovSolver):
         """FiPy's PETSc Krylov solver of type ``ksp`` that records the backward error of each solve."""
         solver = ksp
-        backward_error = None
+        backward_error = normwise_error = None
 
         def _solve_(self, L, x, b):
             if b.norm() == 0:   # x = 0 solves it exactly, and the relative test |r| <= tol |b| can never pass
                 x.set(0.0)
-                self.backward_error = 0.0
+                self.backward_error = self.normwise_error = 0.0
                 return x
             if zero_guess:
                 x.set(0.0)
@@ -171,6 +188,7 @@ def petsc_solver(ksp="gmres", pc="lu", sub_pc="gamg", tolerance=None, iterations
                 b.pointwiseMult(b, d)
                 d.destroy()
             self.backward_error = backward_error(L, x, b)
+            self.normwise_error = normwise_backward_error(L, x, b)
             return x
 
     made = CheckedSolver(tolerance=tolerance, criterion="RHS", iterations=iterations,
@@ -184,4 +202,4 @@ def is_petsc_solver(solver):
     return any(c.__name__ == "PETScSolver" for c in type(solver).__mro__)
 
 
-__all__ = ["KSP_TYPES", "PC_TYPES", "SUB_PC_TYPES", "backward_error", "petsc_solver", "is_petsc_solver"]
+__all__ = ["KSP_TYPES", "PC_TYPES", "SUB_PC_TYPES", "backward_error", "normwise_backward_error", "petsc_solver", "is_petsc_solver"]

@@ -21,6 +21,27 @@ is the path that runs on several MPI ranks.
 
 The equations are built once, on coefficient variables that each solve refreshes (``setValue``), so that FiPy
 re-evaluates them lazily; the model's own variables (U_g, U_s, P, alpha, beta) are used directly.
+
+**On several MPI ranks** (``FIPY_SOLVERS=petsc mpirun -np N``, issue 15) FiPy splits the grid along y and each
+rank holds its rows plus two ghost rows.  FiPy's solves give every local cell, ghosts included, its owner's
+value; the model's numpy face and cell algebra runs on the local mesh unchanged, with three rules
+(:class:`~tribopde.equations.twofluid2d.TwoFluid2D`):
+
+* every cell array numpy derives from face values (the cell velocities reconstructed from the faces, the
+  predictor's cell forces, the strain rates from FiPy's cell gradients) is refreshed from the owners right after
+  it is computed (:func:`tribopde.parallel.refresh_ghosts`): without it the outer ghost row, whose outer faces
+  are the partition's edge, is wrong, and two derivations carry the error into the owned cells (injected: without
+  the refresh of the cell velocities a 6 x 20 bed on 2 ranks breaks its solids-volume guard, 1e-10, in the
+  second step);
+* face arrays need no refresh: on the faces of owned cells they come from right cell values, and the partition
+  edge's faces (``partition_edges``) feed only outer ghost rows, whose equations FiPy drops;
+* every decision and reported number is global: the bounds check on alpha and Theta, the Courant step (the
+  largest face speed over the ranks, partition edges left out), the solids volume, the periodic test, the
+  gauge's max D_P, the pressure start (column sums of the gathered alpha).
+
+The refresh gathers the whole field on every rank: correct and simple, not scalable (fine for 2 to a few ranks;
+a halo exchange of the ghost rows would be the scalable form).  Periodic grids are refused on several ranks
+(FiPy cannot split them, FiPy issue 518), so are the periodic riser and the charged bed.
 """
 import numpy as np
 
@@ -28,8 +49,11 @@ from .. import parallel
 from ..errors import InputError
 
 BACKWARD_ERROR_LIMIT = 1e-10
-"""Largest componentwise backward error accepted from a PETSc solve (measured ~1e-15 on the bed); above it the
-solve counts as failed and TwoFluid2D retries the step in halves."""
+"""Largest normwise backward error accepted from a PETSc solve
+(:func:`~tribopde.equations.petsc_solvers.normwise_backward_error`); above it the solve counts as failed and
+TwoFluid2D retries the step in halves.  Normwise, not componentwise: on the 30 x 200 bed the componentwise error
+of the momentum pair is 0.14 whatever the KSP tolerance (rows of a velocity component at rest, whose scale
+|A||x| + |b| is round-off), as SuperLU's without its refinement step would be."""
 
 ASSEMBLIES = ("auto", "direct", "fipy")
 """How TwoFluid2D builds and solves its three systems: ``direct`` (numpy + SuperLU, serial only), ``fipy`` (the
@@ -96,13 +120,12 @@ class FiPySystems:
                                                        self.correction)
 
     def _solve(self, equation, **kw):
-        """equation.solve through the model's solver; ArithmeticError when a PETSc solve's componentwise backward
+        """equation.solve through the model's solver; ArithmeticError when a PETSc solve's normwise backward
         error (the same on every rank) exceeds :data:`BACKWARD_ERROR_LIMIT`."""
         equation.solve(solver=self.solver, **kw)
-        omega = getattr(self.solver, "backward_error", None)
-        if omega is not None and not omega <= BACKWARD_ERROR_LIMIT:
-            raise ArithmeticError(f"a PETSc solve's componentwise backward error is {omega:.3g} > "
-                                  f"{BACKWARD_ERROR_LIMIT:g}")
+        eta = getattr(self.solver, "normwise_error", None)
+        if eta is not None and not eta <= BACKWARD_ERROR_LIMIT:
+            raise ArithmeticError(f"a PETSc solve's normwise backward error is {eta:.3g} > {BACKWARD_ERROR_LIMIT:g}")
 
     def momentum(self, component, dt, inertia, mass_flux_n, stiffness, force):
         """Solve component ``component`` of (M) for both phases (U_g[c], U_s[c] take the result).  Each argument a
