@@ -118,7 +118,8 @@ class RiserTransient(Model):
             outer=case["numerics"]["outer_iterations"], wall=case.wall, wall_solids=case["wall"]["solids"],
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
             gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True,
-            conductivity_mean="arithmetic", shear_work_form="faces", assembly=case["numerics"]["assembly"], **charge)   # the steady 1-D riser's
+            conductivity_mean="arithmetic", shear_work_form="faces",   # the steady 1-D riser's
+            assembly=case["numerics"]["assembly"], **charge)
         self.change, self.wall_clock = np.inf, 0.0
 
     def fields(self):

@@ -202,4 +202,5 @@ def is_petsc_solver(solver):
     return any(c.__name__ == "PETScSolver" for c in type(solver).__mro__)
 
 
-__all__ = ["KSP_TYPES", "PC_TYPES", "SUB_PC_TYPES", "backward_error", "normwise_backward_error", "petsc_solver", "is_petsc_solver"]
+__all__ = ["KSP_TYPES", "PC_TYPES", "SUB_PC_TYPES", "backward_error", "normwise_backward_error", "petsc_solver",
+           "is_petsc_solver"]
