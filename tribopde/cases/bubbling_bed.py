@@ -263,7 +263,7 @@ class BubblingBed(Model):
     def rows(self, values):
         """The whole field of a FiPy cell variable, or of a local cell array, as (ny, nx) rows (FiPy numbers cells
         x fastest), gathered from every rank."""
-        if not isinstance(values, np.ndarray):
+        if hasattr(values, "globalValue"):
             return parallel.global_values(values).reshape(self.ny, self.nx)
         return parallel.global_cell_values(self.mesh, values).reshape(self.ny, self.nx)
 
