@@ -60,17 +60,20 @@ below, assembled directly (:mod:`tribopde.equations.assembly`, equal to FiPy's t
 no-slip and the distributor's inflow as value constraints of the velocities (read at every solve), the JJ slip
 as the wall cells' implicit sink (:meth:`TwoFluid2D._slip_sink`), the
 periodic gauge as the diagonal r of :func:`pressure_equation`; the granular energy is solved as a FiPy
-equation.
+equation.  With ``assembly="fipy"`` (and by default on several MPI ranks) the three systems are instead the FiPy
+equations of these term builders, solved through FiPy's solver objects (:mod:`tribopde.equations.twofluid2d_fipy`).
 
 Bounds: alpha is never clipped; :class:`TwoFluid2D` rejects a step that leaves [0, alpha_max] and retries
 it with half the step (DivergenceError when the step falls below its floor).
 """
 import numpy as np
 
+from .. import parallel
 from ..closures import kinetic
 from ..errors import DivergenceError, InputError
-from .assembly import MeshOperators, equilibrated_solver, solve, value_constraints
+from .assembly import MeshOperators, solve, value_constraints
 from .twofluid import drag_coefficient_beta
+from .twofluid2d_fipy import FiPySystems, model_solver, resolve_assembly
 
 
 WALL_SOLIDS = ("johnson-jackson", "no-slip")
@@ -296,12 +299,16 @@ class TwoFluid2D:
     which riser_transient passes; on the 2 x 12 settling bed with no-slip walls it heats the near-empty wall
     cells of the freeboard, Theta 7e-4 against 1e-4 m2/s2 after the first step, and the bed diverges after
     ~200 steps of 5 ms).
+    assembly: the three linear systems, ``"direct"`` (numpy assembly and SuperLU), ``"fipy"`` (FiPy's equations
+    and solver objects) or ``"auto"`` (direct serially, fipy on several ranks): see
+    :func:`tribopde.equations.twofluid2d_fipy.resolve_assembly`.
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
-                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells"):
+                 gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells",
+                 assembly="auto"):
         import fipy as fp
 
         from .vertical import energy_equation
@@ -322,15 +329,20 @@ class TwoFluid2D:
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
-        self.solver = equilibrated_solver()
+        self.assembly = resolve_assembly(assembly)
+        self.solver = model_solver()
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
         self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)
         bottom = np.asarray(mesh.facesBottom.value, dtype=bool)
-        self.periodic_y = not np.any(bottom & self.exterior)   # the bottom faces are interior when y is periodic
+        # the bottom faces are interior when y is periodic (FiPy's facesBottom is the domain's: on one rank only)
+        self.periodic_y = parallel.global_max(np.any(bottom & self.exterior)) == 0
         self.top = np.zeros_like(bottom) if self.periodic_y else np.asarray(mesh.facesTop.value, dtype=bool)
         self.bottom = np.zeros_like(bottom) if self.periodic_y else bottom
         self.closed = self.exterior & ~self.top          # walls and distributor: the normal velocity is given
+        # on several ranks: the exterior faces of this rank's mesh that are not the domain's (its partition's edge)
+        sides = (mesh.facesLeft | mesh.facesRight | mesh.facesTop | mesh.facesBottom).value
+        self.partition_edges = self.exterior & ~np.asarray(sides, dtype=bool)
         self.g_n = -gravity * normals[1]                 # g . n, g = (0, -g)
         self.superficial_velocity, self.G = superficial_velocity, 0.0
         # the side walls: exterior left/right faces of a cell (a FiPy periodic grid keeps unused exterior faces)
@@ -382,6 +394,7 @@ class TwoFluid2D:
         self.energy = energy_equation(self.theta, self.alpha, self.g0, particle, self.kappa, self.heat_flux,
                                       self.production, self.beta, self.compression_sink + self.wall_energy_sink,
                                       self.compression_source + self.wall_energy_source, theta_min)
+        self.systems = FiPySystems(self) if self.assembly == "fipy" else None   # None: the direct assembly
         self._init_pressure()
         self._update_coefficients(np.asarray(self.alpha.value))
         self.t, self.steps, self.rejected = 0.0, 0, 0
@@ -406,16 +419,18 @@ class TwoFluid2D:
         gas flows in (the drag then carries the bed); the outer iterations correct it.  Periodic in y: P' = 0."""
         if self.periodic_y:
             return
-        y = np.asarray(self.mesh.cellCenters.value)[1]
-        height = float(np.asarray(self.mesh.faceCenters.value)[1].max())
+        mesh = self.mesh
+        y = parallel.global_cell_centres(mesh)[1]          # the columns' sums need every rank's rows
+        height = parallel.global_max(np.asarray(mesh.faceCenters.value)[1].max())
         weight = self.gas.rho * self.gravity * (height - y)
         if self.inlet_velocity > 0:
             nx = self._columns()
-            dy = self._cell_widths()[1]
-            layer = (np.asarray(self.alpha.value) * (self.p.rho - self.gas.rho) * self.gravity * dy).reshape(-1, nx)
+            dy = parallel.global_cell_values(mesh, self._cell_widths()[1])
+            layer = (parallel.global_values(self.alpha) * (self.p.rho - self.gas.rho) * self.gravity * dy).reshape(
+                -1, nx)
             above = np.cumsum(layer[::-1], axis=0)[::-1] - layer / 2
             weight = weight + above.mean(axis=1).repeat(nx)
-        self.P.setValue(weight)
+        self.P.setValue(parallel.local_cells(mesh, weight))
 
     def _columns(self):
         x = np.round(np.asarray(self.mesh.cellCenters.value)[0], 12)
@@ -443,7 +458,7 @@ class TwoFluid2D:
         self.slope = pressure_slope(alpha, theta, p, ch) + self.friction.pressure_derivative(alpha)
         slip = np.sqrt(sum((np.asarray(g.value) - np.asarray(s.value)) ** 2 for g, s in zip(self.U_g, self.U_s)))
         self.beta.setValue(drag_coefficient_beta(alpha, slip, p, self.gas, ch))
-        self.I_2D, self.div_u = strain_rate_parts(self.U_s)
+        self.I_2D, self.div_u = (parallel.refresh_ghosts(self.mesh, v) for v in strain_rate_parts(self.U_s))
         self.mu_kinetic = kinetic.shear_viscosity(alpha, p.rho, p.d, theta, p.e, g0, ch.dilute)
         self.lam = kinetic.bulk_viscosity(alpha, p.rho, p.d, theta, p.e, g0)
         self.mu_solids = self.mu_kinetic + self.friction.viscosity(alpha, self.I_2D, self.I_floor)
@@ -576,6 +591,10 @@ class TwoFluid2D:
             stiff_g = implicit_stress_coefficient(c, mu_g_f, 0 * mu_g_f, mesh)
             stiff_s = implicit_stress_coefficient(c, mu_s_f, lam_f, mesh)
             extra_g, extra_s = extra[0][c] + force_g[c], extra[1][c] + force_s[c]
+            if self.systems is not None:
+                self.systems.momentum(c, dt, (inertia_g, inertia_s), (flux_g_n, flux_s_n), (stiff_g, stiff_s),
+                                      (extra_g, extra_s))
+                continue
             rg, cg, dg, bg = ops.scalar(diag_g, flux_g_n, stiff_g, *self._value_constraints(ug))
             rs, cs, ds, bs = ops.scalar(diag_s + (slip if c == 1 else 0.0), flux_s_n, stiff_s,
                                         *self._value_constraints(us, implicit_slip=c == 1))
@@ -610,18 +629,25 @@ class TwoFluid2D:
         constraints = self._value_constraints(self.P)
         reference = np.zeros(N)
         if self.periodic_y:
-            reference[0] = D_P.max() / np.asarray(mesh._cellDistances)[~self.exterior].min() ** 2
-        rows, cols, data, rhs = ops.scalar(reference, None, D_P, *constraints)
-        self.P.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs - ops.divergence(F0) * ops.volumes))
+            reference[0] = (parallel.global_max(D_P.max())
+                            / parallel.global_min(np.asarray(mesh._cellDistances)[~self.exterior].min()) ** 2)
+        if self.systems is not None:
+            self.systems.pressure(D_P, F0, reference)
+        else:
+            rows, cols, data, rhs = ops.scalar(reference, None, D_P, *constraints)
+            self.P.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs - ops.divergence(F0) * ops.volumes))
         dP_n = ops.normal_gradient(np.asarray(self.P.value), *constraints)
         u_s_n = np.where(self.exterior, 0.0, u0_s - d_s * dP_n)
         total_n = np.where(self.closed, F0, F0 - D_P * dP_n)
         # 4: solids fraction with the phase-pressure correction (the matrix of solids_fraction_equation)
         K = np.where(self.exterior, 0.0,
                      np.minimum(alpha[ops.first], alpha[ops._second]) * c_s * self._face(self.slope))
-        rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
-        rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
-        self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))
+        if self.systems is not None:
+            self.systems.solids_fraction(dt, u_s_n, K, alpha)
+        else:
+            rows, cols, data, rhs = ops.scalar(np.full(N, 1 / dt), u_s_n, K)
+            rhs += np.asarray(self.alpha.old) / dt * ops.volumes - ops.interior_difference(K, alpha)
+            self.alpha.setValue(solve(ops.matrix([(rows, cols, data)], N), rhs))
         new_alpha = np.asarray(self.alpha.value)
         self._check_bounds(new_alpha)
         d_alpha_n = ops.normal_gradient(new_alpha - alpha)
@@ -640,7 +666,7 @@ class TwoFluid2D:
         solids = reconstruct_cell_vector(self.u_solids_n, mesh, weights=self.solids_upwind_alpha)
         gas = reconstruct_cell_vector(self.gas_flux_n, mesh) / (1 - new_alpha)
         for u, values in zip(self.U_g + self.U_s, list(gas) + list(solids)):
-            u.setValue(values)
+            u.setValue(parallel.refresh_ghosts(mesh, values))
         if self.solve_theta:
             self._energy(dt, new_alpha)
 
@@ -660,8 +686,8 @@ class TwoFluid2D:
         force_g_n = a_g * (self.gas.rho * self.g_n - dP_n)
         force_s_n = a_s * (self.p.rho * self.g_n - dP_n) - grad_Ps_n + body_n
         weights = np.where(self.closed, 0.0, 1.0)
-        return (reconstruct_cell_vector(force_g_n, self.mesh, weights),
-                reconstruct_cell_vector(force_s_n, self.mesh, weights))
+        return tuple(parallel.refresh_ghosts(self.mesh, reconstruct_cell_vector(f, self.mesh, weights))
+                     for f in (force_g_n, force_s_n))
 
     def _driving_gradient(self, a_g, u0_g, d_g):
         """G [Pa/m] that gives the mean gas superficial velocity over the y-faces, Sum A alpha_g u_g n_y / Sum A =
@@ -672,6 +698,7 @@ class TwoFluid2D:
 
     def _check_bounds(self, alpha):
         amax = self.choice.alpha_max
+        alpha = parallel.global_cell_values(self.mesh, alpha)   # every rank takes the same decision
         if not np.all(np.isfinite(alpha)) or alpha.min() < 0 or alpha.max() >= amax:
             where = int(np.nanargmax(np.where(np.isfinite(alpha), np.abs(alpha - amax / 2), np.inf)))
             raise DivergenceError(f"alpha left [0, closures.alpha_max = {amax}) (min {np.nanmin(alpha):.4g}, max "
@@ -708,20 +735,20 @@ class TwoFluid2D:
         self.wall_energy_sink.setValue(sink)
         self.wall_energy_source.setValue(source)
         self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
-        check_positive(self.theta.value)
+        check_positive(parallel.global_values(self.theta))
 
     # -- diagnostics ---------------------------------------------------------------------------------
     def solids_volume(self):
         """int alpha dV [m3 per m depth]."""
-        return float(np.sum(np.asarray(self.alpha.value) * np.asarray(self.mesh.cellVolumes)))
+        return parallel.integral(self.alpha, self.mesh)
 
     def courant_step(self, courant, dt_max):
         """The step with max over faces of |u_n| dt / h = courant for both phases (h the distance between the
         face's cells), at most dt_max [s]."""
         from .fipy_access import cell_distances
         h = np.asarray(cell_distances(self.mesh))
-        speed = np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h
-        top = speed.max()
+        speed = np.where(self.partition_edges, 0.0, np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h)
+        top = parallel.global_max(speed.max())
         return dt_max if top <= 0 else min(dt_max, courant / top)
 
 
