@@ -164,25 +164,27 @@ def stress_production(mu, lam, I_2D, div_u):
 
 
 def momentum_component_equations(component, u_gas, u_solids, inertia_gas, inertia_solids, flux_gas, flux_solids,
-                                 stiffness_gas, stiffness_solids, beta, source_gas, source_solids):
+                                 stiffness_gas, stiffness_solids, beta, source_gas, source_solids, sink_solids=None):
     """The coupled FiPy equations of component ``component`` of (M) for both phases, ``eq_g & eq_s``.
 
     inertia_k: alpha_k rho_k [kg/m3] (cells); flux_k: the face mass flux m_k [kg/(m2 s)] as a rank-1 face
     vector (zero where the boundary is not constrained); stiffness_k: the face coefficients K_c [Pa s];
     beta [kg/(m3 s)] (cells); source_k: the explicit force per volume [N/m3] (pressure gradients, gravity,
-    body force, div E_c)."""
+    body force, div E_c); sink_solids: an implicit sink of the solids [kg/(m3 s)] (cells; the JJ wall slip of
+    :meth:`TwoFluid2D._slip_sink`), or None."""
     from fipy import DiffusionTerm, TransientTerm, UpwindConvectionTerm
 
     from .fipy_access import AlwaysImplicitSourceTerm as Implicit
 
-    def phase(u, other, inertia, flux, stiffness, source):
-        return (TransientTerm(coeff=inertia, var=u) + UpwindConvectionTerm(coeff=flux, var=u)
-                - Implicit(coeff=flux.divergence, var=u) - DiffusionTerm(coeff=stiffness, var=u)
-                + Implicit(coeff=beta, var=u) - Implicit(coeff=beta, var=other) == source)
+    def phase(u, other, inertia, flux, stiffness, source, sink=None):
+        operator = (TransientTerm(coeff=inertia, var=u) + UpwindConvectionTerm(coeff=flux, var=u)
+                    - Implicit(coeff=flux.divergence, var=u) - DiffusionTerm(coeff=stiffness, var=u)
+                    + Implicit(coeff=beta, var=u) - Implicit(coeff=beta, var=other))
+        return (operator if sink is None else operator + Implicit(coeff=sink, var=u)) == source
 
     return (phase(u_gas[component], u_solids[component], inertia_gas, flux_gas, stiffness_gas, source_gas)
             & phase(u_solids[component], u_gas[component], inertia_solids, flux_solids, stiffness_solids,
-                    source_solids))
+                    source_solids, sink_solids))
 
 
 def face_balance(A_g, A_s, beta, alpha_g, alpha_s, r_g, r_s):
@@ -405,7 +407,10 @@ class TwoFluid2D:
         m = self.mesh
         walls = fp.FaceVariable(mesh=m, value=self.walls)
         self.U_s[0].constrain(0.0, where=walls)
-        self.U_s[1].constrain(self.solids_wall_velocity, where=walls)
+        # a mask of its own: the fipy path's momentum solve lifts the JJ slip value by clearing it (FiPy reads a
+        # Variable mask at every use)
+        self.wall_slip_faces = fp.FaceVariable(mesh=m, value=self.walls)
+        self.U_s[1].constrain(self.solids_wall_velocity, where=self.wall_slip_faces)
         self.U_g[0].constrain(0.0, where=walls)
         self.U_g[1].constrain(0.0, where=walls)
         if not self.periodic_y:
@@ -593,7 +598,7 @@ class TwoFluid2D:
             extra_g, extra_s = extra[0][c] + force_g[c], extra[1][c] + force_s[c]
             if self.systems is not None:
                 self.systems.momentum(c, dt, (inertia_g, inertia_s), (flux_g_n, flux_s_n), (stiff_g, stiff_s),
-                                      (extra_g, extra_s))
+                                      (extra_g, extra_s), slip if c == 1 else None)
                 continue
             rg, cg, dg, bg = ops.scalar(diag_g, flux_g_n, stiff_g, *self._value_constraints(ug))
             rs, cs, ds, bs = ops.scalar(diag_s + (slip if c == 1 else 0.0), flux_s_n, stiff_s,

@@ -109,9 +109,11 @@ class FiPySystems:
         self.mass_flux = [face(f"mass_flux_{k}", 1) for k in "gs"]
         self.stiffness = [face(f"stiffness_{k}") for k in "gs"]
         self.force = [cell(f"force_{k}") for k in "gs"]
+        self.slip = cell("slip")
         self.momentum_equations = [momentum_component_equations(c, model.U_g, model.U_s, *self.inertia,
                                                                 *self.mass_flux, *self.stiffness, model.beta,
-                                                                *self.force) for c in range(2)]
+                                                                *self.force, self.slip if c == 1 else None)
+                                   for c in range(2)]
         self.D_P, self.F0 = face("D_P"), face("F0", 1)
         self.reference = cell("reference") if model.periodic_y else None
         self.pressure_equation = pressure_equation(model.P, self.D_P, self.F0, self.reference)
@@ -127,16 +129,27 @@ class FiPySystems:
         if eta is not None and not eta <= BACKWARD_ERROR_LIMIT:
             raise ArithmeticError(f"a PETSc solve's normwise backward error is {eta:.3g} > {BACKWARD_ERROR_LIMIT:g}")
 
-    def momentum(self, component, dt, inertia, mass_flux_n, stiffness, force):
+    def momentum(self, component, dt, inertia, mass_flux_n, stiffness, force, slip=None):
         """Solve component ``component`` of (M) for both phases (U_g[c], U_s[c] take the result).  Each argument a
         (gas, solids) pair: alpha_k rho_k (cells), m_k . n (faces), K_c (faces), the explicit force per volume
-        (cells, div E_c and the predictor forces); beta is the model's."""
+        (cells, div E_c and the predictor forces); beta is the model's.  ``slip``: the wall cells' implicit JJ
+        sink of the tangential solids component (:meth:`TwoFluid2D._slip_sink`); with JJ walls the solve then
+        lifts the wall faces' slip value constraint (clears its mask), as the direct path leaves those faces out."""
         for k in range(2):
             self.inertia[k].setValue(inertia[k])
             self.mass_flux[k].setValue(mass_flux_n[k] * self.normals)
             self.stiffness[k].setValue(stiffness[k])
             self.force[k].setValue(force[k])
-        self._solve(self.momentum_equations[component], dt=dt)
+        if slip is None or self.model.wall_solids != "johnson-jackson":
+            self._solve(self.momentum_equations[component], dt=dt)
+            return
+        faces = self.model.wall_slip_faces
+        self.slip.setValue(slip)
+        faces.setValue(False)
+        try:
+            self._solve(self.momentum_equations[component], dt=dt)
+        finally:
+            faces.setValue(self.model.walls)
 
     def pressure(self, D_P, F0_n, reference=None):
         """Solve the pressure equation for the model's P (P = 0 on its constrained top faces); ``reference``: the
