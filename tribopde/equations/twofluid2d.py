@@ -49,8 +49,10 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
    energy, the momentum advection and the charge use; the gas flux is the total minus S, so both
    continuity equations hold discretely;
 5. cell velocities reconstructed from the face velocities (gas: the mean volume flux of the two faces normal
-   to each component over alpha_g; solids: the two face velocities weighted by the upwind alpha each
-   carries); granular temperature (the face conductivity the harmonic mean of the cells' kappa_p by
+   to each component over alpha_g; solids: the mean of the two face velocities, which conserves the solids
+   momentum of (F): on a uniform grid Sum_c V alpha_c U_c = Sum_f V_f alpha_f u_f with the face alpha
+   alpha_f = (alpha_P + alpha_N)/2 of (F) and V_f = A_f h_f, so that no momentum is made or lost between the
+   faces and the cells); granular temperature (the face conductivity the harmonic mean of the cells' kappa_p by
    default, kappa_f = 2 kappa_P kappa_N/(kappa_P + kappa_N) on a uniform grid, so that a hot, near-empty
    freeboard does not conduct into the bed; ``conductivity_mean="arithmetic"``: (kappa_P + kappa_N)/2, the
    steady 1-D riser's face mean, which the periodic riser (riser_transient) uses to reproduce it).
@@ -82,7 +84,7 @@ SHEAR_WORK_FORMS = ("cells", "faces")
 """The discretisations of the granular energy's shear production (:class:`TwoFluid2D` ``shear_work_form``)."""
 
 DILUTE_ALPHA = 1e-12
-"""Where the upwind alpha of all of a cell's faces is below this, its solids velocity is the plain face mean."""
+"""Where the weights of all of a cell's faces are below this, :func:`reconstruct_cell_vector` takes the plain mean."""
 
 
 # --- term builders (dimension-free: 1-D or 2-D FiPy grids) ---------------------------------------------------
@@ -611,10 +613,10 @@ class TwoFluid2D:
         self.u_gas_n = np.where(self.closed, self.u_gas_n, self.gas_flux_n / (1 - np.where(self.top, 0.0,
                                                                                              new_alpha_f)))
         # 5: cell velocities from the faces; granular temperature
-        # solids: the face velocities weighted by the upwind alpha that each carries, so that a cell's velocity
-        # is the one that moves its solids (dilute solids falling onto the bed surface, or the surface expanding
-        # into the freeboard, do not lend their speed to the neighbouring cell)
-        solids = reconstruct_cell_vector(self.u_solids_n, mesh, weights=self.solids_upwind_alpha)
+        # solids: the plain face mean, the momentum of (F) split between a face's two cells in proportion to their
+        # alpha (weighting the faces by the upwind alpha dropped the momentum of a bed surface falling under a
+        # near-empty cell: a net upward source of 1.4 % of the buoyant weight on 10 x 50 cells, bench/bubbling_bed.md)
+        solids = reconstruct_cell_vector(self.u_solids_n, mesh)
         gas = reconstruct_cell_vector(self.gas_flux_n, mesh) / (1 - new_alpha)
         for u, values in zip(self.U_g + self.U_s, list(gas) + list(solids)):
             u.setValue(values)
