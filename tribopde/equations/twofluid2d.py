@@ -49,10 +49,12 @@ non-conservative, div(m U_c) - U_c div(m) with m the phase's face mass flux.
    energy, the momentum advection and the charge use; the gas flux is the total minus S, so both
    continuity equations hold discretely;
 5. cell velocities reconstructed from the face velocities (gas: the mean volume flux of the two faces normal
-   to each component over alpha_g; solids: the mean of the two face velocities, which conserves the solids
-   momentum of (F): on a uniform grid Sum_c V alpha_c U_c = Sum_f V_f alpha_f u_f with the face alpha
-   alpha_f = (alpha_P + alpha_N)/2 of (F) and V_f = A_f h_f, so that no momentum is made or lost between the
-   faces and the cells); granular temperature (the face conductivity the harmonic mean of the cells' kappa_p by
+   to each component over alpha_g; solids: the mean of the two face velocities weighted by
+   w = min(1, alpha_up/CARRYING_ALPHA), alpha_up the upwind alpha each face carries: where the faces carry
+   alpha_up >= CARRYING_ALPHA this is the plain mean, which conserves the solids momentum of (F): on a uniform
+   grid Sum_c V alpha_c U_c = Sum_f V_f alpha_f u_f with the face alpha alpha_f = (alpha_P + alpha_N)/2 of (F)
+   and V_f = A_f h_f; a face that carries near-empty solids does not lend its speed to a denser cell);
+   granular temperature (the face conductivity the harmonic mean of the cells' kappa_p by
    default, kappa_f = 2 kappa_P kappa_N/(kappa_P + kappa_N) on a uniform grid, so that a hot, near-empty
    freeboard does not conduct into the bed; ``conductivity_mean="arithmetic"``: (kappa_P + kappa_N)/2, the
    steady 1-D riser's face mean, which the periodic riser (riser_transient) uses to reproduce it).
@@ -85,6 +87,10 @@ SHEAR_WORK_FORMS = ("cells", "faces")
 
 DILUTE_ALPHA = 1e-12
 """Where the weights of all of a cell's faces are below this, :func:`reconstruct_cell_vector` takes the plain mean."""
+
+CARRYING_ALPHA = 0.1
+"""A face counts fully in its cells' solids velocity when its upwind alpha is at least this, in proportion below
+(step 5 of the module docstring)."""
 
 
 # --- term builders (dimension-free: 1-D or 2-D FiPy grids) ---------------------------------------------------
@@ -613,10 +619,12 @@ class TwoFluid2D:
         self.u_gas_n = np.where(self.closed, self.u_gas_n, self.gas_flux_n / (1 - np.where(self.top, 0.0,
                                                                                              new_alpha_f)))
         # 5: cell velocities from the faces; granular temperature
-        # solids: the plain face mean, the momentum of (F) split between a face's two cells in proportion to their
-        # alpha (weighting the faces by the upwind alpha dropped the momentum of a bed surface falling under a
-        # near-empty cell: a net upward source of 1.4 % of the buoyant weight on 10 x 50 cells, bench/bubbling_bed.md)
-        solids = reconstruct_cell_vector(self.u_solids_n, mesh)
+        # solids: the face mean, which keeps the momentum of (F) (weighting every face by its upwind alpha made a net
+        # upward source of 1.4 % of the buoyant weight on 10 x 50 cells, bench/bubbling_bed.md), except that a face
+        # carrying near-empty solids counts in proportion to its upwind alpha: the face above a settled bed's
+        # surface cell falls at ~g dt every step (nothing supports it) but moves no solids, and must not move the bed
+        weights = np.minimum(1.0, self.solids_upwind_alpha / CARRYING_ALPHA)
+        solids = reconstruct_cell_vector(self.u_solids_n, mesh, weights=weights)
         gas = reconstruct_cell_vector(self.gas_flux_n, mesh) / (1 - new_alpha)
         for u, values in zip(self.U_g + self.U_s, list(gas) + list(solids)):
             u.setValue(values)
@@ -707,4 +715,4 @@ class TwoFluid2D:
 __all__ = ["normal_component", "implicit_stress_coefficient", "explicit_stress_flux", "strain_rate_parts",
            "stress_production", "shear_work", "momentum_component_equations", "face_balance", "pressure_equation",
            "solids_fraction_equation", "upwind_face_values", "reconstruct_cell_vector", "TwoFluid2D",
-           "DILUTE_ALPHA", "WALL_SOLIDS", "CONDUCTIVITY_MEANS", "SHEAR_WORK_FORMS"]
+           "DILUTE_ALPHA", "CARRYING_ALPHA", "WALL_SOLIDS", "CONDUCTIVITY_MEANS", "SHEAR_WORK_FORMS"]
