@@ -30,10 +30,11 @@ def test_the_run_reached_its_end(run):
     assert run["results"]["t_final"] == pytest.approx(t_end, rel=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="not met yet: the 2 s run carries 0.969 of the weight (pressure drop 0.963, "
-                   "wall shear 0.007, distributor solids pressure 1e-4); with the pressure drop from the distributor "
-                   "face (face_pressure_drop_weight_ratio 0.971) 0.978, still 2.2 % short (bench/bubbling_bed.md)")
 def test_global_momentum_balance_within_2_percent(run):
+    """Measured (fixture of commit c6d636d): 0.988 of the weight carried (pressure drop 0.983, wall shear 0.005);
+    about 1 % of the rest is this definition's half cell of bed below the bottom cell centres (from the
+    distributor face, face_pressure_drop_weight_ratio, 0.997).  Before the solids cell velocity kept the face
+    momentum (bench/bubbling_bed.md, "Global momentum balance"): 0.969."""
     r = run["results"]
     width, height, bed, bed_alpha, freeboard_alpha = 0.15, 1.0, 0.5, 0.55, 1e-6   # models/bubbling_bed.toml
     rho_p, rho_g, g, ny = 2500.0, 1.2, 9.81, 100
