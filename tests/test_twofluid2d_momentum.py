@@ -4,9 +4,10 @@ After the face balance (F) of tribopde.equations.twofluid2d, step 5 sets the cel
 velocities u_f.  The solids momentum the faces carry, Sum_f V_f alpha_f u_f n_c over the interior faces normal
 to axis c (V_f = A_f h_f, h_f the distance of the face's cell centres, alpha_f = (alpha_P + alpha_N)/2, the
 face alpha of (F)), must be the cells' Sum_c V_c alpha_c U_s,c: otherwise every step makes or destroys
-momentum that no force accounts for.  (Faces that carry near-empty solids, upwind alpha below
-twofluid2d.CARRYING_ALPHA, are the exception by design: they must not lend their speed to a denser cell.)  (Weighting the faces by their upwind alpha dropped the momentum of a bed
-surface falling under a near-empty cell: 1.4 % of the bed's weight as a net upward force on 10 x 50 cells.)
+momentum that no force accounts for.  Weighting every face by its upwind alpha dropped the momentum of faces
+falling into denser solids: 1.4 % of the bed's weight as a net upward force on 10 x 50 cells.  (Faces that carry
+near-empty solids, upwind alpha below twofluid2d.CARRYING_ALPHA, are the exception by design: they must not
+lend their speed to a denser cell.)
 """
 import numpy as np
 import pytest
