@@ -12,23 +12,19 @@ import json
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from benchutil import machine  # noqa: E402
+from benchutil import bed_arguments, bed_overrides, machine, timed_solve  # noqa: E402
 
 
-def tribopde_cost(nx, ny, t_end):
-    import tribopde
+def tribopde_cost(args):
     from tribopde.cases.bubbling_bed import build
-    bed = build(HERE.parent / "models" / "bubbling_bed.toml",
-                [f"domain.nx={nx}", f"domain.ny={ny}", f"time.t_end={t_end}", "time.average_from=0"])
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    tribopde.solve(bed)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    nx, ny, t_end = args.nx, args.ny, args.t_end
+    bed = build(HERE.parent / "models" / "bubbling_bed.toml", bed_overrides(args))
+    wall, cpu = timed_solve(bed)
     r = bed.results()
     return {"nx": nx, "ny": ny, "t_end": t_end, "wall_s": wall, "cpu_s": cpu, "cpu_per_step_s": cpu / r["steps"],
             "cpu_per_simulated_s": cpu / t_end, "steps": r["steps"], "mean_dt": r["mean_dt"],
@@ -53,14 +49,12 @@ def openfoam_cost(end):
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--nx", type=int, default=30)
-    parser.add_argument("--ny", type=int, default=200)
-    parser.add_argument("--t-end", type=float, default=0.05)
+    bed_arguments(parser, nx=30, ny=200, t_end=0.05)
     parser.add_argument("--of-end", type=float, default=0.2)
     parser.add_argument("--no-openfoam", action="store_true")
     parser.add_argument("--out", default=str(HERE / "bubbling_bed.json"))
     args = parser.parse_args()
-    record = {"machine": machine(), "tribopde": tribopde_cost(args.nx, args.ny, args.t_end)}
+    record = {"machine": machine(), "tribopde": tribopde_cost(args)}
     if not args.no_openfoam:
         record["openfoam"] = openfoam_cost(args.of_end)
         for key in ("wall_per_simulated_s", "cpu_per_simulated_s"):

@@ -7,47 +7,37 @@ The case is models/bubbling_bed.toml with the grid and times overridden (no plot
 the summary results of :meth:`tribopde.cases.bubbling_bed.BubblingBed.results` (time averages from
 ``average_from``; alpha_min / alpha_max_reached and solids_mass_drift over every step), the pressure-drop and
 wall-shear series of the averaging window, the overrides, the CPU and wall time, the load average, and the git
-commit it was made at with ``sources_clean`` (whether tribopde/ had no uncommitted change).
+commit it was made at with ``sources_clean`` (whether tribopde/ and models/ had no uncommitted change: it refuses
+to run with one unless ``--allow-dirty``).
 """
 import argparse
 import json
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
 
-import tribopde  # noqa: E402
+from benchutil import bed_arguments, bed_overrides, machine, source_stamp, timed_solve  # noqa: E402
 from tribopde.cases.bubbling_bed import build  # noqa: E402
-
-
-def git(*args):
-    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
 
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--nx", type=int, default=20)
-    parser.add_argument("--ny", type=int, default=100)
-    parser.add_argument("--t-end", type=float, default=2.0)
-    parser.add_argument("--average-from", type=float, default=0.5)
+    bed_arguments(parser, nx=20, ny=100, t_end=2.0, average_from=0.5)
     parser.add_argument("--out", default=None)
+    parser.add_argument("--allow-dirty", action="store_true")
     args = parser.parse_args()
-    overrides = [f"domain.nx={args.nx}", f"domain.ny={args.ny}", f"time.t_end={args.t_end}",
-                 f"time.average_from={args.average_from}", "output.plots=false"]
-    commit, clean = git("rev-parse", "HEAD"), git("status", "--porcelain", "tribopde") == ""
+    overrides = bed_overrides(args) + ["output.plots=false"]
+    commit, clean = source_stamp(ROOT, args.allow_dirty)
     bed = build(ROOT / "models" / "bubbling_bed.toml", overrides)
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    tribopde.solve(bed)
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    wall, cpu = timed_solve(bed)
     s = np.asarray(bed.samples)
     record = {"overrides": overrides, "git_commit": commit, "sources_clean": clean,
-              "results": bed.results(), "cpu_s": cpu, "wall_s": wall,
-              "load_after": subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip(),
+              "results": bed.results(), "cpu_s": cpu, "wall_s": wall, "load_after": machine()["uptime"],
               "buoyant_weight": bed.buoyant_weight(),
               "series": {"dt": s[:, 0].tolist(), "pressure_drop": s[:, 1].tolist(), "wall_shear": s[:, 2].tolist(),
                          "bed_height": s[:, 3].tolist(), "bubble_diameter": s[:, 4].tolist(),
