@@ -53,6 +53,16 @@ def window_means(t, dt, values, start, end, windows):
     return [float(np.sum(dt[which == k] * values[which == k]) / np.sum(dt[which == k])) for k in range(windows)]
 
 
+def change(record, variant, key):
+    """(charged minus uncharged time average of ``key`` in a fixture record, its noise: twice the standard error of
+    that difference, 2 sqrt(s_c^2/N + s_u^2/N), s the sample standard deviation of a run's N sub-window means)."""
+    runs = record["runs"]
+    diff = runs[variant]["results"][key] - runs["uncharged"]["results"][key]
+    var = sum(np.var(runs[name]["windows"][key], ddof=1) / len(runs[name]["windows"][key])
+              for name in (variant, "uncharged"))
+    return diff, 2 * float(np.sqrt(var))
+
+
 def run(name, overrides, windows):
     """One bed: build, solve with a per-step recorder, and the record of the module docstring."""
     from tribopde.cases.bubbling_bed import build
@@ -122,6 +132,9 @@ def main():
         print(name, f"cpu {r['cpu_s']:.0f} s", {k: r["results"].get(k) for k in SERIES + ("wall_charge",
               "mean_charge", "charge_drift", "solids_mass_drift")}, {k: np.round(v, 5).tolist() for k, v in
               r["windows"].items()})
+    for variant in args.variants:
+        print(variant, "minus uncharged (difference, 2 standard errors):",
+              {k: change(record, variant, k) for k in SERIES})
 
 
 if __name__ == "__main__":
