@@ -3,83 +3,150 @@ Charged and uncharged bubbling bed side by side
 ===============================================
 
 The bubbling bed of ``models/bubbling_bed_charged.toml`` (kind ``bubbling_bed`` with ``[charge] enabled``:
-:class:`tribopde.equations.charged2d.ChargedTwoFluid2D`) against the same bed without charge, on a tiny grid
-(6 x 12 cells, a 2 cm x 6 cm box with a 3 cm bed) for 30 ms, so that the page builds in seconds.  The grounded
-side walls charge the particles that touch them toward q_eq; the charge rides on the continuity equation's
-solids flux, conducts and diffuses, and its field pushes the solids with n Q E.
+:class:`tribopde.equations.charged2d.ChargedTwoFluid2D`) against the same bed without charge
+(``charge.enabled = false``: the same walls, steps and solvers), and a third bed pre-charged instead
+(``initial.Q0`` = 10 fC on every particle, ``charge.wall_charging = false``, ``wall.q_eq = 0``).  The grounded
+side walls of the wall-charged bed charge the particles that touch them toward q_eq = 10 pC; the charge rides on
+the continuity equation's solids flux, conducts and diffuses, and its field pushes the solids with n Q E.
 
-**Direction of the effect.**  The grounded walls carry the image charge of the particles' space charge, so
-the field points from the charged particles into the walls, and n Q E (which goes as Q^2: either sign of
-q_eq) pushes the charged solids toward the walls: the wall cells of the dense bed gain solids.  On this grid
-the wall cells' time-averaged alpha over the full height falls instead: the surface wall cell loses more than
-the dense ones gain.  That loss is not physical: the wall cell (delta = 1.7 mm) does not resolve the charge
-layer (screening length ~0.3 mm, diffusive depth sqrt(D_Q t) ~ 0.05 mm), and the wall closure's potential there
-is then offset by about -delta^2 n Q_w/(2 eps0); the offset changes along the wall where the bed ends and
-makes a spurious downward field at the surface.  The third bed is pre-charged instead (``initial.Q0`` = 10 fC,
-``charge.wall_charging = false``: no exchange, so Q_w = Q_P and no offset): there the wall cells' alpha rises
-over the full height, the direction tests/test_charge2d_flow.py checks.
+Two parts.  **Run here** (so that the page builds in seconds): the three beds on a tiny grid (6 x 12 cells, a
+2 cm x 6 cm box with a 3 cm bed) for 30 ms: alpha snapshots, pressure drop, wall charge.  **Read from the
+fixture** ``tests/fixtures/charged_bed_20x100.json`` (``scripts/make_charged_bed_fixture.py``: the full
+0.15 m x 1 m bed on 20 x 100 cells for 2 s, averages from 0.5 s, about 6 min of CPU per run, the commit it was
+made at recorded in it; ``tests/test_charged_bed_fixture.py`` checks it): snapshots and time-averaged alpha, the
+pressure drop and the wall charge over 2 s, and the measured changes against their noise.
+
+**The direction, from the physics.**  *Wall cells gain solids.*  The grounded walls carry the image charge of
+the particles' space charge, so the field points from the charged bed into the walls, and n Q E (which goes
+as Q^2 E/Q: either sign of Q) pushes the charged solids toward them.  For the pre-charged bed it is the field of a
+uniform space charge rho = n Q0 = 3.9e-4 C/m3 (alpha = 0.55) between two grounded plates, E_x = rho (x -
+W/2)/eps0, 3.3 MV/m at the walls, where n Q E is 9.5 % of the bed's weight density and points outward.
+*Bubbles shrink.*  A bubble is a hole in the space charge, i.e. a charge -rho added to the uniform one, so
+its field pulls the surrounding charged solids into it (either sign of Q); at a 1 cm bubble that force is
+only ~rho^2 R/(2 eps0) = 43 N/m3, 0.3 % of the weight density, so a small change is expected.  *How strong.*
+The electrical inertial number El = Q^2 L^2/(eps0 rho_p V_p^2 U_c^2) (L = W/2, U_c = 0.25 m/s the gas inlet
+speed) is 2.0 at Q = 10 fC: the electric stress is of the order of the solids' inertial stress; the
+wall-charged bed reaches such charges only in its wall cells, and its mean charge is smaller still.
+
+**The resolution caveat.**  The screening length lambda = (eps0 kappa_eff/(sigma_q n))^(1/2) is ~0.3 mm in the
+dense bed, the wall cell's half width 3.75 mm on 20 x 100 cells (1.7 mm on the tiny grid): the charge layer
+of the wall-charged bed is not resolved, and the wall closure's potential in the wall cell then carries an
+offset ~ -delta^2 n Q_w/(2 eps0) that varies along the wall and makes a spurious field at the bed surface,
+which on coarse grids gives the wrong sign (``UNRESOLVED`` in tests/test_charge2d_flow.py).  The pre-charged
+bed has Q_w = Q_P with no exchange: its wall closure carries no such offset.  The numbers below are what the
+current code gives.
 """
+import json
+import sys
+from pathlib import Path
+
 import matplotlib.pyplot as plt
 import numpy as np
 from pde import MemoryStorage
 
 from tribopde import build, solve
 
+sys.path.insert(0, str(Path("../scripts").resolve()))
+from make_charged_bed_fixture import change  # noqa: E402
+
 TINY = ["domain.nx=6", "domain.ny=12", "domain.height=0.06", "domain.width=0.02", "initial.bed_height=0.03",
         "time.t_end=0.03", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0", "output.plots=false",
         "output.progress=false"]
+VARIANTS = {"uncharged": ["charge.enabled=false"], "wall-charged": [],
+            "pre-charged": ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"]}
 beds, stores = {}, {}
-for name, extra in (("uncharged", ["charge.enabled=false"]), ("charged", []),
-                    ("pre-charged", ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"])):
+for name, extra in VARIANTS.items():
     beds[name] = build("../models/bubbling_bed_charged.toml", TINY + extra)
     stores[name] = MemoryStorage()
     solve(beds[name], storage=stores[name], interval=0.01)
 
 fig, axes = plt.subplots(3, 4, figsize=(9, 8.5), sharex=True, sharey=True)
-extent = [0, 2, 0, 6]
 for row, name in zip(axes, beds):
     for ax, (t, fields) in zip(row, stores[name].items()):
-        image = ax.imshow(np.asarray(fields["alpha"].data).T, origin="lower", extent=extent, vmin=0, vmax=0.62)
+        image = ax.imshow(np.asarray(fields["alpha"].data).T, origin="lower", extent=[0, 2, 0, 6], vmin=0, vmax=0.62)
         ax.set_title(f"{name}, {t * 1e3:.0f} ms", fontsize=8)
     row[0].set_ylabel("y [cm]")
 for ax in axes[-1]:
     ax.set_xlabel("x [cm]")
 fig.colorbar(image, ax=axes.ravel().tolist(), label="alpha")
 
-fig, (ax_p, ax_q) = plt.subplots(1, 2, figsize=(10, 3.5))
-for name, bed in beds.items():
-    s = np.asarray(bed.samples)
-    ax_p.plot(np.cumsum(s[:, 0]) * 1e3, s[:, 1], label=name)
-ax_p.set_xlabel("t [ms]")
-ax_p.set_ylabel("pressure drop [Pa]")
-ax_p.legend()
-series = np.asarray(beds["charged"].charge_series)
-ax_q.plot(series[:, 0] * 1e3, series[:, 1] * 1e15, label="wall charge Q_w (wall faces)")
-ax_q.plot(series[:, 0] * 1e3, series[:, 2] * 1e15, label="mean charge")
-ax_q.set_xlabel("t [ms]")
-ax_q.set_ylabel("Q [fC]")
-ax_q.set_yscale("log")
-ax_q.legend(fontsize=8)
-fig.tight_layout()
 
+def plot_pressure_and_charge(series, charges, unit):
+    """Pressure drop of every bed and wall / mean charge of the charged ones over time (t in ``unit``: (name,
+    factor))."""
+    fig, (ax_p, ax_q) = plt.subplots(1, 2, figsize=(11, 3.8))
+    for name, (t, dp) in series.items():
+        ax_p.plot(np.asarray(t) * unit[1], dp, lw=0.8, label=name)
+    ax_p.set(xlabel=f"t [{unit[0]}]", ylabel="pressure drop [Pa]")
+    ax_p.legend(fontsize=8)
+    for name, (t, wall, mean) in charges.items():
+        line, = ax_q.plot(np.asarray(t) * unit[1], np.asarray(wall) * 1e15, label=f"{name}: wall charge Q_w")
+        ax_q.plot(np.asarray(t) * unit[1], np.asarray(mean) * 1e15, "--", color=line.get_color(),
+                  label=f"{name}: mean charge")
+    ax_q.set(xlabel=f"t [{unit[0]}]", ylabel="Q [fC]", yscale="log")
+    ax_q.legend(fontsize=7)
+    fig.tight_layout()
+
+
+plot_pressure_and_charge({name: (np.cumsum(np.asarray(bed.samples)[:, 0]), np.asarray(bed.samples)[:, 1])
+                          for name, bed in beds.items()},
+                         {name: np.asarray(beds[name].charge_series).T for name in ("wall-charged", "pre-charged")},
+                         ("ms", 1e3))
 results = {name: bed.results() for name, bed in beds.items()}
-rows = {name: bed.rows(bed.model.alpha.value)[:, [0, -1]].mean(axis=1) for name, bed in beds.items()}
-surface = int(np.nonzero(rows["uncharged"] > 0.3)[0].max()) + 1
-print("wall_alpha (time-averaged, all wall cells):",
+print("tiny grid, 30 ms: wall_alpha (time-averaged, all wall cells):",
       {name: round(r["wall_alpha"], 7) for name, r in results.items()})
-for name in ("charged", "pre-charged"):
-    change = rows[name] - rows["uncharged"]
-    print(f"{name}: final wall-cell alpha change, dense bed rows {change[:surface].min():.2e} .. "
-          f"{change[:surface].max():.2e}; surface row {change[surface]:.2e}")
 
-# the charge's effect is small on this short run: the wall cells' alpha against the uncharged bed's, by height
-fig, ax = plt.subplots(figsize=(5, 3.5))
-y = beds["uncharged"].rows(beds["uncharged"].mesh.cellCenters.value[1])[:, 0] * 100
-for name in ("charged", "pre-charged"):
-    ax.plot(rows[name] - rows["uncharged"], y, "o-", label=name)
+# %%
+# The long run, read from the fixture
+# -----------------------------------
+#
+# 20 x 100 cells, 2 s, time averages over t >= 0.5 s; each run's averages over six 0.25 s sub-windows give the
+# noise of a charged-minus-uncharged difference: twice its standard error, 2 sqrt(s_c^2/6 + s_u^2/6) with s the
+# sub-window means' standard deviation.  A difference inside it is "not resolved at this length".
+#
+# MEASURED
+
+record = json.loads(Path("../tests/fixtures/charged_bed_20x100.json").read_text())
+runs = record["runs"]
+shots = len(runs["uncharged"]["snapshots"])
+fig, axes = plt.subplots(3, shots + 1, figsize=(1.6 * (shots + 1) + 1, 10), sharex=True, sharey=True)
+for row, name in zip(axes, VARIANTS):
+    for ax, snap in zip(row, runs[name]["snapshots"]):
+        image = ax.imshow(snap["alpha"], origin="lower", extent=[0, 15, 0, 100], vmin=0, vmax=0.62, aspect="auto")
+        ax.set_title(f"{name}\n{snap['t']:.2f} s", fontsize=8)
+    row[-1].imshow(runs[name]["mean_alpha"], origin="lower", extent=[0, 15, 0, 100], vmin=0, vmax=0.62,
+                   aspect="auto")
+    row[-1].set_title(f"{name}\nmean, t >= 0.5 s", fontsize=8)
+    row[0].set_ylabel("y [cm]")
+for ax in axes[-1]:
+    ax.set_xlabel("x [cm]")
+fig.colorbar(image, ax=axes.ravel().tolist(), label="alpha")
+
+plot_pressure_and_charge({name: (run["series"]["t"], run["series"]["pressure_drop"]) for name, run in runs.items()},
+                         {name: runs[name]["charge_series"] for name in ("wall-charged", "pre-charged")}, ("s", 1))
+
+# where the wall cells gain or lose: the time-averaged alpha of the two wall columns, minus the uncharged bed's
+fig, ax = plt.subplots(figsize=(5, 4))
+wall = {name: np.asarray(run["mean_alpha"])[:, [0, -1]].mean(axis=1) for name, run in runs.items()}
+y = (np.arange(len(wall["uncharged"])) + 0.5) * 100 / len(wall["uncharged"])
+for name in ("wall-charged", "pre-charged"):
+    ax.plot(wall[name] - wall["uncharged"], y, label=name)
 ax.axvline(0, color="k", lw=0.5)
-ax.set_xlabel("wall-cell alpha minus uncharged [-]")
-ax.set_ylabel("y [cm]")
+ax.set(xlabel="wall-cell alpha minus uncharged (time average) [-]", ylabel="y [cm]", ylim=(0, 70))
 ax.legend()
 fig.tight_layout()
-print({k: results["charged"][k] for k in ("wall_charge", "mean_charge", "charge_drift", "pressure_drop")})
+
+keys = ("wall_alpha", "bubble_diameter", "pressure_drop", "bed_height")
+print(f"20 x 100, 2 s, averages from 0.5 s (commit {record['git_commit'][:10]}):")
+print(f"{'':22s}" + "".join(f"{k:>18s}" for k in keys))
+for name, run in runs.items():
+    print(f"{name:22s}" + "".join(f"{run['results'][k]:18.5g}" for k in keys))
+    print(f"{'  sub-window sd':22s}" + "".join(f"{np.std(run['windows'][k], ddof=1):18.2g}" for k in keys))
+for name in ("wall-charged", "pre-charged"):
+    print(f"{name} minus uncharged, +- 2 standard errors:")
+    for k in keys:
+        diff, noise = change(record, name, k)
+        verdict = "resolved" if abs(diff) > noise else "not resolved at this length"
+        print(f"  {k:16s} {diff:+.3g} +- {noise:.2g}  {verdict}")
+    print("  end: wall charge {:.3g} C, mean charge {:.3g} C, charge_drift {:.1e}".format(
+        *(runs[name]["results"][k] for k in ("wall_charge", "mean_charge", "charge_drift"))))
