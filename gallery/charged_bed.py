@@ -104,7 +104,18 @@ print("tiny grid, 30 ms: wall_alpha (time-averaged, all wall cells):",
 # noise of a charged-minus-uncharged difference: twice its standard error, 2 sqrt(s_c^2/6 + s_u^2/6) with s the
 # sub-window means' standard deviation.  A difference inside it is "not resolved at this length".
 #
-# MEASURED
+# **Measured with the current code** (commit ffc7624, 20 x 100, 2 s, averages from 0.5 s; the numbers print below).
+# *Pre-charged*: the wall cells gain solids, wall_alpha 0.2915 against 0.2733 (+0.018 +- 0.010): resolved, the
+# physics' direction.  The bubbles *grow* instead of shrinking (6.0 mm +- 4.9 mm against none: this case's
+# uncharged bed, whose walls are Johnson-Jackson with specularity 0, has no region below alpha = 0.2), against
+# the expectation above: the outward push toward the walls (9.5 % of the weight density) moves solids out of the
+# core faster than the bubble-filling pull (0.3 %) fills it, and the emptied core makes voids; the bed is lower
+# (-2.4 cm +- 1.8 cm) and the pressure drop higher (+118 Pa +- 77 Pa).  *Wall-charged*: wall_alpha -0.0013 +-
+# 0.0036 and bubble_diameter +0.06 mm +- 0.12 mm: **not resolved at this length**.  Its particles reach
+# ~1 pC at the wall faces but 0.7 fC on average, so El ~ 0.01 in the bed; the sign of its (unresolved) wall-alpha
+# change is the opposite of the physics', as the unresolved wall closure gives on coarse grids.  The wall-charged
+# and uncharged runs keep the same trajectory until ~1.5 s (their sub-window means agree to 1e-4 at first), so
+# the sub-window spread, which is the bed's own slow drift, overstates the noise of their difference.
 
 record = json.loads(Path("../tests/fixtures/charged_bed_20x100.json").read_text())
 runs = record["runs"]

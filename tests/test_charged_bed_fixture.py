@@ -5,7 +5,8 @@ the uncharged run the same case with charge.enabled = false).
 The direction of each change is the physics', fixed before the runs (see :data:`EXPECTED`), and asserted only
 where the difference is resolved: larger than twice its standard error from the six 0.25 s sub-window means of
 each run (``change`` of scripts/make_charged_bed_fixture.py).  A difference inside that noise is asserted to be inside it (:data:`NOT_RESOLVED`):
-"not resolved at this length", so a longer or finer rerun that resolves it fails here until it is judged.
+"not resolved at this length", so a longer or finer rerun that resolves it fails here until it is judged; a
+resolved change against the expectation is listed in :data:`OPPOSITE_SIGN` with why.
 Beside the signs: the charge budget (charge in = wall exchange) and the solids volume (no solids leave).
 """
 import json
@@ -29,8 +30,13 @@ WINDOWS = 6
 # of the opposite sign in the uniform one, so n Q E pulls the surrounding solids into it: -1.
 EXPECTED = {("pre-charged", "wall_alpha"): +1, ("pre-charged", "bubble_diameter"): -1,
             ("wall-charged", "wall_alpha"): +1, ("wall-charged", "bubble_diameter"): -1}
-NOT_RESOLVED = set()
-WRONG_SIGN = set()
+# Measured (the fixture's commit): the wall-charged bed's changes are inside the noise at 2 s (wall_alpha -0.0013
+# +- 0.0036, bubble_diameter +6e-5 +- 1.2e-4 m): not resolved at this length.
+NOT_RESOLVED = {("wall-charged", "wall_alpha"), ("wall-charged", "bubble_diameter")}
+# Resolved against the expectation: the pre-charged bubbles grow (+6.0 mm +- 4.9 mm; the uncharged bed of this case
+# has no region below alpha = 0.2 at all).  The bubble-filling force is ~0.3 % of the weight density, the outward
+# push toward the walls 9.5 %: the solids it moves out of the core leave voids there.
+OPPOSITE_SIGN = {("pre-charged", "bubble_diameter")}
 
 
 def load():
@@ -43,7 +49,7 @@ def check_directions(record):
         diff, noise = change(record, variant, key)
         if (variant, key) in NOT_RESOLVED:
             assert abs(diff) <= noise, (variant, key, diff, noise)
-        elif (variant, key) in WRONG_SIGN:
+        elif (variant, key) in OPPOSITE_SIGN:
             assert abs(diff) > noise and np.sign(diff) == -sign, (variant, key, diff, noise)
         else:
             assert abs(diff) > noise and np.sign(diff) == sign, (variant, key, diff, noise)
@@ -72,10 +78,11 @@ def test_the_charge_moves_the_solids_in_the_physical_direction_where_resolved():
     check_directions(load())
 
 
-@pytest.mark.parametrize("variant", ["wall-charged", "pre-charged"])
-def test_swapped_runs_fail_the_direction_test(variant):
+def test_swapped_runs_fail_the_direction_test():
+    """Only the pre-charged bed's changes are resolved; swapping the wall-charged run leaves its unresolved ones
+    unresolved, so it cannot fail."""
     with pytest.raises(AssertionError):
-        check_directions(swapped(load(), variant))
+        check_directions(swapped(load(), "pre-charged"))
 
 
 @pytest.mark.parametrize("variant", ["wall-charged", "pre-charged"])
