@@ -1,6 +1,7 @@
 """The gallery notebook runs top to bottom; its last cells assert the box and channel against the exact
 solutions (decay rate and wall charge within 1e-3) and the 2-D bubbling bed's charge against its wall exchange
-and the pre-charged bed's wall cells against the uncharged bed's, so a notebook that drifts from the code fails here.
+and the pre-charged bed's wall cells against the uncharged bed's (its last section reads the 2 s beds of
+tests/fixtures/charged_bed_20x100.json), so a notebook that drifts from the code fails here.
 It is stored executed (a reader sees its figures) and cites nothing outside the repository."""
 import re
 from pathlib import Path
@@ -17,12 +18,13 @@ def test_charge_transport_notebook_executes():
                    resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()
     outputs = "".join(o.get("text", "") for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", []))
     assert "relative error" in outputs and "Q_wall/q_eq" in outputs and "wall_alpha" in outputs
+    assert "not resolved at this length" in outputs
 
 
 def test_notebook_is_stored_with_its_figures_and_in_repo_references():
     nb = nbformat.read(NOTEBOOK, as_version=4)
     stored = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
-    assert sum("image/png" in o.get("data", {}) for o in stored) == 4     # box, channel, bed alpha, bed p and Q
+    assert sum("image/png" in o.get("data", {}) for o in stored) == 5   # box, channel, bed alpha, bed p and Q, long bed
     assert any("relative error" in o.get("text", "") for o in stored)
     text = "".join(cell.source for cell in nb.cells)
     assert not re.search(r"\.\./shared|closures\.md|two-fluid\.md|design\.md", text)
