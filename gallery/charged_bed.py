@@ -33,8 +33,9 @@ dense bed, the wall cell's half width 3.75 mm on 20 x 100 cells (1.7 mm on the t
 of the wall-charged bed is not resolved, and the wall closure's potential in the wall cell then carries an
 offset ~ -delta^2 n Q_w/(2 eps0) that varies along the wall and makes a spurious field at the bed surface,
 which on coarse grids gives the wrong sign (``UNRESOLVED`` in tests/test_charge2d_flow.py).  The pre-charged
-bed has Q_w = Q_P with no exchange: its wall closure carries no such offset.  The numbers below are what the
-current code gives.
+bed exchanges no charge and was meant to have Q_w = Q_P; the current code gives Q_w ~ 100-117 fC at the dense
+bed's wall faces against Q_P = 10 fC (tiny grid after 3 ms; 204 fC averaged over all wall faces at 2 s on 20 x
+100), so its wall closure is not exact either.  The numbers below are what the current code gives.
 """
 import json
 import sys
