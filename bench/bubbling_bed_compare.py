@@ -49,6 +49,7 @@ BUBBLE_ALPHA = 0.2     # tribopde.cases.bubbling_bed.BUBBLE_ALPHA
 GRAVITY = 9.81
 R_UNIVERSAL = 8314.47  # J/(kmol K), OpenFOAM's RR
 HEIGHTS = (0.1, 0.25, 0.4)   # m, the lateral profiles of the figure
+INLET_T, INLET_U = 300.0, 0.25  # K, m/s: the gas inlet of the tutorial's 0/T.air and 0/U.air (superficial)
 
 
 def bed_height(rows, y, bed_alpha, height):
@@ -166,10 +167,14 @@ def openfoam_case(case, t0):
         t = float(folder.name)
         alpha = foam_rows(foam_internal_field(folder / "alpha.particles"), order, shape)
         p = foam_rows(foam_internal_field(folder / "p"), order, shape)
-        rho_g = p / (gas_r * foam_rows(foam_internal_field(folder / "T.air"), order, shape))
+        T_gas = foam_rows(foam_internal_field(folder / "T.air"), order, shape)
+        rho_g = p / (gas_r * T_gas)
         p_outlet = p_out[np.argmin(np.abs(t_steps - t))]
         times.append(t)
         snapshots.append(snapshot_measures(alpha, p, rho_g, p_outlet, rho_p, ys, dx, width, height))
+        # the tutorial's gas enters at 300 K into a bed at 600 K: its density in the bed sets its volume flux there
+        snapshots[-1].update(gas_temperature_in_bed=float(T_gas[alpha > 0.3].mean()),
+                             gas_density_in_bed=float(rho_g[alpha > 0.3].mean()))
         alpha_rows.append(alpha)
     means, kept, series = time_averages(times, snapshots, t0)
     steps = t_steps >= t0 - 1e-9
@@ -180,8 +185,10 @@ def openfoam_case(case, t0):
     mean_weight = means["buoyant_weight"]
     mean_column = means["gas_column"]
     keep = np.array(times) >= t0 - 1e-9
+    inlet_density = float(np.mean(p_in[steps])) / (gas_r * INLET_T)
     return {"case": str(case), "grid": list(shape[::-1]), "t_final": t_final, "snapshots": int(keep.sum()),
-            **means, "patch_pressure_drop": float(patch_dp.mean()),
+            **means, "gas_inlet_density": inlet_density,
+            "superficial_velocity_in_bed": INLET_U * inlet_density / means["gas_density_in_bed"], "patch_pressure_drop": float(patch_dp.mean()),
             "patch_pressure_drop_weight_ratio": (float(patch_dp.mean()) - mean_column) * width / mean_weight,
             "patch_outlet_p_range": [float(p_out[steps].min()), float(p_out[steps].max())],
             "steps": int(len(t_steps)), "cpu_s": float(cost[0]), "wall_s": float(cost[1]),
