@@ -232,13 +232,13 @@ def tribopde_run(run, t0, check_bed_height=True):
                                              "face_pressure_drop_weight_ratio", "bed_height", "bubble_diameter",
                                              "wall_shear_share", "steps", "mean_dt", "rejected_steps",
                                              "solids_mass_drift", "alpha_min", "alpha_max_reached", "t_final")}
-    record = {"run": str(run), "grid": [nx, ny], "snapshots": int(keep.sum()), **means,
+    t_final = summary.get("t_final") or times[-1]     # an interrupted run: its last stored field
+    record = {"run": str(run), "grid": [nx, ny], "t_final": t_final, "snapshots": int(keep.sum()), **means,
               "own_per_step_averages": own, "status": summary.get("status")}
     cost = run / "cost.json"
     if cost.exists():
         c = json.loads(cost.read_text())
-        record.update(c, cpu_per_simulated_s=c["cpu_s"] / summary["t_final"],
-                      wall_per_simulated_s=c["wall_s"] / summary["t_final"])
+        record.update(c, cpu_per_simulated_s=c["cpu_s"] / t_final, wall_per_simulated_s=c["wall_s"] / t_final)
     if check_bed_height:
         record["definition_check"] = definition_check(inputs, alpha_rows[-1], y, dx * dy, height)
     record.update(_series={"t": kept, **series}, _alpha_mean=np.mean(np.array(alpha_rows)[keep], axis=0),
