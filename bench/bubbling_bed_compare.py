@@ -108,16 +108,20 @@ def time_averages(times, snapshots, t0):
 # -- OpenFOAM ----------------------------------------------------------------------------------------------
 
 def foam_internal_field(path):
-    """The internalField of an ascii OpenFOAM volScalarField file: a float (uniform) or an array."""
+    """The internalField of an ascii OpenFOAM volScalarField or volVectorField file: a float (uniform scalar)
+    or an array (n,) or (n, 3)."""
     text = Path(path).read_text()
     m = re.search(r"internalField\s+uniform\s+([-+\deE.]+)\s*;", text)
     if m:
         return float(m.group(1))
-    m = re.search(r"internalField\s+nonuniform\s+List<scalar>\s*(\d+)\s*\(", text)
+    m = re.search(r"internalField\s+nonuniform\s+List<(scalar|vector)>\s*(\d+)\s*\(", text)
     if not m:
-        raise ValueError(f"{path}: no ascii scalar internalField")
-    n = int(m.group(1))
-    values = np.array(text[m.end():text.index(")", m.end())].split(), dtype=float)
+        raise ValueError(f"{path}: no ascii scalar or vector internalField")
+    n, vector = int(m.group(2)), m.group(1) == "vector"
+    end = text.index("\n)", m.end())
+    values = np.array(text[m.end():end].replace("(", " ").replace(")", " ").split(), dtype=float)
+    if vector:
+        values = values.reshape(-1, 3)
     if len(values) != n:
         raise ValueError(f"{path}: {len(values)} values, header says {n}")
     return values
@@ -140,6 +144,20 @@ def foam_rows(values, order, shape):
     return np.broadcast_to(values, order.shape)[order].reshape(shape)
 
 
+def foam_wall_shear(folder, alpha, rho_p, gas_mu, order, shape, dx, ys):
+    """tribopde's wall_shear_force on an OpenFOAM snapshot: the upward shear force of both phases on the side
+    walls [N/m per unit depth], -sum over the wall cells of (mu_s U_sy + mu_g U_gy) / (dx/2) dy, with
+    mu_s = alpha rho_p nut.particles (kinetic and frictional) and mu_g = alpha_g mu_g (laminar), both walls
+    no-slip."""
+    mu_s = alpha * rho_p * foam_rows(foam_internal_field(folder / "nut.particles"), order, shape)
+    mu_g = (1 - alpha) * gas_mu
+    u_s = foam_rows(foam_internal_field(folder / "U.particles")[:, 1], order, shape)
+    u_g = foam_rows(foam_internal_field(folder / "U.air")[:, 1], order, shape)
+    dy = ys[1] - ys[0]
+    walls = [0, -1]
+    return float(-np.sum(mu_s[:, walls] * u_s[:, walls] + mu_g[:, walls] * u_g[:, walls]) / (dx / 2) * dy)
+
+
 def openfoam_case(case, t0):
     """Measures of an OpenFOAM fluidisedBed case folder (time folders of alpha.particles, p, T.air)."""
     case = Path(case)
@@ -152,7 +170,8 @@ def openfoam_case(case, t0):
     dx, width, height = xs[1] - xs[0], xs[-1] + 0.5 * (xs[1] - xs[0]), ys[-1] + 0.5 * (ys[1] - ys[0])
     constant = case / "constant"
     rho_p = foam_value((constant / "thermophysicalProperties.particles").read_text(), "rho")
-    gas_r = R_UNIVERSAL / foam_value((constant / "thermophysicalProperties.air").read_text(), "molWeight")
+    air = (constant / "thermophysicalProperties.air").read_text()
+    gas_r, gas_mu = R_UNIVERSAL / foam_value(air, "molWeight"), foam_value(air, "mu")
     patch = {}
     for side in ("inlet", "outlet"):
         data = np.loadtxt(case / "postProcessing" / f"p_{side}" / "0" / "surfaceFieldValue.dat")
@@ -169,11 +188,13 @@ def openfoam_case(case, t0):
         p = foam_rows(foam_internal_field(folder / "p"), order, shape)
         T_gas = foam_rows(foam_internal_field(folder / "T.air"), order, shape)
         rho_g = p / (gas_r * T_gas)
+        wall_force = foam_wall_shear(folder, alpha, rho_p, gas_mu, order, shape, dx, ys)
         p_outlet = p_out[np.argmin(np.abs(t_steps - t))]
         times.append(t)
         snapshots.append(snapshot_measures(alpha, p, rho_g, p_outlet, rho_p, ys, dx, width, height))
         # the tutorial's gas enters at 300 K into a bed at 600 K: its density in the bed sets its volume flux there
-        snapshots[-1].update(gas_temperature_in_bed=float(T_gas[alpha > 0.3].mean()),
+        snapshots[-1].update(wall_shear_share=wall_force / snapshots[-1]["buoyant_weight"],
+                             gas_temperature_in_bed=float(T_gas[alpha > 0.3].mean()),
                              gas_density_in_bed=float(rho_g[alpha > 0.3].mean()))
         alpha_rows.append(alpha)
     means, kept, series = time_averages(times, snapshots, t0)

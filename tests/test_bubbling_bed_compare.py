@@ -63,5 +63,10 @@ def test_openfoam_cells_into_rows(compare, tmp_path):
     order, shape, xs, ys = compare.foam_grid(cx, cy)
     rows = compare.foam_rows(compare.foam_internal_field(tmp_path / "f"), order, shape)
     np.testing.assert_allclose(rows, 10 * ys[:, None] + xs[None, :], rtol=1e-12)
+    vectors = "\n".join(f"(0 {v:.12g} 1e-20)" for v in values)
+    (tmp_path / "U").write_text(f"internalField   nonuniform List<vector> \n{nx * ny}\n(\n{vectors}\n)\n;\n"
+                                "boundaryField\n{\n    walls { type fixedValue; value uniform (0 0 0); }\n}\n")
+    u = compare.foam_internal_field(tmp_path / "U")
+    np.testing.assert_allclose(compare.foam_rows(u[:, 1], order, shape), rows, rtol=0)
     (tmp_path / "u").write_text("internalField   uniform 1e5;\n")
     assert compare.foam_internal_field(tmp_path / "u") == 1e5
