@@ -79,8 +79,9 @@ def bubble_diameters(rows, y, cell_area, bed_top):
     return 2 * np.sqrt(np.asarray(cells) * cell_area / np.pi)
 
 
-def snapshot_measures(alpha, p, rho_g, p_outlet, rho_p, y, dx, width, height):
-    """The measures of one snapshot ((ny, nx) rows of alpha, p [Pa], rho_g [kg/m3]; the outlet face's p)."""
+def snapshot_measures(alpha, p, rho_g, u_s, u_g, p_outlet, rho_p, y, dx, width, height):
+    """The measures of one snapshot ((ny, nx) rows of alpha, p [Pa], rho_g [kg/m3], the vertical velocities
+    u_s, u_g [m/s]; the outlet face's p), ``vertical_momentum`` int (alpha rho_p u_s + alpha_g rho_g u_g) dA."""
     dy = y[1] - y[0]
     rho_rows = rho_g.mean(axis=1)
     weight = float(np.sum(alpha * (rho_p - rho_g)) * GRAVITY * dx * dy)
@@ -95,14 +96,23 @@ def snapshot_measures(alpha, p, rho_g, p_outlet, rho_p, y, dx, width, height):
             "pressure_drop_weight_ratio": (dp - column_centres) * width / weight,
             "face_pressure_drop_weight_ratio": (dp_face - column_faces) * width / weight,
             "bed_height": top, "bubble_diameter": float(bubbles.mean()) if len(bubbles) else 0.0,
-            "buoyant_weight": weight, "gas_column": column_faces}
+            "buoyant_weight": weight, "gas_column": column_faces,
+            "vertical_momentum": float(np.sum(alpha * rho_p * u_s + (1 - alpha) * rho_g * u_g) * dx * dy)}
 
 
 def time_averages(times, snapshots, t0):
-    """Plain means over the snapshots at t >= t0 (equally spaced in time), and the per-snapshot series."""
+    """Plain means over the snapshots at t >= t0 (equally spaced in time), the per-snapshot series, and
+    ``momentum_change_share``: the mean rate of change of the vertical momentum, (M(t_last) - M(t_first)) /
+    (t_last - t_first), over the mean buoyant weight (the share of the weight the bed's acceleration takes:
+    pressure drop ratio + wall shear share - momentum_change_share = 1 up to the gas column's and the inflow's
+    momentum, if the balance closes)."""
     keep = [k for k, t in enumerate(times) if t >= t0 - 1e-9]
     series = {key: [snapshots[k][key] for k in keep] for key in snapshots[keep[0]]}
-    return {key: float(np.mean(v)) for key, v in series.items()}, [times[k] for k in keep], series
+    means = {key: float(np.mean(v)) for key, v in series.items()}
+    span = times[keep[-1]] - times[keep[0]]
+    means["momentum_change_share"] = ((series["vertical_momentum"][-1] - series["vertical_momentum"][0]) / span
+                                      / means["buoyant_weight"])
+    return means, [times[k] for k in keep], series
 
 
 # -- OpenFOAM ----------------------------------------------------------------------------------------------
@@ -144,6 +154,12 @@ def foam_rows(values, order, shape):
     return np.broadcast_to(values, order.shape)[order].reshape(shape)
 
 
+def foam_vertical_velocities(folder, order, shape):
+    """(U.particles_y, U.air_y) rows of a time folder [m/s]."""
+    return tuple(foam_rows(foam_internal_field(folder / name)[:, 1], order, shape)
+                 for name in ("U.particles", "U.air"))
+
+
 def foam_wall_shear(folder, alpha, rho_p, gas_mu, order, shape, dx, ys):
     """tribopde's wall_shear_force on an OpenFOAM snapshot: the upward shear force of both phases on the side
     walls [N/m per unit depth], -sum over the wall cells of (mu_s U_sy + mu_g U_gy) / (dx/2) dy, with
@@ -151,11 +167,22 @@ def foam_wall_shear(folder, alpha, rho_p, gas_mu, order, shape, dx, ys):
     no-slip."""
     mu_s = alpha * rho_p * foam_rows(foam_internal_field(folder / "nut.particles"), order, shape)
     mu_g = (1 - alpha) * gas_mu
-    u_s = foam_rows(foam_internal_field(folder / "U.particles")[:, 1], order, shape)
-    u_g = foam_rows(foam_internal_field(folder / "U.air")[:, 1], order, shape)
+    u_s, u_g = foam_vertical_velocities(folder, order, shape)
     dy = ys[1] - ys[0]
     walls = [0, -1]
     return float(-np.sum(mu_s[:, walls] * u_s[:, walls] + mu_g[:, walls] * u_g[:, walls]) / (dx / 2) * dy)
+
+
+def distributor_solids_pressure(alpha, theta, rho_p, e=0.8, alpha_max=0.62):
+    """Mean solids pressure P_s of the bottom row [Pa] from OpenFOAM's alpha and Theta with its kinetic-theory
+    closures, which are tribopde's: Lun's P_p with the Sinclair-Jackson g0, plus the Johnson-Jackson P_f
+    (Fr 0.05, eta 2, p 5, alpha_min 0.5, alpha_delta_min 0.05: the tutorial's and models/bubbling_bed.toml's)."""
+    from tribopde.closures import kinetic
+    from tribopde.closures.friction import johnson_jackson_pressure
+    from tribopde.closures.radial import sinclair_jackson
+    a, th = alpha[0], np.maximum(theta[0], 0.0)
+    return float(np.mean(kinetic.granular_pressure(a, rho_p, th, e, sinclair_jackson(a, alpha_max))
+                         + johnson_jackson_pressure(a, 0.5, alpha_max)))
 
 
 def openfoam_case(case, t0):
@@ -191,9 +218,13 @@ def openfoam_case(case, t0):
         wall_force = foam_wall_shear(folder, alpha, rho_p, gas_mu, order, shape, dx, ys)
         p_outlet = p_out[np.argmin(np.abs(t_steps - t))]
         times.append(t)
-        snapshots.append(snapshot_measures(alpha, p, rho_g, p_outlet, rho_p, ys, dx, width, height))
+        snapshots.append(snapshot_measures(alpha, p, rho_g, *foam_vertical_velocities(folder, order, shape),
+                                           p_outlet, rho_p, ys, dx, width, height))
         # the tutorial's gas enters at 300 K into a bed at 600 K: its density in the bed sets its volume flux there
+        theta = foam_rows(foam_internal_field(folder / "Theta.particles"), order, shape)
         snapshots[-1].update(wall_shear_share=wall_force / snapshots[-1]["buoyant_weight"],
+                             distributor_solids_share=distributor_solids_pressure(alpha, theta, rho_p) * width
+                             / snapshots[-1]["buoyant_weight"],
                              gas_temperature_in_bed=float(T_gas[alpha > 0.3].mean()),
                              gas_density_in_bed=float(rho_g[alpha > 0.3].mean()))
         alpha_rows.append(alpha)
@@ -245,13 +276,14 @@ def tribopde_run(run, t0, check_bed_height=True):
         state = storage[k]
         alpha, p = tribopde_rows(state["alpha"]), tribopde_rows(state["P"])
         times.append(float(t))
-        snapshots.append(snapshot_measures(alpha, p, np.full_like(p, rho_g), 0.0, rho_p, y, dx, width, height))
+        snapshots.append(snapshot_measures(alpha, p, np.full_like(p, rho_g), tribopde_rows(state["U_sy"]),
+                                           tribopde_rows(state["U_gy"]), 0.0, rho_p, y, dx, width, height))
         alpha_rows.append(alpha)
     means, kept, series = time_averages(times, snapshots, t0)
     keep = np.array(times) >= t0 - 1e-9
     own = {key: summary.get(key) for key in ("pressure_drop", "pressure_drop_weight_ratio",
                                              "face_pressure_drop_weight_ratio", "bed_height", "bubble_diameter",
-                                             "wall_shear_share", "steps", "mean_dt", "rejected_steps",
+                                             "wall_shear_share", "distributor_solids_share", "steps", "mean_dt", "rejected_steps",
                                              "solids_mass_drift", "alpha_min", "alpha_max_reached", "t_final")}
     t_final = summary.get("t_final") or times[-1]     # an interrupted run: its last stored field
     record = {"run": str(run), "grid": [nx, ny], "t_final": t_final, "snapshots": int(keep.sum()), **means,
