@@ -100,13 +100,13 @@ def snapshot_measures(alpha, p, rho_g, u_s, u_g, p_outlet, rho_p, y, dx, width, 
             "vertical_momentum": float(np.sum(alpha * rho_p * u_s + (1 - alpha) * rho_g * u_g) * dx * dy)}
 
 
-def time_averages(times, snapshots, t0):
-    """Plain means over the snapshots at t >= t0 (equally spaced in time), the per-snapshot series, and
+def time_averages(times, snapshots, t0, t1=np.inf):
+    """Plain means over the snapshots at t0 <= t <= t1 (equally spaced in time), the per-snapshot series, and
     ``momentum_change_share``: the mean rate of change of the vertical momentum, (M(t_last) - M(t_first)) /
     (t_last - t_first), over the mean buoyant weight (the share of the weight the bed's acceleration takes:
     pressure drop ratio + wall shear share - momentum_change_share = 1 up to the gas column's and the inflow's
     momentum, if the balance closes)."""
-    keep = [k for k, t in enumerate(times) if t >= t0 - 1e-9]
+    keep = [k for k, t in enumerate(times) if t0 - 1e-9 <= t <= t1 + 1e-9]
     series = {key: [snapshots[k][key] for k in keep] for key in snapshots[keep[0]]}
     means = {key: float(np.mean(v)) for key, v in series.items()}
     span = times[keep[-1]] - times[keep[0]]
@@ -185,7 +185,7 @@ def distributor_solids_pressure(alpha, theta, rho_p, e=0.8, alpha_max=0.62):
                          + johnson_jackson_pressure(a, 0.5, alpha_max)))
 
 
-def openfoam_case(case, t0):
+def openfoam_case(case, t0, t1=np.inf):
     """Measures of an OpenFOAM fluidisedBed case folder (time folders of alpha.particles, p, T.air)."""
     case = Path(case)
     if not (case / "0" / "Cy").exists():
@@ -228,15 +228,15 @@ def openfoam_case(case, t0):
                              gas_temperature_in_bed=float(T_gas[alpha > 0.3].mean()),
                              gas_density_in_bed=float(rho_g[alpha > 0.3].mean()))
         alpha_rows.append(alpha)
-    means, kept, series = time_averages(times, snapshots, t0)
-    steps = t_steps >= t0 - 1e-9
+    means, kept, series = time_averages(times, snapshots, t0, t1)
+    steps = (t_steps >= t0 - 1e-9) & (t_steps <= t1 + 1e-9)
     patch_dp = p_in[steps] - p_out[steps]
     log = (case / "log.twoPhaseEulerFoam").read_text()
     cost = re.findall(r"ExecutionTime = ([\d.]+) s\s+ClockTime = ([\d.]+) s", log)[-1]
     t_final = float(re.findall(r"^Time = ([\d.e-]+)", log, re.M)[-1])
     mean_weight = means["buoyant_weight"]
     mean_column = means["gas_column"]
-    keep = np.array(times) >= t0 - 1e-9
+    keep = (np.array(times) >= t0 - 1e-9) & (np.array(times) <= t1 + 1e-9)
     inlet_density = float(np.mean(p_in[steps])) / (gas_r * INLET_T)
     return {"case": str(case), "grid": list(shape[::-1]), "t_final": t_final, "snapshots": int(keep.sum()),
             **means, "gas_inlet_density": inlet_density,
@@ -256,7 +256,7 @@ def tribopde_rows(field):
     return np.asarray(field.data).T
 
 
-def tribopde_run(run, t0, check_bed_height=True):
+def tribopde_run(run, t0, t1=np.inf, check_bed_height=True):
     """Measures of a tribopde bubbling_bed output folder (summary.json, fields.h5), and the check that
     :func:`bed_height` and :func:`bubble_diameters` give tribopde's own values on its last stored field."""
     import pde
@@ -279,8 +279,8 @@ def tribopde_run(run, t0, check_bed_height=True):
         snapshots.append(snapshot_measures(alpha, p, np.full_like(p, rho_g), tribopde_rows(state["U_sy"]),
                                            tribopde_rows(state["U_gy"]), 0.0, rho_p, y, dx, width, height))
         alpha_rows.append(alpha)
-    means, kept, series = time_averages(times, snapshots, t0)
-    keep = np.array(times) >= t0 - 1e-9
+    means, kept, series = time_averages(times, snapshots, t0, t1)
+    keep = (np.array(times) >= t0 - 1e-9) & (np.array(times) <= t1 + 1e-9)
     own = {key: summary.get(key) for key in ("pressure_drop", "pressure_drop_weight_ratio",
                                              "face_pressure_drop_weight_ratio", "bed_height", "bubble_diameter",
                                              "wall_shear_share", "distributor_solids_share", "steps", "mean_dt", "rejected_steps",
@@ -379,6 +379,8 @@ def main():
     parser.add_argument("--run-openfoam", metavar="WORKDIR", help="run the OpenFOAM tutorial into WORKDIR first")
     parser.add_argument("--set", action="append", default=[], help="tribopde override TABLE.KEY=VALUE")
     parser.add_argument("--average-from", type=float, default=0.5)
+    parser.add_argument("--average-to", type=float, default=np.inf,
+                        help="end of the averaging window (default: each run's end)")
     parser.add_argument("--end", type=float, default=2.0, help="simulated seconds of --run-openfoam")
     parser.add_argument("--out", default=str(HERE / "bubbling_bed_compare.json"))
     parser.add_argument("--figure", default=str(HERE / "bubbling_bed_compare.png"))
@@ -391,11 +393,12 @@ def main():
         parser.error("--openfoam CASE_DIR or --run-openfoam WORKDIR is needed")
     if args.run_tribopde:
         run_tribopde(args.tribopde, args.set)
-    tp = tribopde_run(args.tribopde, args.average_from)
-    of = openfoam_case(args.openfoam, args.average_from)
+    tp = tribopde_run(args.tribopde, args.average_from, args.average_to)
+    of = openfoam_case(args.openfoam, args.average_from, args.average_to)
     plot(tp, of, args.figure, args.average_from)
     git = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     record = {"machine": machine(), "git_commit": git, "average_from": args.average_from,
+              "average_to": args.average_to if np.isfinite(args.average_to) else None,
               "tribopde": public(tp), "openfoam": public(of),
               "ratio_tribopde_over_openfoam": {k: tp[k] / of[k] for k in (
                   "face_pressure_drop", "face_pressure_drop_weight_ratio", "pressure_drop", "bed_height")
