@@ -11,7 +11,8 @@ written by bench/bubbling_bed_openfoam.sh END WORKDIR 0.01, i.e. WORKDIR/case)::
 
 ``--run-tribopde`` first runs ``tribopde run models/bubbling_bed.toml --out RUN_DIR --overwrite --set
 output.interval=0.01`` (niced, its CPU time measured; ``--set`` adds overrides) and ``--run-openfoam WORKDIR``
-runs the tutorial for 2 s into WORKDIR/case (niced, about 10 min of CPU).
+runs the tutorial for 2 s into WORKDIR/case (niced, about 12 min of CPU).  ``--average-to T``: the window
+ends at T for both codes (a run that stopped early; default: each run's end).
 
 Definitions (the same on both codes, from cell fields sampled every 0.01 s over t >= --average-from; "row"
 means a row of cells at one height, its mean the plain mean over the cells of the row, equal widths):
@@ -240,7 +241,8 @@ def openfoam_case(case, t0, t1=np.inf):
     inlet_density = float(np.mean(p_in[steps])) / (gas_r * INLET_T)
     return {"case": str(case), "grid": list(shape[::-1]), "t_final": t_final, "snapshots": int(keep.sum()),
             **means, "gas_inlet_density": inlet_density,
-            "superficial_velocity_in_bed": INLET_U * inlet_density / means["gas_density_in_bed"], "patch_pressure_drop": float(patch_dp.mean()),
+            "superficial_velocity_in_bed": INLET_U * inlet_density / means["gas_density_in_bed"],
+            "patch_pressure_drop": float(patch_dp.mean()),
             "patch_pressure_drop_weight_ratio": (float(patch_dp.mean()) - mean_column) * width / mean_weight,
             "patch_outlet_p_range": [float(p_out[steps].min()), float(p_out[steps].max())],
             "steps": int(len(t_steps)), "cpu_s": float(cost[0]), "wall_s": float(cost[1]),
@@ -283,7 +285,8 @@ def tribopde_run(run, t0, t1=np.inf, check_bed_height=True):
     keep = (np.array(times) >= t0 - 1e-9) & (np.array(times) <= t1 + 1e-9)
     own = {key: summary.get(key) for key in ("pressure_drop", "pressure_drop_weight_ratio",
                                              "face_pressure_drop_weight_ratio", "bed_height", "bubble_diameter",
-                                             "wall_shear_share", "distributor_solids_share", "steps", "mean_dt", "rejected_steps",
+                                             "wall_shear_share", "distributor_solids_share", "steps", "mean_dt",
+                                             "rejected_steps",
                                              "solids_mass_drift", "alpha_min", "alpha_max_reached", "t_final")}
     t_final = summary.get("t_final") or times[-1]     # an interrupted run: its last stored field
     record = {"run": str(run), "grid": [nx, ny], "t_final": t_final, "snapshots": int(keep.sum()), **means,

@@ -58,7 +58,7 @@ def test_openfoam_cells_into_rows(compare, tmp_path):
     cx, cy = cx.ravel()[shuffle], cy.ravel()[shuffle]
     values = 10 * cy + cx                                     # a field whose value says where its cell is
     body = "\n".join(f"{v:.12g}" for v in values)
-    (tmp_path / "f").write_text(f"FoamFile\n{{\n}}\ninternalField   nonuniform List<scalar> \n{nx * ny}\n(\n{body}\n)\n;"
+    (tmp_path / "f").write_text(f"FoamFile\n{{\n}}\ninternalField   nonuniform List<scalar>\n{nx * ny}\n(\n{body}\n)\n;"
                                 "\nboundaryField\n{\n    inlet { type zeroGradient; }\n}\n")
     order, shape, xs, ys = compare.foam_grid(cx, cy)
     rows = compare.foam_rows(compare.foam_internal_field(tmp_path / "f"), order, shape)
