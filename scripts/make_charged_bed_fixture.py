@@ -9,7 +9,8 @@ solids conservation) and gallery/charged_bed.py shows.
 Every run is models/bubbling_bed_charged.toml with the grid and times overridden; the runs differ only in the
 charge keys of :data:`VARIANTS`: ``uncharged`` (``charge.enabled = false``: the same flow, walls and solver),
 ``wall-charged`` (the case file as it is: grounded walls charging a neutral bed toward q_eq = 10 pC) and
-``pre-charged`` (uniform Q0 = 10 fC, no wall exchange, q_eq = 0: there the wall closure is exact, Q_w = Q_P).
+``pre-charged`` (uniform Q0 = 10 fC, no wall exchange, q_eq = 0: no charge source, a space charge from the start;
+its wall faces carry Q_w > Q_P, the zero-flux balance of conduction along E_w and diffusion back).
 The uncharged run is always made.  The runs go in parallel over ``--jobs`` processes.
 
 Per run: the summary results (:meth:`tribopde.cases.bubbling_bed.BubblingBed.results`: time averages over t >=

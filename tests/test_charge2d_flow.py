@@ -241,7 +241,8 @@ def test_charge_draws_the_solids_to_the_grounded_walls(charge, uncharged_wall_al
     """Charged against uncharged, the same 20 steps: the time-averaged wall-cell alpha rises.  Why: the grounded
     walls carry the image charge of the particles' space charge, so E points from the charged bed into the walls
     and n Q E (Q^2 E/Q: either sign of Q) pushes the solids toward them.  Pre-charged (uniform Q0 = 10 fC, no
-    exchange, so Q_w = Q_P at the walls and the wall closure is exact) the force is the space charge's field.
+    exchange) the force is the space charge's field (the walls exchange nothing, but their faces still carry
+    Q_w > Q_P: with no wall flux the conduction current along E_w is balanced by diffusion back into the bed).
     Wall-charged (q_eq = 10 pC from a neutral start) the charge sits in a layer much thinner than the wall cell; grids
     that resolve it (wall cells 100, 20, 10 um, bench/wall_charge_layer.md) show the solids drawn into it, and the
     default wall closure (charge.wall_layer = 'auto': the screening layer's sub-cell profile where delta > lambda)

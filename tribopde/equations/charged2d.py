@@ -51,7 +51,9 @@ layer's compaction force (:meth:`ChargedTwoFluid2D.layer_force`): the wall-charg
 walls as on the resolved grids (tests/test_charge2d_flow.py), by a smaller amount (its wall cells take in less
 charge: their Theta, the flow's, is ~100 times lower than in the resolved grids' 10-20 um wall cells).
 Resolved wall cells (delta <= lambda, e.g. the riser's) keep the Taylor closure bit for bit; ``taylor`` keeps it
-everywhere.  A pre-charged bed without exchange has Q_w = Q_P = Q_N and the same (exact) moment in both.
+everywhere.  A pre-charged bed without exchange is not exempt: with no wall
+flux its conduction current along E_w is balanced by diffusion back into the bed, so its wall faces too carry
+Q_w > Q_P (Taylor: Q_w - Q_P = -sigma_q delta E_w.k/kappa_eff; measured ~10 Q_P on the tiny bed after 3 ms).
 
 Diagnostics: :meth:`ChargedTwoFluid2D.wall_current` (the charge the walls give to the particles per unit time,
 from the wall exchange law h (q_eq - Q_w) + sigma'_qw E_w.k at the wall faces), ``wall_exchange`` (its
