@@ -173,6 +173,13 @@ class ConductingWall:
     screening: object = None   # face expression of the screening length lambda [m]
 
 
+
+def componentwise_backward_error(A, x, b):
+    """omega = max_i |b - A x|_i / (|A| |x| + |b|)_i (Oettli-Prager): the smallest relative change of the entries
+    of A and b of which x is the exact solution (rows whose scale is zero count as 0)."""
+    scale = abs(A) @ np.abs(x) + np.abs(b)
+    return float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
+
 class ChargeTransport:
     """The coupled charge-potential system on a FiPy mesh (see the module docstring for the equations)."""
 
@@ -384,13 +391,23 @@ class ChargeTransport:
         """Raise DivergenceError if the solved ``unknowns`` miss A x = b by more than ``residual_tolerance`` in
         the componentwise backward error (see :meth:`_solve_linear_system`); ``system`` is the scipy (A, b)
         that was solved, or None when ``solver`` (a PETSc one) measured omega itself (``solver.backward_error``)."""
+        from fipy.solvers.scipy import LinearLUSolver
         if system is None:
             omega = float(solver.backward_error)
         else:
             A, b = system
             x = np.concatenate([np.asarray(u.value) for u in unknowns])
-            scale = abs(A) @ np.abs(x) + np.abs(b)
-            omega = float(np.max(np.abs(b - A @ x) / np.where(scale > 0, scale, 1.0)))
+            omega = componentwise_backward_error(A, x, b)
+            if not omega <= self.residual_tolerance and isinstance(solver, LinearLUSolver):
+                # one step of iterative refinement, which makes a sparse LU with partial pivoting componentwise
+                # backward stable (Skeel 1980): FiPy's LU refines normwise only, and the rows of near-empty cells
+                # (n ~ 1e-6 of the bed's) can leave omega ~ 4e-8 (a 3 x 12 charged bed with no-slip walls at
+                # t = 0).  A Krylov solver that stopped early is still refused, not rescued.
+                from scipy.sparse.linalg import spsolve
+                x = x + spsolve(A.tocsc(), b - A @ x)
+                for u, part in zip(unknowns, np.split(x, np.cumsum([np.size(u.value) for u in unknowns])[:-1])):
+                    u.setValue(part)
+                omega = componentwise_backward_error(A, x, b)
         self.backward_error = omega
         if not omega <= self.residual_tolerance:
             name = self.solver_name if name is None else name
@@ -434,5 +451,5 @@ class ChargeTransport:
         return assembled_system(self.equation, self.solver, dt)
 
 
-__all__ = ["ChargeTransport", "ConductingWall", "make_solver", "potential_solver", "SCHEMES", "STEADY", "SOLVERS",
+__all__ = ["ChargeTransport", "componentwise_backward_error", "ConductingWall", "make_solver", "potential_solver", "SCHEMES", "STEADY", "SOLVERS",
            "SERIAL_SOLVERS"]
