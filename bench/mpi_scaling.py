@@ -83,17 +83,23 @@ def bed_worker(nx, ny, steps, dt, assembly):
                           "rejected": bed.model.rejected, "pressure_drop": dp}))
 
 
-def launch_bed(nx, ny, steps, dt, assembly, suite, ranks):
+def launch_worker(arguments, suite, ranks, **env):
+    """Run this script's worker with ``arguments`` on ``ranks`` ranks (mpirun above 1) under FiPy's ``suite``;
+    its last stdout line, JSON."""
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
-               OPENBLAS_NUM_THREADS="1", OMPI_MCA_rmaps_base_oversubscribe="1", FIPY_SOLVERS=suite)
-    command = [sys.executable, str(Path(__file__)), "--worker", "--case", "bed", "--nx", str(nx), "--ny", str(ny),
-               "--steps", str(steps), "--dt", str(dt), "--assembly", assembly]
+               OPENBLAS_NUM_THREADS="1", FIPY_SOLVERS=suite, **env)
+    command = [sys.executable, str(Path(__file__)), "--worker"] + [str(a) for a in arguments]
     if ranks > 1:
         command = ["mpirun", "-np", str(ranks)] + command
     done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
     if done.returncode:
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def launch_bed(nx, ny, steps, dt, assembly, suite, ranks):
+    return launch_worker(["--case", "bed", "--nx", nx, "--ny", ny, "--steps", steps, "--dt", dt,
+                          "--assembly", assembly], suite, ranks, OMPI_MCA_rmaps_base_oversubscribe="1")
 
 
 def bed_main(args):
@@ -121,16 +127,8 @@ def bed_main(args):
 
 
 def launch(n, steps, solver, ranks, pc="lu"):
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
-               OPENBLAS_NUM_THREADS="1", FIPY_SOLVERS="scipy" if solver != "petsc" else "petsc")
-    command = [sys.executable, str(Path(__file__)), "--worker", "--n", str(n), "--steps", str(steps),
-               "--solver", solver, "--pc", pc]
-    if ranks > 1:
-        command = ["mpirun", "-np", str(ranks)] + command
-    done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
-    if done.returncode:
-        raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return launch_worker(["--n", n, "--steps", steps, "--solver", solver, "--pc", pc],
+                         "petsc" if solver == "petsc" else "scipy", ranks)
 
 
 def main():

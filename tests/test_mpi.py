@@ -105,14 +105,19 @@ def test_petsc_backward_error_refuses_a_short_solve():
     assert loose[0] == "diverged" and "componentwise backward error" in " ".join(loose)
 
 
-@pytest.fixture(scope="module")
-def channel_runs(tmp_path_factory):
-    base = tmp_path_factory.mktemp("mpi")
+def serial_and_parallel(tmp_path_factory, name, model, overrides):
+    """The run folders (serial, 2 ranks) of ``model`` with ``overrides``, both required to succeed."""
+    base = tmp_path_factory.mktemp(name)
     serial, parallel = base / "serial", base / "parallel"
     for out, ranks in ((serial, 1), (parallel, 2)):
-        done = run(out, "models/channel.toml", CHANNEL, ranks)
+        done = run(out, model, overrides, ranks)
         assert done.returncode == 0, done.stderr[-3000:]
     return serial, parallel
+
+
+@pytest.fixture(scope="module")
+def channel_runs(tmp_path_factory):
+    return serial_and_parallel(tmp_path_factory, "mpi", "models/channel.toml", CHANNEL)
 
 
 @needs_mpi
@@ -163,12 +168,7 @@ BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
 
 @pytest.fixture(scope="module")
 def bed_runs(tmp_path_factory):
-    base = tmp_path_factory.mktemp("mpi_bed")
-    serial, parallel = base / "serial", base / "parallel"
-    for out, ranks in ((serial, 1), (parallel, 2)):
-        done = run(out, "models/bubbling_bed.toml", BED, ranks)
-        assert done.returncode == 0, done.stderr[-3000:]
-    return serial, parallel
+    return serial_and_parallel(tmp_path_factory, "mpi_bed", "models/bubbling_bed.toml", BED)
 
 
 @needs_mpi
