@@ -30,12 +30,12 @@ wall-charged bed reaches such charges only in its wall cells, and its mean charg
 
 **The resolution caveat.**  The screening length lambda = (eps0 kappa_eff/(sigma_q n))^(1/2) is ~0.3 mm in the
 dense bed, the wall cell's half width 3.75 mm on 20 x 100 cells (1.7 mm on the tiny grid): the charge layer
-of the wall-charged bed is not resolved, and the wall closure's potential in the wall cell then carries an
-offset ~ -delta^2 n Q_w/(2 eps0) that varies along the wall and makes a spurious field at the bed surface,
-which on coarse grids gives the wrong sign (``UNRESOLVED`` in tests/test_charge2d_flow.py).  The pre-charged
-bed exchanges no charge and was meant to have Q_w = Q_P; the current code gives Q_w ~ 100-117 fC at the dense
-bed's wall faces against Q_P = 10 fC (tiny grid after 3 ms; 204 fC averaged over all wall faces at 2 s on 20 x
-100), so its wall closure is not exact either.  The numbers below are what the current code gives.
+of the wall-charged bed is not resolved.  The Taylor wall closure would then put an offset ~ -delta^2 n Q_w/(2
+eps0) into the wall cell's potential, whose spurious field at the bed surface empties the surface wall cell;
+the default ``[charge] wall_layer = "auto"`` gives such a wall cell the screening layer's own sub-cell profile
+and compaction force, and gives the sign that grids resolving the layer (10-20 um wall cells) show
+(bench/wall_charge_layer.md).  The pre-charged bed exchanges no charge, but its wall faces still carry Q_w > Q_P:
+with no wall flux the conduction current along the field is balanced by diffusion back into the bed.
 """
 import json
 import sys
@@ -105,18 +105,14 @@ print("tiny grid, 30 ms: wall_alpha (time-averaged, all wall cells):",
 # noise of a charged-minus-uncharged difference: twice its standard error, 2 sqrt(s_c^2/6 + s_u^2/6) with s the
 # sub-window means' standard deviation.  A difference inside it is "not resolved at this length".
 #
-# **Measured with the current code** (commit ffc7624, 20 x 100, 2 s, averages from 0.5 s; the numbers print below).
-# *Pre-charged*: the wall cells gain solids, wall_alpha 0.2915 against 0.2733 (+0.018 +- 0.010): resolved, the
-# physics' direction.  The bubbles *grow* instead of shrinking (6.0 mm +- 4.9 mm against none: this case's
-# uncharged bed, whose walls are Johnson-Jackson with specularity 0, has no region below alpha = 0.2), against
-# the expectation above: the outward push toward the walls (9.5 % of the weight density) moves solids out of the
-# core faster than the bubble-filling pull (0.3 %) fills it, and the emptied core makes voids; the bed is lower
-# (-2.4 cm +- 1.8 cm) and the pressure drop higher (+118 Pa +- 77 Pa).  *Wall-charged*: wall_alpha -0.0013 +-
-# 0.0036 and bubble_diameter +0.06 mm +- 0.12 mm: **not resolved at this length**.  Its particles reach
-# ~1 pC at the wall faces but 0.7 fC on average, so El ~ 0.01 in the bed; the sign of its (unresolved) wall-alpha
-# change is the opposite of the physics', as the unresolved wall closure gives on coarse grids.  The wall-charged
-# and uncharged runs keep the same trajectory until ~1.5 s (their sub-window means agree to 1e-4 at first), so
-# the sub-window spread, which is the bed's own slow drift, overstates the noise of their difference.
+# **Measured** (the fixture's commit, printed below; 20 x 100, 2 s, averages from 0.5 s, no-slip walls).
+# *Wall cells gain solids in both charged beds*, the physics' direction: wall_alpha +0.0061 +- 0.0044
+# (wall-charged) and +0.0111 +- 0.0038 (pre-charged) against the uncharged 0.281 (resolved: larger than twice
+# the standard error of the difference over six 0.25 s sub-windows).  *Bubbles*: +0.2 mm +- 4.6 mm and
+# +2.5 mm +- 4.9 mm against the uncharged 4.2 mm, **not resolved at this length** (the half-second bubble sizes
+# swing between 0 and 13 mm in every run); the expected shrinking (a 0.3 % force) is far below that noise.  The
+# pre-charged bed's pressure drop is lower (-122 Pa +- 50 Pa): the walls carry part of its weight.  The
+# wall-charged particles reach ~0.9 pC at the wall faces and 13 fC on average.
 
 record = json.loads(Path("../tests/fixtures/charged_bed_20x100.json").read_text())
 runs = record["runs"]

@@ -30,13 +30,15 @@ WINDOWS = 6
 # of the opposite sign in the uniform one, so n Q E pulls the surrounding solids into it: -1.
 EXPECTED = {("pre-charged", "wall_alpha"): +1, ("pre-charged", "bubble_diameter"): -1,
             ("wall-charged", "wall_alpha"): +1, ("wall-charged", "bubble_diameter"): -1}
-# Measured (the fixture's commit): the wall-charged bed's changes are inside the noise at 2 s (wall_alpha -0.0013
-# +- 0.0036, bubble_diameter +6e-5 +- 1.2e-4 m): not resolved at this length.
-NOT_RESOLVED = {("wall-charged", "wall_alpha"), ("wall-charged", "bubble_diameter")}
-# Resolved against the expectation: the pre-charged bubbles grow (+6.0 mm +- 4.9 mm; the uncharged bed of this case
-# has no region below alpha = 0.2 at all).  The bubble-filling force is ~0.3 % of the weight density, the outward
-# push toward the walls 9.5 %: the solids it moves out of the core leave voids there.
-OPPOSITE_SIGN = {("pre-charged", "bubble_diameter")}
+# Measured (the fixture's commit: no-slip walls, the unresolved-layer wall closure, the momentum-conserving cell
+# velocities): both wall_alpha changes are resolved with the physics' sign (wall-charged +0.0061 +- 0.0044,
+# pre-charged +0.0111 +- 0.0038); both bubble_diameter changes are inside the noise at 2 s (+0.2 mm +- 4.6 mm,
+# +2.5 mm +- 4.9 mm: the half-second bubble sizes swing between 0 and 13 mm): not resolved at this length.
+NOT_RESOLVED = {("wall-charged", "bubble_diameter"), ("pre-charged", "bubble_diameter")}
+# Resolved against the expectation: none at this fixture.  (The previous fixture, with free-slip walls and the
+# Taylor wall closure, had the pre-charged bubbles grow by 6.0 mm +- 4.9 mm and the wall-charged wall_alpha
+# unresolved.)
+OPPOSITE_SIGN = set()
 
 
 def load():
