@@ -83,6 +83,14 @@ def bed_worker(nx, ny, steps, dt, assembly):
                           "rejected": bed.model.rejected, "pressure_drop": dp}))
 
 
+def header(title, before, after):
+    """The report's title and machine lines: cores, load before and after, date and the command."""
+    return [f"# {title}", "",
+            f"Machine: {before['cpu']}, {before['nproc']} cores, shared; load before: `{before['uptime']}`, "
+            f"after: `{after['uptime']}`; {before['date']}.  `{' '.join(['bench/mpi_scaling.py'] + sys.argv[1:])}`",
+            ""]
+
+
 def launch_worker(arguments, suite, ranks, **env):
     """Run this script's worker with ``arguments`` on ``ranks`` ranks (mpirun above 1) under FiPy's ``suite``;
     its last stdout line, JSON."""
@@ -110,12 +118,11 @@ def bed_main(args):
             launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "petsc", 2)]
     after = machine()
     serial = min(rows[0]["wall_s"])
-    lines = [f"# MPI strong scaling of the bubbling bed ({args.nx} x {args.ny} cells, steps of {args.dt} s)", "",
-             f"Machine: {before['cpu']}, {before['nproc']} cores, shared; load before: `{before['uptime']}`, "
-             f"after: `{after['uptime']}`; {before['date']}.  `{' '.join(['bench/mpi_scaling.py'] + sys.argv[1:])}`",
-             "", "| suite | ranks | assembly | CPU per step, all ranks (min) [s] | CPU (median) [s] | "
-             "wall per step (min) [s] | wall (median) [s] | first step wall [s] | speed-up (wall) vs serial direct | "
-             "rejected | pressure drop [Pa] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    title = f"MPI strong scaling of the bubbling bed ({args.nx} x {args.ny} cells, steps of {args.dt} s)"
+    lines = header(title, before, after) + [
+        "| suite | ranks | assembly | CPU per step, all ranks (min) [s] | CPU (median) [s] | "
+        "wall per step (min) [s] | wall (median) [s] | first step wall [s] | speed-up (wall) vs serial direct | "
+        "rejected | pressure drop [Pa] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         med = len(r["cpu_s"]) // 2
         lines.append(f"| {r['suite']} | {r['ranks']} | {r['assembly']} | {min(r['cpu_s']):.3f} | "
@@ -156,12 +163,10 @@ def main():
             launch(args.n, args.steps, "petsc", 2, "fieldsplit")]
     after = machine()
     serial = min(rows[0]["step_s"])
-    lines = [f"# MPI strong scaling of the 2-D charge step ({args.n} x {args.n} channel)", "",
-             f"Machine: {before['cpu']}, {before['nproc']} cores, shared; load before: `{before['uptime']}`, "
-             f"after: `{after['uptime']}`; {before['date']}.  `{' '.join(['bench/mpi_scaling.py'] + sys.argv[1:])}`",
-             "", "| run | ranks | solver | step (min) [s] | step (median) [s] | first 2 steps [s] | "
-             "us per cell-step x ranks | speed-up vs serial SciPy | backward error | wall charge [C] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = header(f"MPI strong scaling of the 2-D charge step ({args.n} x {args.n} channel)", before, after) + [
+        "| run | ranks | solver | step (min) [s] | step (median) [s] | first 2 steps [s] | "
+        "us per cell-step x ranks | speed-up vs serial SciPy | backward error | wall charge [C] |",
+        "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         best, median = min(r["step_s"]), sorted(r["step_s"])[len(r["step_s"]) // 2]
         lines.append(f"| {r['suite']} | {r['ranks']} | {r['solver_name']} | {best:.3f} | {median:.3f} | "
