@@ -23,6 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .fipy_access import cell_distances
+
 
 class MeshOperators:
     """The face-cell geometry of a FiPy mesh and the assembly of the operators above.
@@ -35,7 +37,7 @@ class MeshOperators:
         self.N = mesh.numberOfCells
         self.volumes = np.asarray(mesh.cellVolumes)
         self.areas = np.asarray(mesh._faceAreas)
-        self.distances = np.asarray(mesh._cellDistances)
+        self.distances = np.asarray(cell_distances(mesh))
         inner = ids[1] >= 0
         # a periodic FiPy grid keeps the faces of one periodic side that no cell owns: they carry nothing
         owned = np.zeros(len(inner), dtype=bool)

@@ -29,6 +29,7 @@ from fipy import FaceVariable
 
 from ..errors import InputError
 from .fipy_access import AlwaysImplicitSourceTerm  # noqa: F401 (its home; imported from here by charge, electrostatics)
+from .fipy_access import cell_neighbours
 
 SIDES = {"left": "facesLeft", "right": "facesRight", "bottom": "facesBottom", "top": "facesTop"}
 
@@ -64,7 +65,7 @@ def inner_neighbours(mesh, faces):
     faces = np.asarray(faces, dtype=bool)
     cells = np.asarray(mesh.faceCellIDs[0])
     centres, normals = np.asarray(mesh.cellCenters), np.asarray(mesh.faceNormals)
-    neighbours = np.ma.filled(mesh._cellToCellIDs, -1)  # FiPy: no public name
+    neighbours = np.asarray(cell_neighbours(mesh))
     inner = np.zeros(len(faces), dtype=int)
     for f in np.nonzero(faces)[0]:
         c = cells[f]

@@ -451,5 +451,5 @@ class ChargeTransport:
         return assembled_system(self.equation, self.solver, dt)
 
 
-__all__ = ["ChargeTransport", "componentwise_backward_error", "ConductingWall", "make_solver", "potential_solver", "SCHEMES", "STEADY", "SOLVERS",
-           "SERIAL_SOLVERS"]
+__all__ = ["ChargeTransport", "componentwise_backward_error", "ConductingWall", "make_solver", "potential_solver",
+           "SCHEMES", "STEADY", "SOLVERS", "SERIAL_SOLVERS"]

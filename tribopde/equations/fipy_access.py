@@ -33,4 +33,10 @@ def cell_distances(mesh):
     return numerix.asarray(mesh._cellDistances)
 
 
-__all__ = ["AlwaysImplicitSourceTerm", "cell_distances"]
+def cell_neighbours(mesh):
+    """The ids of each cell's neighbour cells, (faces per cell, cells), -1 where a face has no cell across it.
+    FiPy keeps this table only as the private ``_cellToCellIDs`` (a masked array)."""
+    return numerix.asarray(numerix.MA.filled(mesh._cellToCellIDs, -1))
+
+
+__all__ = ["AlwaysImplicitSourceTerm", "cell_distances", "cell_neighbours"]

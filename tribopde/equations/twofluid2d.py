@@ -76,6 +76,7 @@ from .. import parallel
 from ..closures import kinetic
 from ..errors import DivergenceError, InputError
 from .assembly import MeshOperators, solve, value_constraints
+from .fipy_access import cell_distances
 from .twofluid import drag_coefficient_beta
 from .twofluid2d_fipy import FiPySystems, model_solver, resolve_assembly
 
@@ -361,7 +362,7 @@ class TwoFluid2D:
         self.walls = np.asarray((mesh.facesLeft | mesh.facesRight).value, dtype=bool) & self.exterior & in_cells
         self.wall_faces = np.nonzero(self.walls)[0]
         self.wall_cells = np.asarray(mesh.faceCellIDs.filled(-1))[0][self.wall_faces]
-        self.wall_widths = 2 * np.asarray(mesh._cellDistances)[self.wall_faces]  # FiPy: face-to-centre at the boundary
+        self.wall_widths = 2 * np.asarray(cell_distances(mesh))[self.wall_faces]  # face-to-centre at the boundary
         ids = np.asarray(mesh.faceCellIDs.filled(-1))
         self._face_cells = (ids[0], np.where(ids[1] < 0, ids[0], ids[1]))
         y_faces = (np.abs(normals[1]) > 0.5) & ~self.exterior
@@ -643,7 +644,7 @@ class TwoFluid2D:
         reference = np.zeros(N)
         if self.periodic_y:
             reference[0] = (parallel.global_max(D_P.max())
-                            / parallel.global_min(np.asarray(mesh._cellDistances)[~self.exterior].min()) ** 2)
+                            / parallel.global_min(np.asarray(cell_distances(mesh))[~self.exterior].min()) ** 2)
         if self.systems is not None:
             self.systems.pressure(D_P, F0, reference)
         else:
@@ -760,7 +761,6 @@ class TwoFluid2D:
     def courant_step(self, courant, dt_max):
         """The step with max over faces of |u_n| dt / h = courant for both phases (h the distance between the
         face's cells), at most dt_max [s]."""
-        from .fipy_access import cell_distances
         h = np.asarray(cell_distances(self.mesh))
         speed = np.where(self.partition_edges, 0.0, np.maximum(np.abs(self.u_gas_n), np.abs(self.u_solids_n)) / h)
         top = parallel.global_max(speed.max())
