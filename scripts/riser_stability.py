@@ -34,8 +34,12 @@ riser of two-fluid.md: dP_s/dx = 0, (Zs), (Zg), (E) with zero left sides, mean a
 **Discretisation**: Chebyshev collocation on the n + 1 Gauss-Lobatto points of the full width [0, W]
 (:func:`chebyshev`; D the differentiation matrix, w the Clenshaw-Curtis weights); every d/dx(c df/dx) is
 D (c D f) with c at the nodes; boundary rows replaced by the wall conditions.  Because w^T D f = f(W) - f(0)
-for the interpolant, (C) conserves sum w alpha exactly when V(0) = V(W) = 0: the conserved solids volume is
-an exact zero eigenvalue (a neighbouring steady state at another abar).  The steady state is re-solved on
+for the interpolant, (C) conserves sum w alpha exactly when V(0) = V(W) = 0: every mode with lambda != 0
+has alpha' of zero mean, and the conserved solids volume is an exact zero eigenvalue (a neighbouring steady
+state at another abar).  A second exact zero eigenvalue is the collocation's pressure mode: (X) holds at the
+n - 1 interior nodes only (V = 0 replaces it at the walls), and dP_s/dx = 0 there leaves P_s' = c T_n (the
+Chebyshev polynomial, +-1 alternating on the nodes: a checkerboard) free, with V' = 0; it is neutral,
+present on every grid and decoupled from the growing modes (which converge, below).  The steady state is re-solved on
 every grid by Newton (:func:`solve_steady`) from the Newton riser (:meth:`tribopde.cases.riser.Riser.solve_steady`,
 120 stretched half-width cells, mirrored and interpolated); the linearisation F'(q0) by central
 differences of the right sides F(q) of M dq/dt = F(q); the spectrum from the generalized eigenproblem
@@ -85,8 +89,9 @@ FD_STEP = 1e-6    # central-difference step relative to each unknown's scale
 
 def chebyshev(n, length, stretch=0.0):
     """Mapped Gauss-Lobatto points x_j = xi_j + a (L/(2 pi)) sin(2 pi xi_j/L), xi_j = (1 - cos(pi j/n)) L/2
-    (j = 0..n, x_0 = 0, L = length, a = ``stretch`` in [0, 1): 0 the plain Chebyshev points, a > 0 refines
-    the mid-plane by 1/(1 + a)... (1 - a) : dx/dxi = 1 + a cos(2 pi xi/L)), the collocation differentiation
+    (j = 0..n, x_0 = 0, L = length, a = ``stretch`` in [0, 1): 0 the plain Chebyshev points; dx/dxi =
+    1 + a cos(2 pi xi/L) makes the mid-plane spacing (1 - a) and the wall spacing (1 + a) times the plain
+    points'), the collocation differentiation
     matrix D = diag(1/x'(xi)) D_xi (Trefethen, Spectral Methods in MATLAB, cheb.m, mapped) and the weights
     w_j = x'(xi_j) w_CC,j (Clenshaw-Curtis: sum_j w_j f_j = int_0^L f dx when f(x(xi)) x'(xi) is a polynomial
     of degree <= n in xi).  The map is mirror-symmetric, x_{n-j} = L - x_j, and w^T D f = f_n - f_0 exactly."""
@@ -330,7 +335,7 @@ def mode_summary(model, q0, lam, v):
             "theta_to_alpha": float(np.max(np.abs(rt)) / np.max(np.abs(ra))), "alpha_theta_correlation": corr}
 
 
-def mode_profile(model, q0, v, points=21):
+def mode_profile(model, q0, v, points=41):
     """alpha'/alpha and Theta'/Theta of an eigenvector (complex, scaled so that the largest |alpha'/alpha| on
     the nodes is 1) at ``points`` equally spaced x/W, by barycentric interpolation of the collocation
     polynomial in the Chebyshev variable."""
@@ -348,6 +353,14 @@ def mode_profile(model, q0, v, points=21):
         f = BarycentricInterpolator(nodes, r)(at)
         out[name + "_re"], out[name + "_im"] = f.real.tolist(), f.imag.tolist()
     return out
+
+
+def wavelength(model, q0, v, points=2001):
+    """2 W / (number of sign changes of Re alpha'/alpha over the width), on ``points`` samples of
+    :func:`mode_profile` (alpha' scaled real at its largest node): the mode's lateral wavelength [m]."""
+    re = np.array(mode_profile(model, q0, v, points)["alpha_re"])
+    changes = int(np.sum(np.sign(re[1:]) != np.sign(re[:-1])))
+    return 2 * model.W / changes if changes else None
 
 
 def analyse(riser, n, keep=KEEP, stretch=None):
@@ -381,6 +394,7 @@ def analyse(riser, n, keep=KEEP, stretch=None):
            "finite_eigenvalues": int(lam.size),
            "leading": [mode_summary(model, q, lam[i], vec[:, i]) for i in others],
            "mode": mode_profile(model, q, vec[:, others[0]]),
+           "mode_wavelength": wavelength(model, q, vec[:, others[0]]),
            "probes": {name: [[float(z.real), float(z.imag)] for z in frozen_spectrum(model, J, M, fields)[:2]]
                       for name, fields in PROBES.items()},
            "cpu_s": time.process_time() - started}
