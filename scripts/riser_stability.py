@@ -59,13 +59,12 @@ import os
 import subprocess
 import sys
 import time
-from math import pi, sqrt
+from math import pi
 from pathlib import Path
 
 import numpy as np
 import scipy.linalg
 from scipy.interpolate import PchipInterpolator
-from scipy.optimize import brentq
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
