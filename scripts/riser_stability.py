@@ -470,10 +470,45 @@ def solved_riser(overrides):
     return riser
 
 
+def plot_modes(path, n=96, points=801):
+    """Figure: steady alpha and Theta (top) and Re, |.| of alpha'/alpha and Theta'/Theta of the leading
+    mode (bottom) for both cases, on n + 1 points (the leading rate there is within 1e-3 of the finest grid's)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    for col, (name, overrides) in enumerate(CASES.items()):
+        out, model, q, lam, vec = analyse(solved_riser(overrides), n)
+        lead = [i for i in np.argsort(-lam.real) if abs(lam[i]) > 1e-6][0]
+        m = mode_profile(model, q, vec[:, lead], points)
+        s = model.split(q)
+        top, bottom = axes[0, col], axes[1, col]
+        top.plot(model.x / model.W, s["alpha"], "k.-", ms=3, label="alpha")
+        twin = top.twinx()
+        twin.semilogy(model.x / model.W, s["theta"], "r.-", ms=3, label="Theta")
+        twin.set_ylabel("Theta [m2/s2]", color="r")
+        top.set_ylabel("alpha [-]")
+        top.set_title(f"{name}: lambda = {lam[lead].real:.3f} {lam[lead].imag:+.2f}i /s")
+        x = np.array(m["x_over_W"])
+        for field, colour in (("alpha", "k"), ("theta", "r")):
+            z = np.array(m[field + "_re"]) + 1j * np.array(m[field + "_im"])
+            bottom.plot(x, z.real, colour, lw=1, label=f"Re {field}'/{field}")
+            bottom.plot(x, np.abs(z), colour + "--", lw=1, label=f"|{field}'/{field}|")
+        bottom.set_xlabel("x/W")
+        bottom.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="grids 24 and 48 only, shipped case only")
+    parser.add_argument("--plot", metavar="PNG", help="only plot the leading mode of both cases (96 + 1 points) "
+                        "with the steady alpha, Theta profiles to PNG")
     args = parser.parse_args()
+    if args.plot:
+        return plot_modes(args.plot)
     grids = GRIDS[:2] if args.quick else GRIDS
     cases = {"shipped": CASES["shipped"]} if args.quick else CASES
     started = time.process_time()
