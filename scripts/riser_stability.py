@@ -1,8 +1,14 @@
 r"""Linear stability of the fully developed riser in the continuous model, independent of the 2-D code.
 
-    nice -n 10 .venv/bin/python scripts/riser_stability.py [--quick]
+    nice -n 10 .venv/bin/python scripts/riser_stability.py [--quick | --plot PNG]
 
-writes tests/fixtures/riser_stability.json (checked by tests/test_riser_stability.py).
+writes tests/fixtures/riser_stability.json (checked by tests/test_riser_stability.py; ~2 min CPU); ``--plot``
+only draws the leading modes (bench/riser_stability_mode.png).
+
+**Result** (bench/riser_transient.md, "Independent stability analysis"): the steady riser is linearly unstable
+in this continuous model.  The leading eigenvalue is 5.106 +- 21.30i /s (shipped, uncharged) and 8.687 +- 21.71i /s
+(d = 100 um, U_gs = 3 m/s), converged to < 1e-3 over 96-192 points.  It is a mirror-symmetric mode of the channel's
+middle, alpha and Theta in antiphase, with a 10 mm wavelength.  It does not grow with Theta' frozen.
 
 **Equations** (laterally varying, vertically uniform fields between the walls x = 0 and x = W; uncharged;
 closures of :mod:`tribopde.closures` as the steady riser uses them: Wen-Yu beta with the regularised slip,
