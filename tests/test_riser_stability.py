@@ -95,7 +95,8 @@ def test_conserved_solids_volume(coarse):
 
 def test_steady_state_is_the_newton_riser(coarse):
     """The Chebyshev steady state reproduces the Newton riser's G within 3 % already on 24 + 1 points
-    (measured 2.3 %: under-resolved; 5e-5 at 192, tested on the fixture) with the mean alpha exact."""
+    (measured 2.3 %: under-resolved; 1.5e-4 at 192, the Newton riser's own error: see the next test) with the
+    mean alpha exact."""
     out, model, q, lam, vec = coarse
     assert abs(out["riser_difference"]["pressure_gradient"]) < 0.03
     assert abs(model.w @ model.split(q)["alpha"] / model.W - model.abar) < 1e-12
@@ -150,3 +151,14 @@ def test_fixture_slaved_criterion_is_negative_in_the_bulk(case):
     assert all(row["dPda_slaved"] < 0 < row["dPda_fixed_theta"] for row in bulk)
     assert entry["reduced"]["D_slaved_bulk"] < 0
     assert entry["grids"][-1]["probes"]["theta frozen"][0][0] < 0
+
+
+def test_fixture_steady_state_is_the_bvp_reference():
+    """On the finest grid the shipped steady state is two-fluid.md section 6's solve_bvp reference (an
+    independent solver and discretisation): G within 1e-5 (measured 6e-7), alpha_wall, alpha_center and
+    theta_center within 5e-4 (measured 2e-4 at most), where the Newton riser's 120 cells differ by 2.6e-3."""
+    from tribopde.riser_bvp import SPEC_SECTION6
+    spec, finest = SPEC_SECTION6[0.0], FIXTURE["cases"]["shipped"]["grids"][-1]
+    assert abs(finest["pressure_gradient"] / float(spec["pressure_gradient"]) - 1) < 1e-5
+    for name in ("alpha_wall", "alpha_center", "theta_center"):
+        assert abs(finest[name] / float(spec[name]) - 1) < 5e-4, name
