@@ -105,6 +105,66 @@ def test_petsc_backward_error_refuses_a_short_solve():
     assert loose[0] == "diverged" and "componentwise backward error" in " ".join(loose)
 
 
+# the halo exchange (parallel.refresh_ghosts) on small grids, each rank's local cells set to a random global
+# field in its owned cells and NaN in its ghosts: after the refresh every local cell must hold the field at its
+# global cell, found here from the cell centre (column + nx row), not from FiPy's id tables or the halo's pattern;
+# the gather that refresh_ghosts replaced must give the same array.  The grids give FiPy's partition a rank with
+# two neighbours (3 ranks), one row per rank (1 x 9) and an empty rank (2 x 5 on 3 ranks).  Also the reductions
+# over owned cells: the range exactly, the integral to 1e-14 (the ranks' partial sums change the order of the sum),
+# and a NaN on one rank turns the range into (-inf, inf) on every rank.
+_HALO = """
+import json
+import numpy as np
+import fipy
+from tribopde import parallel
+reports = []
+for nx, ny in ((4, 12), (3, 7), (2, 5), (1, 9)):
+    mesh = fipy.Grid2D(nx=nx, ny=ny, dx=0.5, dy=2.0)
+    field = np.random.default_rng(nx).normal(size=(2, nx * ny))
+    x, y = np.asarray(mesh.cellCenters.value)
+    cell = np.rint(x / 0.5 - 0.5).astype(int) + nx * np.rint(y / 2.0 - 0.5).astype(int)
+    owned = parallel.owned_cells(mesh, np.arange(len(cell)))
+    local = np.full((2, len(cell)), np.nan)
+    local[:, owned] = field[:, cell[owned]]
+    refreshed = parallel.refresh_ghosts(mesh, local)
+    gathered = parallel.local_cells(mesh, parallel.global_cell_values(mesh, local))
+    spoiled = local[0].copy()
+    spoiled[owned[:1]] = np.nan if parallel.rank() == 0 else spoiled[owned[:1]]
+    reports.append(dict(grid=[nx, ny], rank=parallel.rank(), neighbours=sorted(parallel.halo(mesh).receives),
+                        ghosts=int(np.sum(np.isnan(local[0]))),
+                        exact=bool(np.array_equal(refreshed, field[:, cell])),
+                        row=bool(np.array_equal(parallel.refresh_ghosts(mesh, local[1]), field[1, cell])),
+                        gather=bool(np.array_equal(refreshed, gathered)),
+                        range=list(parallel.global_range(mesh, local[0])), expected=[field[0].min(), field[0].max()],
+                        integral=parallel.integral(fipy.CellVariable(mesh=mesh, value=refreshed[0])),
+                        exact_integral=float(np.sum(field[0]) * 0.5 * 2.0),
+                        spoiled=list(parallel.global_range(mesh, spoiled))))
+everyone = parallel.comm().allgather(reports)
+if parallel.is_root():
+    print(json.dumps(sum(everyone, [])))
+"""
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_halo_refresh_gives_every_ghost_its_owners_value(ranks):
+    done = subprocess.run(["mpirun", "-np", str(ranks), sys.executable, "-c", _HALO], capture_output=True,
+                          text=True, cwd=ROOT, timeout=300, env=_env("petsc"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    reports = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(reports) == 4 * ranks
+    for r in reports:
+        assert r["exact"] and r["row"] and r["gather"], r
+        assert r["range"] == r["expected"], r
+        assert r["integral"] == pytest.approx(r["exact_integral"], rel=1e-14, abs=1e-14), r
+        assert r["spoiled"] == [-np.inf, np.inf], r
+    # the partition the test means to exercise: ghosts on every non-empty rank, a middle rank with two neighbours
+    # (3 ranks), and an empty rank (2 x 5 on 3 ranks)
+    assert all(r["ghosts"] > 0 for r in reports if r["grid"] == [4, 12])
+    assert any(len(r["neighbours"]) == 2 for r in reports) == (ranks == 3)
+    assert any(r["ghosts"] == 0 and not r["neighbours"] for r in reports if r["grid"] == [2, 5]) == (ranks == 3)
+
+
 def serial_and_parallel(tmp_path_factory, name, model, overrides):
     """The run folders (serial, 2 ranks) of ``model`` with ``overrides``, both required to succeed."""
     base = tmp_path_factory.mktemp(name)

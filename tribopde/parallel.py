@@ -9,12 +9,16 @@ state, divergence), and the result does not depend on the number of ranks:
     integral of f  = sum_i f_i V_i  over the global cells        (:func:`integral`)
     max            = the largest of the ranks' values (:func:`global_max`)
 
-Only rank 0 writes files (:func:`is_root`); a serial run is rank 0 of 1 and everything here is the identity.
+Inside a step nothing is gathered: the decisions reduce numbers over the cells each rank owns
+(:func:`integral`, :func:`global_range`), and the ghost cells of derived cell arrays are refreshed by a halo
+exchange with the neighbouring ranks only (:class:`Halo`, :func:`refresh_ghosts`).  Only rank 0 writes files
+(:func:`is_root`); a serial run is rank 0 of 1 and everything here is the identity.
 
 FiPy's parallel communicator is ``fipy.tools.parallelComm`` (a PETSc/Trilinos wrapper of MPI when the suite
 is parallel, a dummy otherwise); it is imported lazily, so that importing tribopde does not import FiPy.
 """
 import os
+import weakref
 
 import numpy as np
 
@@ -122,20 +126,45 @@ def global_face_mask(mesh, faces):
 
 
 def integral(var, mesh=None):
-    """Integral of a FiPy cell variable (or expression) over the whole mesh, sum_i f_i V_i [unit of f m^dim]."""
+    """Integral of a FiPy cell variable (or expression) over the whole mesh, sum_i f_i V_i [unit of f m^dim]: each
+    rank's sum over the cells it owns (:func:`owned_cells`), summed over the ranks."""
     mesh = var.mesh if mesh is None else mesh
-    return float(np.sum(global_values(var) * global_cell_volumes(mesh)))
+    local = np.sum(owned_cells(mesh, np.asarray(var.value) * np.asarray(mesh.cellVolumes)))
+    return float(comm().sum(local)) if size() > 1 else float(local)
+
+
+def owned_cells(mesh, values):
+    """The part of a local cell array of ``mesh`` (leading axes kept) in the cells this rank owns, its ghost
+    cells left out, so that a sum or an extreme of it reduced over the ranks counts every cell once.  Serially
+    the array itself."""
+    values = np.asarray(values)
+    if size() == 1:
+        return values
+    from .equations.fipy_access import cell_partition
+    return values[..., cell_partition(mesh)[1]]
+
+
+def global_range(mesh, values):
+    """(min, max) of a local cell array of ``mesh`` over the whole mesh, the same two numbers on every rank,
+    from each rank's owned cells; a value that is not finite on any rank makes them (-inf, inf), so that every
+    bound check fails."""
+    values = owned_cells(mesh, np.asarray(values, dtype=float))
+    if not np.all(np.isfinite(values)):
+        low, high = -np.inf, np.inf
+    else:
+        low, high = (values.min(), values.max()) if values.size else (np.inf, -np.inf)
+    return global_min(low), global_max(high)
 
 
 def local_cells(mesh, values):
     """The local (overlapping) part of a global cell array of ``mesh``: what ``var.setValue`` takes on this rank.
 
-    FiPy has no public map from global to local cells; ``mesh._globalOverlappingCellIDs`` is it (the global id
-    of every local cell, ghosts included).  This is the one place that reads it."""
+    (:func:`tribopde.equations.fipy_access.cell_partition` gives the global id of every local cell.)"""
     values = np.asarray(values)
     if size() == 1:
         return values
-    return values[..., np.asarray(mesh._globalOverlappingCellIDs)]
+    from .equations.fipy_access import cell_partition
+    return values[..., cell_partition(mesh)[0]]
 
 
 def global_min(local):
@@ -150,9 +179,84 @@ def global_cell_values(mesh, values):
     if size() == 1:
         return values
     from fipy import CellVariable
-    rows = values.reshape(-1, values.shape[-1])
+    rows = values.reshape(int(np.prod(values.shape[:-1])), -1)
     return np.array([np.asarray(CellVariable(mesh=mesh, value=row).globalValue) for row in rows]).reshape(
         values.shape[:-1] + (-1,))
+
+
+class Halo:
+    r"""The ghost-cell exchange of a mesh FiPy partitioned over the ranks: each rank r sends every neighbour s
+    the values of its owned cells that s holds as ghost cells, and receives its own ghosts' values from their
+    owners,
+
+        ghost values on s  <-  owned values on r,   for the cells in  ghosts(s) & owned(r),
+
+    point to point, one message per neighbour and refresh whatever the number of rows: 8 bytes per ghost cell
+    and row, against the whole field (values and ids) that gathering brings to every rank.
+
+    The pattern is found once per mesh (:func:`halo`), without any rank holding all cells: every rank registers
+    its owned global ids at a home rank (global id * ranks // cells), asks the home ranks who owns each of its
+    ghost cells, and tells each owner which of its cells it needs (four all-to-all exchanges of
+    O(cells / ranks + ranks) numbers per rank).
+
+    sends, receives: {rank: local cell indices} of the values sent to, and received from, each neighbour, in
+    the order both sides agree on.
+    """
+
+    TAG = 15
+
+    def __init__(self, mesh):
+        from .equations.fipy_access import cell_partition
+        self.mpi = comm().mpi4py_comm
+        ranks = self.mpi.size
+        ids, owned = cell_partition(mesh)
+        cells = int(mesh.globalNumberOfCells)
+        ghosts = np.setdiff1d(np.arange(len(ids)), owned)
+
+        def by_home(global_ids):
+            home = global_ids * ranks // cells
+            return [global_ids[home == r] for r in range(ranks)]
+
+        registered = self.mpi.alltoall(by_home(ids[owned]))       # from each owner, its ids homed here
+        keys = np.concatenate(registered)
+        order = np.argsort(keys)
+        keys = keys[order]
+        holders = np.concatenate([np.full(len(k), r) for r, k in enumerate(registered)])[order]
+        questions = self.mpi.alltoall(by_home(ids[ghosts]))
+        answers = self.mpi.alltoall([holders[np.searchsorted(keys, q)] for q in questions])
+        owner = np.empty(len(ghosts), dtype=int)
+        home = ids[ghosts] * ranks // cells
+        for r in range(ranks):
+            owner[home == r] = answers[r]
+        self.receives = {int(r): ghosts[owner == r] for r in np.unique(owner)}
+        wanted = self.mpi.alltoall([ids[self.receives.get(r, [])] for r in range(ranks)])
+        order = np.argsort(ids[owned])
+        self.sends = {r: owned[order[np.searchsorted(ids[owned][order], w)]] for r, w in enumerate(wanted) if len(w)}
+
+    def refresh(self, values):
+        """A copy of the local cell array ``values`` (leading axes kept) with every ghost cell's value its
+        owner's."""
+        from mpi4py import MPI
+        values = np.array(values, dtype=float)
+        rows = values.reshape(int(np.prod(values.shape[:-1])), -1)
+        sent = [np.ascontiguousarray(rows[:, i]) for i in self.sends.values()]
+        got = {r: np.empty((len(rows), len(i))) for r, i in self.receives.items()}
+        requests = ([self.mpi.Irecv(buffer, source=r, tag=self.TAG) for r, buffer in got.items()]
+                    + [self.mpi.Isend(buffer, dest=r, tag=self.TAG) for r, buffer in zip(self.sends, sent)])
+        MPI.Request.Waitall(requests)
+        for r, i in self.receives.items():
+            rows[:, i] = got[r]
+        return values
+
+
+_HALOS = weakref.WeakKeyDictionary()
+
+
+def halo(mesh):
+    """The :class:`Halo` of ``mesh``, made on the first call (a collective call: every rank must make it)."""
+    if mesh not in _HALOS:
+        _HALOS[mesh] = Halo(mesh)
+    return _HALOS[mesh]
 
 
 def refresh_ghosts(mesh, values):
@@ -163,12 +267,12 @@ def refresh_ghosts(mesh, values):
     are the partition's edge (exterior faces of the local mesh, not of the domain); a face value computed from
     it there, and a cell value from that face, carry the error inward one layer per derivation, so that a chain
     of two reaches the owned cells.  Refreshing each such derived cell array from the owners after it is
-    computed keeps every local cell right.  It gathers the whole field on every rank
-    (:func:`global_cell_values`): simple and not scalable (O(cells) memory and traffic per call on each rank),
-    the price of keeping the model's numpy face algebra unchanged.  Serially the identity."""
+    computed keeps every local cell right.  A halo exchange with the neighbouring ranks (:func:`halo`):
+    O(ghost cells) traffic and memory per rank, the same values as gathering the whole field
+    (:func:`global_cell_values`) and taking the local part.  Serially the identity."""
     if size() == 1:
         return np.asarray(values)
-    return local_cells(mesh, global_cell_values(mesh, values))
+    return halo(mesh).refresh(values)
 
 
 def refuse(what, why):
@@ -181,4 +285,4 @@ def refuse(what, why):
 __all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks",
            "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
            "global_cell_volumes", "global_cell_centres", "global_face_mask", "integral", "local_cells", "global_min",
-           "global_cell_values", "refresh_ghosts"]
+           "global_cell_values", "refresh_ghosts", "owned_cells", "global_range", "Halo", "halo"]

@@ -221,8 +221,8 @@ class BubblingBed(Model):
         wall0 = time.perf_counter()
         self.model.step(dt, self.dt_min)
         self.wall_clock += time.perf_counter() - wall0
-        a = parallel.global_values(self.model.alpha)
-        self.alpha_extremes = [min(self.alpha_extremes[0], float(a.min())), max(self.alpha_extremes[1], float(a.max()))]
+        low, high = parallel.global_range(self.mesh, self.model.alpha.value)
+        self.alpha_extremes = [min(self.alpha_extremes[0], low), max(self.alpha_extremes[1], high)]
         self.mass_drift = max(self.mass_drift, abs(self.model.solids_volume() - self.mass0) / self.mass0)
         if self.charged:
             self._charge_balance()

@@ -39,4 +39,13 @@ def cell_neighbours(mesh):
     return numerix.asarray(numerix.MA.filled(mesh._cellToCellIDs, -1))
 
 
-__all__ = ["AlwaysImplicitSourceTerm", "cell_distances", "cell_neighbours"]
+def cell_partition(mesh):
+    """(global ids, owned) of a mesh FiPy partitioned over MPI ranks: the global id of every local cell, ghosts
+    included, and the local indices of the cells this rank owns (serially both 0 .. N-1).  FiPy has no public map
+    from local to global cells; it keeps these as the private ``_globalOverlappingCellIDs`` and
+    ``_localNonOverlappingCellIDs``."""
+    return (numerix.asarray(mesh._globalOverlappingCellIDs).astype(int),
+            numerix.asarray(mesh._localNonOverlappingCellIDs).astype(int))
+
+
+__all__ = ["AlwaysImplicitSourceTerm", "cell_distances", "cell_neighbours", "cell_partition"]

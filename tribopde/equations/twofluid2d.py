@@ -714,8 +714,9 @@ class TwoFluid2D:
 
     def _check_bounds(self, alpha):
         amax = self.choice.alpha_max
-        alpha = parallel.global_cell_values(self.mesh, alpha)   # every rank takes the same decision
-        if not np.all(np.isfinite(alpha)) or alpha.min() < 0 or alpha.max() >= amax:
+        low, high = parallel.global_range(self.mesh, alpha)       # every rank takes the same decision
+        if not (low >= 0 and high < amax):                          # (-inf, inf) if any alpha is not finite
+            alpha = parallel.global_cell_values(self.mesh, alpha)   # gathered only for the message
             where = int(np.nanargmax(np.where(np.isfinite(alpha), np.abs(alpha - amax / 2), np.inf)))
             raise DivergenceError(f"alpha left [0, closures.alpha_max = {amax}) (min {np.nanmin(alpha):.4g}, max "
                                   f"{np.nanmax(alpha):.4g}, cell {where})")
@@ -751,7 +752,9 @@ class TwoFluid2D:
         self.wall_energy_sink.setValue(sink)
         self.wall_energy_source.setValue(source)
         self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
-        check_positive(parallel.global_values(self.theta))
+        low, high = parallel.global_range(self.mesh, self.theta.value)
+        if not (low > 0 and high < np.inf):
+            check_positive(parallel.global_values(self.theta))     # raises, with the bad values
 
     # -- diagnostics ---------------------------------------------------------------------------------
     def solids_volume(self):
