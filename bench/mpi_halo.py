@@ -11,7 +11,7 @@ and both results are checked to be equal.  Reported per rank and refresh: CPU (p
 received, bytes sent (gather: the pickled id and value arrays mpi4py's allgather moves; halo: 8 bytes per ghost
 cell and row), and the halo's one-off set-up time.
 
-    mpirun -np 2 .venv/bin/python bench/mpi_halo.py                 # one JSON line per rank
+    mpirun -np 2 .venv/bin/python bench/mpi_halo.py --worker        # one JSON line, the ranks' reports
     .venv/bin/python bench/mpi_halo.py --ranks 2 4                  # launches mpirun -> bench/mpi_halo_results.md
 """
 import argparse
@@ -71,7 +71,9 @@ def worker(nx, ny, repeat):
                  8 * rows * sum(len(i) for i in halo.sends.values()))):
             cpu, wall = timed(refresh, values, repeat)
             report[f"{name}_{rows}"] = {"cpu_s": cpu, "wall_s": wall, "received_bytes": received, "sent_bytes": sent}
-    print(json.dumps(report), flush=True)
+    everyone = mpi.allgather(report)
+    if parallel.is_root():
+        print(json.dumps(everyone))
 
 
 def main():
@@ -93,8 +95,7 @@ def main():
         done = subprocess.run(["mpirun", "-np", str(ranks), sys.executable, __file__, "--worker", "--nx", str(args.nx),
                                "--ny", str(args.ny), "--repeat", str(args.repeat)], capture_output=True, text=True,
                               env=env, check=True)
-        reports += sorted((json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")),
-                          key=lambda r: r["rank"])
+        reports += json.loads(done.stdout.strip().splitlines()[-1])
     after = machine()
     lines = [f"# Ghost refresh: gather against halo exchange ({args.nx} x {args.ny} cells)", "",
              f"Machine: {before['cpu']}, {before['nproc']} cores, shared with other users' jobs; load before: "

@@ -1,5 +1,5 @@
 """Runs on 2 MPI ranks with FiPy's PETSc solvers against the serial SciPy run (issue 15): the 2-D channel and the
-bubbling bed (its tolerance at BED below).
+bubbling bed (its tolerance at BED below); and the halo exchange of ghost cells on 2 and 3 ranks (_HALO below).
 
 Skipped unless mpirun and petsc4py are there (``bash scripts/install-mpi.sh``).  Each test starts
 ``mpirun -np 2 tribopde run`` in a subprocess (FIPY_SOLVERS=petsc is chosen by tribopde under mpirun) and the

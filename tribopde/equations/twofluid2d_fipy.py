@@ -39,9 +39,10 @@ value; the model's numpy face and cell algebra runs on the local mesh unchanged,
   largest face speed over the ranks, partition edges left out), the solids volume, the periodic test, the
   gauge's max D_P, the pressure start (column sums of the gathered alpha).
 
-The refresh gathers the whole field on every rank: correct and simple, not scalable (fine for 2 to a few ranks;
-a halo exchange of the ghost rows would be the scalable form).  Periodic grids are refused on several ranks
-(FiPy cannot split them, FiPy issue 518), so are the periodic riser and the charged bed.
+The refresh is a halo exchange with the neighbouring ranks (:class:`tribopde.parallel.Halo`: each rank sends the
+owned values its neighbours hold as ghosts), and the decisions reduce over owned cells without gathering
+(:func:`tribopde.parallel.global_range`, :func:`tribopde.parallel.integral`).  Periodic grids are refused on
+several ranks (FiPy cannot split them, FiPy issue 518), so are the periodic riser and the charged bed.
 """
 import numpy as np
 
