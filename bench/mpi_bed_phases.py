@@ -96,7 +96,7 @@ def worker(nx, ny, steps, dt):
     report = {"rank": parallel.rank(), "ranks": parallel.size(), "cells": nx * ny, "steps": steps,
               "cpu_s_per_step": {p: cpu[p] / steps for p in PHASES},
               "calls_per_step": {p: calls[p] / steps for p in PHASES if calls[p]},
-              "rejected": bed.model.rejected}
+              "rejected": bed.model.rejected, "petsc_options": os.environ.get("PETSC_OPTIONS", "")}
     everyone = parallel.comm().allgather(report) if parallel.is_parallel() else [report]
     if parallel.is_root():
         print(json.dumps(everyone))
@@ -129,7 +129,9 @@ def main():
     lines = [f"# Bubbling bed step by phase, FiPy path with PETSc ({args.nx} x {args.ny} cells, dt = {args.dt} s)", "",
              f"Machine: {before['cpu']}, {before['nproc']} cores, shared with other users' jobs; load before: "
              f"`{before['uptime']}`, after: `{after['uptime']}`; {before['date']}.  "
-             f"`{' '.join(['bench/mpi_bed_phases.py'] + sys.argv[1:])}`: CPU (process) time per step of each rank, "
+             f"`{' '.join(['bench/mpi_bed_phases.py'] + sys.argv[1:])}`"
+             + (f" with PETSC_OPTIONS=\"{os.environ['PETSC_OPTIONS']}\"" if os.environ.get("PETSC_OPTIONS") else "")
+             + f": CPU (process) time per step of each rank, "
              f"mean over {args.steps} steps after a warm-up step (calls per step in brackets).  momentum ... granular "
              "energy are whole solves and contain their FiPy assembly and KSP solve rows.", "",
              "| phase | " + " | ".join(f"{n} rank{'s' if n > 1 else ''}: rank {r['rank']} [s]" for n, r in runs) + " |",
