@@ -203,7 +203,7 @@ class Halo:
     the order both sides agree on.
     """
 
-    TAG = 15
+    TAG = 15        # the message tag of the refreshes (issue 15)
 
     def __init__(self, mesh):
         from .equations.fipy_access import cell_partition
