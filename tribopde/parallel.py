@@ -121,6 +121,17 @@ def global_face_mask(mesh, faces):
     return global_values(FaceVariable(mesh=mesh, value=np.asarray(faces, dtype=float))) > 0.5
 
 
+def face_sum(mesh, values, faces):
+    """Sum over the whole mesh of a local face array ``values`` of ``mesh`` on the faces of the local mask ``faces``
+    (e.g. a wall's), each face once: a face of a ghost row is also a face of its owner's rows, so a sum over the
+    local faces would count it on both ranks.  Serially ``sum(values[faces])``."""
+    values = np.asarray(values, dtype=float)
+    if size() == 1:
+        return float(np.sum(values[np.asarray(faces, dtype=bool)]))
+    from fipy import FaceVariable
+    return float(np.sum(global_values(FaceVariable(mesh=mesh, value=values))[global_face_mask(mesh, faces)]))
+
+
 def integral(var, mesh=None):
     """Integral of a FiPy cell variable (or expression) over the whole mesh, sum_i f_i V_i [unit of f m^dim]."""
     mesh = var.mesh if mesh is None else mesh
@@ -180,5 +191,5 @@ def refuse(what, why):
 
 __all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks",
            "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
-           "global_cell_volumes", "global_cell_centres", "global_face_mask", "integral", "local_cells", "global_min",
+           "global_cell_volumes", "global_cell_centres", "global_face_mask", "face_sum", "integral", "local_cells", "global_min",
            "global_cell_values", "refresh_ghosts"]

@@ -172,9 +172,6 @@ class BubblingBed(Model):
         if d["periodic"]:
             parallel.refuse("a bubbling_bed with domain.periodic = true", "FiPy cannot split a periodic grid over "
                             "ranks (FiPy issue 518)")
-        if case["charge"]["enabled"]:
-            parallel.refuse("a charged bubbling_bed (charge.enabled)", "the charge model's wall and balance sums "
-                            "are not yet reduced over the ranks")
         self.width, self.height, self.nx, self.ny = d["width"], d["height"], d["nx"], d["ny"]
         grid = fp.PeriodicGrid2DLeftRight if d["periodic"] else fp.Grid2D
         self.mesh = grid(nx=self.nx, ny=self.ny, dx=self.width / self.nx, dy=self.height / self.ny)
@@ -234,8 +231,7 @@ class BubblingBed(Model):
         of the wall current, :meth:`ChargedTwoFluid2D.wall_current`), its running maximum over the largest
         int n |Q| dV so far (``charge_drift``), and the (t, wall charge, mean charge) series."""
         m = self.model
-        nQ = np.asarray((m.charge.n * m.Q).value) * np.asarray(self.mesh.cellVolumes)
-        self.charge_scale = max(self.charge_scale, float(np.sum(np.abs(nQ))))
+        self.charge_scale = max(self.charge_scale, parallel.integral(abs(m.charge.n * m.Q), self.mesh))
         unexplained = abs(m.total_charge() - self.charge0 - m.wall_exchange)
         if self.charge_scale > 0:
             self.charge_drift = max(self.charge_drift, unexplained / self.charge_scale)
@@ -258,14 +254,14 @@ class BubblingBed(Model):
     def guards(self):
         """The walls, the distributor and the screened outlet keep the solids in: the solids volume is conserved
         (measured drift ~1e-14; the guard allows 1e-10 of it)."""
-        volumes = np.asarray(self.mesh.cellVolumes)
+        volumes = parallel.global_cell_volumes(self.mesh)   # the watched fields are the whole (gathered) fields
         guards = [conserved_solids_volume(self.mesh, 1e-10)]
         if self.charged and not self.case["charge"]["wall_charging"]:
             # no wall exchange: the total charge is conserved (bound 1e-8 of int n |Q| dV at the start)
-            def charge(v):
-                return float(np.sum(v["Q"] * np.asarray(self.model.charge.n.value) * volumes))
-            guards.append(Conserved("total charge", charge, tolerance=lambda v: max(
-                1e-8 * float(np.sum(np.abs(v["Q"] * np.asarray(self.model.charge.n.value)) * volumes)), 1e-300)))
+            def nQ(v):
+                return v["Q"] * parallel.global_values(self.model.charge.n) * volumes
+            guards.append(Conserved("total charge", lambda v: float(np.sum(nQ(v))),
+                                    tolerance=lambda v: max(1e-8 * float(np.sum(np.abs(nQ(v)))), 1e-300)))
         return guards
 
     # -- diagnostics ----------------------------------------------------------------------------------

@@ -115,8 +115,10 @@ def make_solver(name="auto", tolerance=None, iterations=None, petsc=None):
     ``petsc``, e.g. ``{"ksp": "gmres", "pc": "fieldsplit", "sub_pc": "gamg"}``).  ``tolerance`` and
     ``iterations`` default to each solver's own (1e-12 and 2000 for lu and the plain Krylov solvers).
 
-    The SciPy solvers (:data:`SERIAL_SOLVERS`) work on one rank only; on several, InputError names ``auto``
-    and ``petsc``.  The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5,
+    The SciPy solvers (:data:`SERIAL_SOLVERS`) work on one rank only; on several, ``lu`` is PETSc's GMRES
+    preconditioned by MUMPS's distributed LU (``petsc`` with ``pc = "lu"``: one iteration, then GMRES refines until
+    the relative residual of the diagonally scaled system is 1e-12, and the componentwise backward error is
+    checked as serially), and the others are refused with InputError naming ``auto``, ``lu`` and ``petsc``.  The tolerance is relative to the initial residual of each solve; FiPy 4's default (1e-5,
     and a skip when the residual is already small) is far too loose for a coupled charge-potential step.  (A
     row- and column-equilibrated LU was tried and dropped: its refinement diverged in the box with a Maxwell
     Garnett permittivity, where FiPy's LU conserves charge to 5e-14.)
@@ -124,12 +126,15 @@ def make_solver(name="auto", tolerance=None, iterations=None, petsc=None):
     from .. import parallel
     if name not in SOLVERS:
         raise InputError(f"solver = {name!r} is unknown: allowed are {', '.join(SOLVERS)}")
+    if name == "lu" and parallel.is_parallel():   # the direct solve, distributed: PETSc with MUMPS's LU
+        petsc = {**(petsc or {}), "pc": "lu"}
+        name = "petsc"
     if name == "petsc" or (name == "auto" and parallel.suite() == "petsc"):
         from .petsc_solvers import petsc_solver
         return petsc_solver(**(petsc or {}), tolerance=tolerance, iterations=iterations)
     if parallel.is_parallel():
         raise InputError(f"numerics.solver = {name!r} is a serial SciPy solver: on {parallel.size()} MPI ranks use "
-                         "'auto' or 'petsc'")
+                         "'auto', 'lu' or 'petsc'")
     from fipy.solvers.scipy import LinearBicgstabSolver, LinearGMRESSolver, LinearLUSolver
     if name in ("block", "auto"):
         return named_solver(name, make_solver("lu"), tolerance, iterations)
@@ -146,12 +151,14 @@ def make_solver(name="auto", tolerance=None, iterations=None, petsc=None):
 
 
 def potential_solver(suite_solver):
-    """The solver of Gauss's law alone (:meth:`ChargeTransport.solve_potential`): FiPy's LU serially, and a
-    PETSc GMRES + GAMG solve when ``suite_solver`` (the coupled step's) is a PETSc one."""
+    """The solver of Gauss's law alone (:meth:`ChargeTransport.solve_potential`): FiPy's LU serially, and PETSc's
+    GMRES preconditioned by MUMPS's LU when ``suite_solver`` (the coupled step's) is a PETSc one.  (GAMG missed the
+    componentwise backward-error bound on the charged bubbling bed, 7.4e-10 > 1e-10 on 6 x 20 cells: its n spans
+    six decades between the bed and the freeboard; the solve runs once, at the start.)"""
     from .petsc_solvers import is_petsc_solver
     if is_petsc_solver(suite_solver):
         from .petsc_solvers import petsc_solver
-        return petsc_solver(pc="gamg")
+        return petsc_solver(pc="lu")
     return make_solver("lu")
 
 
@@ -363,7 +370,7 @@ class ChargeTransport:
     def solve_potential(self):
         """phi of the current Q (Gauss's law alone, Q held fixed): the potential consistent with an initial
         charge.  The step history (n Q of earlier steps) is untouched, so Q may still be set by hand before the
-        first step.  Solved by LU (by GMRES + GAMG under PETSc, :func:`potential_solver`): the coupled solvers
+        first step.  Solved by LU (by GMRES + MUMPS under PETSc, :func:`potential_solver`): the coupled solvers
         (``block``) take the [Q, phi] system only."""
         solver = potential_solver(self.solver)
         self._solve_linear_system(self.potential_equation, [self.phi], solver=solver,

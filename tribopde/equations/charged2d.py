@@ -61,6 +61,7 @@ time integral over the accepted charge steps, implicit Euler like the step), :me
 """
 import numpy as np
 
+from .. import parallel
 from ..closures import gamma_q, number_density, robin_coefficient, sigma_qw
 from .twofluid2d import TwoFluid2D, normal_component, reconstruct_cell_vector
 
@@ -217,7 +218,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
         total = 0.0
         for w in self.charge.walls:
             flux = h * (q_eq - np.asarray(w.charge.value)) + sp * np.asarray(w.field.value)
-            total += float(np.sum((flux * area)[w.faces]))
+            total += parallel.face_sum(self.mesh, flux * area, w.faces)
         return total
 
     def total_charge(self):
@@ -226,8 +227,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
 
     def mean_charge(self):
         """Particle-averaged charge int n Q dV / int n dV [C]."""
-        nV = np.asarray(self.charge.n.value) * np.asarray(self.mesh.cellVolumes)
-        return float(np.sum(nV * np.asarray(self.Q.value)) / np.sum(nV))
+        return self.total_charge() / parallel.integral(self.charge.n, self.mesh)
 
 
 __all__ = ["ChargedTwoFluid2D", "number_flux_vector"]
