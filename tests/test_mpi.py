@@ -159,16 +159,25 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # equations with PETSc (GMRES + MUMPS LU, relative residual 1e-12, backward error ~1e-15).  Its summary agrees
 # with the serial one to 3e-14 relative (measured), RTOL allows 1e-10; with ghost cells left stale (the cell
 # velocities not refreshed from their owners, parallel.refresh_ghosts) the 2-rank run breaks its solids-volume
-# guard (1e-10) in the second step
+# guard (1e-10) in the second step.  Three beds: the plain one (no-slip walls); the charged one
+# (models/bubbling_bed_charged.toml: the charge step by the serial LU with its refinement against, on 2 ranks,
+# numerics.charge_solver = "lu" = GMRES + MUMPS's LU, componentwise backward error <= 1e-10; summary equal to
+# 4e-15 measured, wall_charge, mean_charge and wall_alpha included; a local sum of the wall current, which counts
+# the ghost rows' wall faces twice, gives charge_drift 0.1); and the plain one with Johnson-Jackson walls
+# (partial slip and the wall's granular energy flux in the wall cells).
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
-BED_ROUND_OFF = ("solids_mass_drift",)         # round-off itself (1e-16): compared against a bound instead
+BEDS = {"plain": ("models/bubbling_bed.toml", []), "charged": ("models/bubbling_bed_charged.toml", []),
+        "johnson-jackson": ("models/bubbling_bed.toml", ["wall.solids=johnson-jackson"])}
+# round-off itself (1e-16): compared against a bound instead (charge_drift: |C - C0 - X| over int n|Q| dV)
+BED_ROUND_OFF = ("solids_mass_drift", "charge_drift")
 BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
 
 
-@pytest.fixture(scope="module")
-def bed_runs(tmp_path_factory):
-    return serial_and_parallel(tmp_path_factory, "mpi_bed", "models/bubbling_bed.toml", BED)
+@pytest.fixture(scope="module", params=list(BEDS))
+def bed_runs(request, tmp_path_factory):
+    model, overrides = BEDS[request.param]
+    return serial_and_parallel(tmp_path_factory, f"mpi_bed_{request.param}", model, BED + overrides)
 
 
 @needs_mpi
@@ -182,7 +191,10 @@ def test_bubbling_bed_on_two_ranks_matches_serial(bed_runs):
         if key in BED_ROUND_OFF + BED_TIMING or not isinstance(value, float):
             continue
         assert parallel[key] == pytest.approx(value, rel=RTOL, abs=1e-30), key
-    assert serial["solids_mass_drift"] < 1e-13 and parallel["solids_mass_drift"] < 1e-13
+    for key in set(BED_ROUND_OFF) & set(serial):
+        assert serial[key] < 1e-13 and parallel[key] < 1e-13, key
+    if "wall_charge" in serial:   # the walls charged the bed: the compared charges are not zeros
+        assert serial["wall_charge"] > 1e-15 and serial["mean_charge"] > 1e-17
 
 
 @needs_mpi
@@ -193,11 +205,12 @@ def test_two_rank_bed_writes_one_summary_and_one_storage(bed_runs):
     stored = []
     for out in bed_runs:
         storage = read_storage(out / "fields.h5")
-        stored.append((np.asarray(storage.times), {name: np.asarray(storage[-1][name].data)
-                                                   for name in ("alpha", "P", "U_sy", "theta")}, storage.grid.shape))
+        names = [n for n in ("alpha", "P", "U_sy", "theta", "Q", "phi") if n in storage[-1].labels]
+        stored.append((np.asarray(storage.times), {name: np.asarray(storage[-1][name].data) for name in names},
+                       storage.grid.shape))
         storage.close()
     (t_s, f_s, shape_s), (t_p, f_p, shape_p) = stored
-    assert shape_p == shape_s == (6, 20)
+    assert shape_p == shape_s == (6, 20) and set(f_p) == set(f_s)
     np.testing.assert_allclose(t_p, t_s, rtol=1e-12)
     for name in f_s:   # the gathered fields in the global cell order
         assert np.max(np.abs(f_p[name] - f_s[name])) <= RTOL * np.max(np.abs(f_s[name])), name
