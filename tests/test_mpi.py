@@ -163,7 +163,7 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # (models/bubbling_bed_charged.toml: the charge step by the serial LU with its refinement against, on 2 ranks,
 # numerics.charge_solver = "lu" = GMRES + MUMPS's LU, componentwise backward error <= 1e-10; summary equal to
 # 4e-15 measured, wall_charge, mean_charge and wall_alpha included; a local sum of the wall current, which counts
-# the ghost rows' wall faces twice, gives charge_drift 0.1); and the plain one with Johnson-Jackson walls
+# the ghost rows' wall faces twice, gives charge_drift 8e-8, the ghost rows being freeboard); and the plain one with Johnson-Jackson walls
 # (partial slip and the wall's granular energy flux in the wall cells).
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
@@ -239,3 +239,73 @@ def test_serial_suite_under_mpirun_is_refused(tmp_path):
                           capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
     assert done.returncode == 2 and "FIPY_SOLVERS = 'scipy'" in done.stderr
     assert not (tmp_path / "x").exists()
+
+
+# bad input under mpirun: one line from rank 0, exit status 2 on every rank (each rank writes its status to a file:
+# a rank that hangs in a collective step and is killed by mpirun writes none), nothing written.  "every": each
+# rank reads the bad override; "rank 1": only rank 1 gets it (mpirun's MPMD form), the others a good case, which
+# they would start to build, waiting in its first collective step for rank 1 (parallel.agreed)
+BAD = ["domain.nx=1"]
+
+
+@needs_mpi
+@pytest.mark.slow
+@pytest.mark.parametrize("bad_ranks", ["every", "rank 1"])
+def test_bad_input_under_mpirun_is_one_line_and_exit_2_on_every_rank(tmp_path, bad_ranks):
+    out = tmp_path / "run"
+    base = [str(ROOT / "models/bubbling_bed_charged.toml"), "--out", str(out), "--no-progress"] + sum(
+        (["--set", c] for c in BED), [])
+    report = 'tribopde run "$@"; status=$?; echo $status > {}/status.$OMPI_COMM_WORLD_RANK; exit $status'.format(
+        tmp_path)
+    rank = ["-np", "1", "sh", "-c", report, "sh"]
+    bad = sum((["--set", c] for c in BAD), [])
+    if bad_ranks == "every":
+        command = ["mpirun", "-np", "2", "sh", "-c", report, "sh"] + base + bad
+    else:
+        command = ["mpirun"] + rank + base + [":"] + rank + base + bad
+    env = _env(None)
+    env["PATH"] = f"{Path(TRIBOPDE).parent}:{env['PATH']}"
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("tribopde")]
+    assert lines == ["tribopde: error: domain.nx = 1 is out of range: must be >= 2"], done.stderr[-2000:]
+    assert done.returncode == 2
+    assert sorted(p.read_text().strip() for p in tmp_path.glob("status.*")) == ["2", "2"]
+    assert not out.exists()
+
+
+# the PETSc solves of the bed are checked (twofluid2d_fipy.checked_solve): a granular-energy solve stopped far short
+# (Jacobi-preconditioned GMRES, 1 iteration: normwise backward error ~1e-2, measured) fails the step on both ranks
+# with a DivergenceError naming it, and the state before the step is kept; the same solver run to its tolerance
+# (500 iterations) passes.  The model's other systems keep their solver (FiPySystems holds its own reference).
+_ENERGY = """
+import sys
+import numpy as np
+from tribopde import parallel
+from tribopde.cases.bubbling_bed import build
+from tribopde.equations.petsc_solvers import petsc_solver
+from tribopde.errors import DivergenceError
+bed = build("models/bubbling_bed.toml", sys.argv[2:])
+m = bed.model
+m.step(1e-3)
+theta, t = parallel.global_values(m.theta).copy(), m.t
+m.solver = petsc_solver(pc="jacobi", iterations=int(sys.argv[1]), zero_guess=True)
+try:
+    m.step(1e-3, 1e-3)
+    print("ok", parallel.rank(), m.t)
+except DivergenceError as exc:
+    print("diverged", parallel.rank(), m.t == t and np.array_equal(parallel.global_values(m.theta), theta), exc)
+"""
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_bed_energy_solve_short_of_its_tolerance_is_refused_on_two_ranks():
+    outcomes = {}
+    for iterations in ("500", "1"):
+        done = subprocess.run(["mpirun", "-np", "2", sys.executable, "-c", _ENERGY, iterations] + BED,
+                              capture_output=True, text=True, cwd=ROOT, timeout=300, env=_env(None))
+        assert done.returncode == 0, done.stderr[-3000:]
+        outcomes[iterations] = sorted(line.split(" ", 3) for line in done.stdout.splitlines())
+    assert [o[:2] for o in outcomes["500"]] == [["ok", "0"], ["ok", "1"]]
+    assert [o[:3] for o in outcomes["1"]] == [["diverged", "0", "True"], ["diverged", "1", "True"]]
+    assert all("PETSc solve of the granular energy missed its tolerance" in o[3] for o in outcomes["1"])

@@ -3,7 +3,9 @@
 Bad input prints one line ``tribopde: error: ...`` naming the parameter and its allowed range and exits
 with status 2, before anything is solved or written; a diverging solve prints ``tribopde: diverged: ...`` and
 exits 3; SIGINT (Ctrl-C) or SIGTERM stops a run cleanly (summary.json status "interrupted", fields.h5 readable
-up to the last stored state) with one line and exit status 130 or 143.
+up to the last stored state) with one line and exit status 130 or 143.  Under mpirun every rank exits with the
+same status and rank 0 alone prints these lines and the warnings: bad input found on any rank (the case file
+and its overrides are read on each) is every rank's (:func:`tribopde.parallel.agreed`).
 """
 import argparse
 import json
@@ -23,7 +25,14 @@ def _case(args, default_kind="uniform"):
 
 def _warn(case):
     for note in case.warnings:
-        print(f"tribopde: warning: {note}", file=sys.stderr)
+        _say(f"tribopde: warning: {note}")
+
+
+def _say(line):
+    """Print ``line`` to stderr, on rank 0 only under an MPI launcher (the other ranks would repeat it)."""
+    from .parallel import launched_rank
+    if launched_rank() == 0:
+        print(line, file=sys.stderr)
 
 
 def cmd_closures(args):
@@ -61,7 +70,7 @@ def _run(args, registry_name):
     from . import cases, interrupts, parallel, runner
     from .io import OutputFolder
     parallel.check_launch()
-    case = _case(args)
+    case = parallel.agreed(_case, args)
     _warn(case)
     cases.kind_module(case.kind, getattr(cases, registry_name))      # an unknown kind for this command: refused
     if registry_name == "KINDS":
@@ -116,10 +125,10 @@ def main(argv=None):
             warnings.simplefilter("ignore", InputWarning)  # printed once, as one line, by _warn
             args.func(args)
     except InputError as exc:
-        print(f"tribopde: error: {exc}", file=sys.stderr)
+        _say(f"tribopde: error: {exc}")
         return 2
     except DivergenceError as exc:
-        print(f"tribopde: diverged: {exc}", file=sys.stderr)
+        _say(f"tribopde: diverged: {exc}")
         return 3
     except BrokenPipeError:            # e.g. `tribopde closures | head`: the reader left, nothing to say
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -127,9 +136,9 @@ def main(argv=None):
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         where = getattr(exc, "out", None)
-        print(f"tribopde: interrupted by {'SIGTERM' if signum == 15 else 'SIGINT'}"
-              + (f"; summary.json (status \"interrupted\") and the states stored so far are in {where}" if where
-                 else ""), file=sys.stderr)
+        _say(f"tribopde: interrupted by {'SIGTERM' if signum == 15 else 'SIGINT'}"
+             + (f"; summary.json (status \"interrupted\") and the states stored so far are in {where}" if where
+                else ""))
         return 128 + signum
     return 0
 

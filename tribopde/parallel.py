@@ -22,6 +22,8 @@ from .errors import InputError
 
 #: environment variables by which MPI launchers (Open MPI, MPICH/Hydra, Slurm) announce the number of ranks
 LAUNCHER_SIZE_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "SLURM_NTASKS")
+#: environment variables by which MPI launchers announce this process's rank
+LAUNCHER_RANK_VARIABLES = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK")
 #: the solver suites of FiPy that partition meshes over MPI ranks
 PARALLEL_SUITES = ("petsc", "trilinos")
 
@@ -32,6 +34,33 @@ def launched_ranks():
         if os.environ.get(name, "").isdigit():
             return int(os.environ[name])
     return 1
+
+
+def launched_rank():
+    """This process's rank among those the MPI launcher started (0 outside mpirun), from its environment: known
+    before FiPy is imported, and also when each rank runs FiPy serially (a refused launch)."""
+    for name in LAUNCHER_RANK_VARIABLES:
+        if os.environ.get(name, "").isdigit():
+            return int(os.environ[name])
+    return 0
+
+
+def agreed(function, *args, **kwargs):
+    """``function(*args, **kwargs)`` on every rank with one outcome: if it raises InputError on any rank, every
+    rank raises the InputError of the lowest such rank (so that one rank can report it, and no rank goes on to
+    wait for the others in a collective step).  For work that is local to each rank and has no collective
+    operation in it (reading the case file and its overrides, the memory check of each rank's machine).
+    Serially the plain call."""
+    if size() == 1:
+        return function(*args, **kwargs)
+    try:
+        result, error = function(*args, **kwargs), None
+    except InputError as exc:
+        result, error = None, str(exc)
+    errors = [e for e in comm().allgather(error) if e is not None]
+    if errors:
+        raise InputError(errors[0])
+    return result
 
 
 def configure(environ=os.environ):
@@ -189,7 +218,8 @@ def refuse(what, why):
         raise InputError(f"{what} runs on one rank only, not on {size()} MPI ranks: {why}; run it serially")
 
 
-__all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks",
+__all__ = ["LAUNCHER_SIZE_VARIABLES", "LAUNCHER_RANK_VARIABLES", "PARALLEL_SUITES", "refuse", "configure",
+           "check_launch", "launched_ranks", "launched_rank", "agreed",
            "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
            "global_cell_volumes", "global_cell_centres", "global_face_mask", "face_sum", "integral", "local_cells", "global_min",
            "global_cell_values", "refresh_ghosts"]

@@ -117,9 +117,9 @@ def _preconditioner(ksp_type, pc, sub_pc):
                     _set_default_option("pc_factor_mat_solver_type", "mumps")
                 return
             start, end = matrix.getOwnershipRange()
-            if (end - start) % 2:
+            if parallel.global_max((end - start) % 2):   # every rank refuses, not only the odd one
                 raise InputError("pc = 'fieldsplit' needs the coupled [Q, phi] system of ChargeTransport (an even "
-                                 f"number of unknowns on each rank), got {end - start} on this rank")
+                                 "number of unknowns on each rank), got an odd number on some rank")
             half = (end - start) // 2
             comm = matrix.getComm()
             charge = PETSc.IS().createStride(half, start, 1, comm=comm)

@@ -78,7 +78,7 @@ from ..errors import DivergenceError, InputError
 from .assembly import MeshOperators, solve, value_constraints
 from .fipy_access import cell_distances
 from .twofluid import drag_coefficient_beta
-from .twofluid2d_fipy import FiPySystems, model_solver, resolve_assembly
+from .twofluid2d_fipy import FiPySystems, checked_solve, model_solver, resolve_assembly
 
 
 WALL_SOLIDS = ("johnson-jackson", "no-slip")
@@ -750,7 +750,7 @@ class TwoFluid2D:
             np.add.at(source, i, cell_source)
         self.wall_energy_sink.setValue(sink)
         self.wall_energy_source.setValue(source)
-        self.energy.solve(var=self.theta, dt=dt, solver=self.solver)
+        checked_solve(self.energy, self.solver, "granular energy", var=self.theta, dt=dt)
         check_positive(parallel.global_values(self.theta))
 
     # -- diagnostics ---------------------------------------------------------------------------------

@@ -46,14 +46,15 @@ a halo exchange of the ghost rows would be the scalable form).  Periodic grids a
 import numpy as np
 
 from .. import parallel
-from ..errors import InputError
+from ..errors import DivergenceError, InputError
 
 BACKWARD_ERROR_LIMIT = 1e-10
-"""Largest normwise backward error accepted from a PETSc solve
-(:func:`~tribopde.equations.petsc_solvers.normwise_backward_error`); above it the solve counts as failed and
-TwoFluid2D retries the step in halves.  Normwise, not componentwise: on the 30 x 200 bed the componentwise error
-of the momentum pair is 0.14 whatever the KSP tolerance (rows of a velocity component at rest, whose scale
-|A||x| + |b| is round-off), as SuperLU's without its refinement step would be."""
+"""Largest normwise backward error accepted from a PETSc solve of TwoFluid2D (the three systems and the granular
+energy, :func:`checked_solve`; :func:`~tribopde.equations.petsc_solvers.normwise_backward_error`); above it the
+solve counts as failed and TwoFluid2D retries the step in halves.  Normwise, not componentwise: on the 30 x 200 bed
+the componentwise error of the momentum pair is 0.14 whatever the KSP tolerance (rows of a velocity component at
+rest, whose scale |A||x| + |b| is round-off), as SuperLU's without its refinement step would be.  The GMRES +
+MUMPS solves reach ~1e-16 (the granular energy on the 6 x 20 bed on 2 ranks: 8e-17 .. 3.4e-16, measured)."""
 
 ASSEMBLIES = ("auto", "direct", "fipy")
 """How TwoFluid2D builds and solves its three systems: ``direct`` (numpy + SuperLU, serial only), ``fipy`` (the
@@ -86,6 +87,18 @@ def model_solver():
         raise InputError(f"FIPY_SOLVERS = {suite!r}: the two-fluid models solve with 'scipy' (serial) or 'petsc'")
     from .assembly import equilibrated_solver
     return equilibrated_solver()
+
+
+def checked_solve(equation, solver, what, **kw):
+    """``equation.solve(solver=solver, **kw)``, then DivergenceError naming the system ``what`` when ``solver`` is a
+    PETSc one whose normwise backward error of this solve (the same on every rank) exceeds
+    :data:`BACKWARD_ERROR_LIMIT`: a Krylov solve that stopped short.  A SciPy solver (serial) is not measured here:
+    its LU with one refinement step (:func:`~tribopde.equations.assembly.solve`) is backward stable."""
+    equation.solve(solver=solver, **kw)
+    eta = getattr(solver, "normwise_error", None)
+    if eta is not None and not eta <= BACKWARD_ERROR_LIMIT:
+        raise DivergenceError(f"the PETSc solve of the {what} missed its tolerance: normwise backward error "
+                              f"{eta:.3g} > {BACKWARD_ERROR_LIMIT:g}")
 
 
 class FiPySystems:
@@ -121,13 +134,6 @@ class FiPySystems:
         self.alpha_equation = solids_fraction_equation(model.alpha, self.alpha_iterate, self.solids_velocity,
                                                        self.correction)
 
-    def _solve(self, equation, **kw):
-        """equation.solve through the model's solver; ArithmeticError when a PETSc solve's normwise backward
-        error (the same on every rank) exceeds :data:`BACKWARD_ERROR_LIMIT`."""
-        equation.solve(solver=self.solver, **kw)
-        eta = getattr(self.solver, "normwise_error", None)
-        if eta is not None and not eta <= BACKWARD_ERROR_LIMIT:
-            raise ArithmeticError(f"a PETSc solve's normwise backward error is {eta:.3g} > {BACKWARD_ERROR_LIMIT:g}")
 
     def momentum(self, component, dt, inertia, mass_flux_n, stiffness, force, slip=None):
         """Solve component ``component`` of (M) for both phases (U_g[c], U_s[c] take the result).  Each argument a
@@ -135,19 +141,20 @@ class FiPySystems:
         (cells, div E_c and the predictor forces); beta is the model's.  ``slip``: the wall cells' implicit JJ
         sink of the tangential solids component (:meth:`TwoFluid2D._slip_sink`); with JJ walls the solve then
         lifts the wall faces' slip value constraint (clears its mask), as the direct path leaves those faces out."""
+        what = f"momentum pair ({'xy'[component]})"
         for k in range(2):
             self.inertia[k].setValue(inertia[k])
             self.mass_flux[k].setValue(mass_flux_n[k] * self.normals)
             self.stiffness[k].setValue(stiffness[k])
             self.force[k].setValue(force[k])
         if slip is None or self.model.wall_solids != "johnson-jackson":
-            self._solve(self.momentum_equations[component], dt=dt)
+            checked_solve(self.momentum_equations[component], self.solver, what, dt=dt)
             return
         faces = self.model.wall_slip_faces
         self.slip.setValue(slip)
         faces.setValue(False)
         try:
-            self._solve(self.momentum_equations[component], dt=dt)
+            checked_solve(self.momentum_equations[component], self.solver, what, dt=dt)
         finally:
             faces.setValue(self.model.walls)
 
@@ -158,7 +165,7 @@ class FiPySystems:
         self.F0.setValue(F0_n * self.normals)
         if self.reference is not None:
             self.reference.setValue(reference)
-        self._solve(self.pressure_equation, var=self.model.P)
+        checked_solve(self.pressure_equation, self.solver, "pressure equation", var=self.model.P)
 
     def solids_fraction(self, dt, u_s_n, K, alpha_iterate):
         """Solve (C) for the model's alpha with the solids face velocity u_s . n and the phase-pressure correction
@@ -169,7 +176,7 @@ class FiPySystems:
         # FiPy's convection term forms the Peclet number u/K of every face, 0/0 where both vanish (the boundary,
         # a drained freeboard at rest); that face's flux is zero whatever weight the NaN gives it
         with np.errstate(invalid="ignore", divide="ignore"):
-            self._solve(self.alpha_equation, var=self.model.alpha, dt=dt)
+            checked_solve(self.alpha_equation, self.solver, "solids fraction", var=self.model.alpha, dt=dt)
 
 
-__all__ = ["BACKWARD_ERROR_LIMIT", "ASSEMBLIES", "resolve_assembly", "model_solver", "FiPySystems"]
+__all__ = ["BACKWARD_ERROR_LIMIT", "ASSEMBLIES", "resolve_assembly", "model_solver", "checked_solve", "FiPySystems"]
