@@ -274,7 +274,7 @@ def test_bad_input_under_mpirun_is_one_line_and_exit_2_on_every_rank(tmp_path, b
 
 
 # the PETSc solves of the bed are checked (twofluid2d_fipy.checked_solve): a granular-energy solve stopped far short
-# (Jacobi-preconditioned GMRES, 1 iteration: normwise backward error ~1e-2, measured) fails the step on both ranks
+# (Jacobi-preconditioned GMRES, 1 iteration: normwise backward error 5.7e-5, measured) fails the step on both ranks
 # with a DivergenceError naming it, and the state before the step is kept; the same solver run to its tolerance
 # (500 iterations) passes.  The model's other systems keep their solver (FiPySystems holds its own reference).
 _ENERGY = """
@@ -291,9 +291,13 @@ theta, t = parallel.global_values(m.theta).copy(), m.t
 m.solver = petsc_solver(pc="jacobi", iterations=int(sys.argv[1]), zero_guess=True)
 try:
     m.step(1e-3, 1e-3)
-    print("ok", parallel.rank(), m.t)
+    outcome = f"ok {parallel.rank()} {m.t}"
 except DivergenceError as exc:
-    print("diverged", parallel.rank(), m.t == t and np.array_equal(parallel.global_values(m.theta), theta), exc)
+    kept = m.t == t and np.array_equal(parallel.global_values(m.theta), theta)
+    outcome = f"diverged {parallel.rank()} {kept} {exc}"
+outcomes = parallel.comm().allgather(outcome)   # printed by one rank: two ranks' lines may interleave
+if parallel.is_root():
+    print(*outcomes, sep=chr(10))
 """
 
 
