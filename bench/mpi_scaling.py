@@ -11,7 +11,9 @@ warm-up steps, on
 Every step's componentwise backward error is checked (<= 1e-10) as in a run.  The machine (cores, load) is
 recorded: on a shared 2-core machine the 2-rank figure is a lower bound of what 2 free cores give.
 
-``--case bed``: the bubbling bed (models/bubbling_bed.toml, ``--nx`` x ``--ny`` cells, default 30 x 200), steps of
+``--case bed``: the bubbling bed (``--model``, default models/bubbling_bed.toml; models/bubbling_bed_charged.toml for
+the charged bed, whose charge step is then the serial LU or, on PETSc, GMRES + MUMPS LU; ``--nx`` x ``--ny`` cells,
+default 30 x 200), steps of
 ``--dt`` from rest after one warm-up step, on 1 rank with SciPy and the direct assembly (the serial default), 1 rank
 with SciPy and the FiPy equations (``numerics.assembly = "fipy"``), and 1 and 2 ranks with PETSc (the fipy path,
 GMRES + MUMPS LU).  CPU time per step is each rank's process time (the table gives the sum over the ranks), wall
@@ -20,6 +22,8 @@ time the slowest rank's; the bed's pressure drop after the steps checks that all
     .venv/bin/python bench/mpi_scaling.py                  # 256 x 256, 5 steps -> bench/mpi_scaling_results.md
     .venv/bin/python bench/mpi_scaling.py --n 128 --steps 3 --out /tmp/x.md
     .venv/bin/python bench/mpi_scaling.py --case bed --steps 3   # -> bench/mpi_scaling_bed_results.md
+    .venv/bin/python bench/mpi_scaling.py --case bed --steps 2 --model models/bubbling_bed_charged.toml
+                                                   # -> bench/mpi_scaling_bed_charged_results.md
 """
 import argparse
 import json
@@ -59,13 +63,14 @@ def worker(n, steps, solver, pc):
                           "wall_charge": wall_charge}))
 
 
-def bed_worker(nx, ny, steps, dt, assembly):
-    """Time ``steps`` bed steps of ``dt`` after a warm-up one on this process's ranks; rank 0 prints one JSON line."""
+def bed_worker(model, nx, ny, steps, dt, assembly):
+    """Time ``steps`` steps of ``dt`` of the bed of case file ``model`` after a warm-up one on this process's ranks;
+    rank 0 prints one JSON line (with the wall charge of a charged bed)."""
     import time
 
     from tribopde import parallel
     from tribopde.cases.bubbling_bed import build
-    bed = build(ROOT / "models/bubbling_bed.toml", [f"domain.nx={nx}", f"domain.ny={ny}", "time.t_end=1",
+    bed = build(ROOT / model, [f"domain.nx={nx}", f"domain.ny={ny}", "time.t_end=1",
                                                     "time.average_from=0", f'numerics.assembly="{assembly}"'])
     cpu, wall = [], []
     for k in range(steps + 1):
@@ -77,10 +82,11 @@ def bed_worker(nx, ny, steps, dt, assembly):
         cpu.append(float(np.sum(np.atleast_1d(parallel.comm().allgather(c1 - c0)))))  # serially: the value itself
         wall.append(time.perf_counter() - w0)
     dp = bed.sample()[0]  # a gather: every rank takes part
+    wall_charge = bed.model.charge.wall_charge() if bed.charged else None
     if parallel.is_root():
         print(json.dumps({"cells": nx * ny, "ranks": parallel.size(), "suite": parallel.suite(),
                           "assembly": bed.model.assembly, "cpu_s": cpu[1:], "wall_s": wall[1:], "first_wall_s": wall[0],
-                          "rejected": bed.model.rejected, "pressure_drop": dp}))
+                          "rejected": bed.model.rejected, "pressure_drop": dp, "wall_charge": wall_charge}))
 
 
 def header(title, before, after):
@@ -105,31 +111,34 @@ def launch_worker(arguments, suite, ranks, **env):
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def launch_bed(nx, ny, steps, dt, assembly, suite, ranks):
-    return launch_worker(["--case", "bed", "--nx", nx, "--ny", ny, "--steps", steps, "--dt", dt,
+def launch_bed(model, nx, ny, steps, dt, assembly, suite, ranks):
+    return launch_worker(["--case", "bed", "--model", model, "--nx", nx, "--ny", ny, "--steps", steps, "--dt", dt,
                           "--assembly", assembly], suite, ranks, OMPI_MCA_rmaps_base_oversubscribe="1")
 
 
 def bed_main(args):
     before = machine()
-    rows = [launch_bed(args.nx, args.ny, args.steps, args.dt, "direct", "scipy", 1),
-            launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "scipy", 1),
-            launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "petsc", 1),
-            launch_bed(args.nx, args.ny, args.steps, args.dt, "fipy", "petsc", 2)]
+    rows = [launch_bed(args.model, args.nx, args.ny, args.steps, args.dt, assembly, suite, ranks)
+            for assembly, suite, ranks in (("direct", "scipy", 1), ("fipy", "scipy", 1), ("fipy", "petsc", 1),
+                                           ("fipy", "petsc", 2))]
+    charged = rows[0]["wall_charge"] is not None
     after = machine()
     serial = min(rows[0]["wall_s"])
-    title = f"MPI strong scaling of the bubbling bed ({args.nx} x {args.ny} cells, steps of {args.dt} s)"
+    title = (f"MPI strong scaling of the {'charged ' if charged else ''}bubbling bed ({args.nx} x {args.ny} cells, "
+             f"steps of {args.dt} s, {args.model})")
     lines = header(title, before, after) + [
         "| suite | ranks | assembly | CPU per step, all ranks (min) [s] | CPU (median) [s] | "
         "wall per step (min) [s] | wall (median) [s] | first step wall [s] | speed-up (wall) vs serial direct | "
-        "rejected | pressure drop [Pa] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        "rejected | pressure drop [Pa] |" + (" wall charge [C] |" if charged else ""),
+        "|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if charged else "")]
     for r in rows:
         med = len(r["cpu_s"]) // 2
         lines.append(f"| {r['suite']} | {r['ranks']} | {r['assembly']} | {min(r['cpu_s']):.3f} | "
                      f"{sorted(r['cpu_s'])[med]:.3f} | {min(r['wall_s']):.3f} | {sorted(r['wall_s'])[med]:.3f} | "
                      f"{r['first_wall_s']:.2f} | {serial / min(r['wall_s']):.2f} | {r['rejected']} | "
-                     f"{r['pressure_drop']:.10g} |")
-    Path(args.out or HERE / "mpi_scaling_bed_results.md").write_text("\n".join(lines) + "\n")
+                     f"{r['pressure_drop']:.10g} |" + (f" {r['wall_charge']:.10g} |" if charged else ""))
+    name = Path(args.model).stem.replace("bubbling_", "")          # bed, bed_charged
+    Path(args.out or HERE / f"mpi_scaling_{name}_results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
@@ -150,10 +159,12 @@ def main():
     parser.add_argument("--ny", type=int, default=200)
     parser.add_argument("--dt", type=float, default=5e-4)
     parser.add_argument("--assembly", default="direct")
+    parser.add_argument("--model", default="models/bubbling_bed.toml", help="--case bed: the case file")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     if args.case == "bed":
-        return bed_worker(args.nx, args.ny, args.steps, args.dt, args.assembly) if args.worker else bed_main(args)
+        return (bed_worker(args.model, args.nx, args.ny, args.steps, args.dt, args.assembly) if args.worker
+                else bed_main(args))
     args.out = args.out or str(HERE / "mpi_scaling_results.md")
     if args.worker:
         return worker(args.n, args.steps, args.solver, args.pc)

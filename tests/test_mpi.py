@@ -1,5 +1,6 @@
 """Runs on 2 MPI ranks with FiPy's PETSc solvers against the serial SciPy run (issue 15): the 2-D channel and the
-bubbling bed (its tolerance at BED below).
+bubbling beds, plain, charged and with Johnson-Jackson walls (their tolerance at BED below); bad input under mpirun;
+the PETSc backward-error checks.
 
 Skipped unless mpirun and petsc4py are there (``bash scripts/install-mpi.sh``).  Each test starts
 ``mpirun -np 2 tribopde run`` in a subprocess (FIPY_SOLVERS=petsc is chosen by tribopde under mpirun) and the
@@ -164,11 +165,13 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # numerics.charge_solver = "lu" = GMRES + MUMPS's LU, componentwise backward error <= 1e-10; summary equal to
 # 4e-15 measured, wall_charge, mean_charge and wall_alpha included; a local sum of the wall current, which counts
 # the ghost rows' wall faces twice, gives charge_drift 8e-8, the ghost rows being freeboard); and the plain one with Johnson-Jackson walls
-# (partial slip and the wall's granular energy flux in the wall cells).
+# (partial slip and the wall's granular energy flux in the wall cells); and the charged one pre-charged with walls
+# that exchange no charge, whose run guards its total charge (1e-8 of int n|Q| dV) over the gathered fields.
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
 BEDS = {"plain": ("models/bubbling_bed.toml", []), "charged": ("models/bubbling_bed_charged.toml", []),
-        "johnson-jackson": ("models/bubbling_bed.toml", ["wall.solids=johnson-jackson"])}
+        "johnson-jackson": ("models/bubbling_bed.toml", ["wall.solids=johnson-jackson"]),
+        "charged-insulating": ("models/bubbling_bed_charged.toml", ["charge.wall_charging=false", "initial.Q0=1e-15"])}
 # round-off itself (1e-16): compared against a bound instead (charge_drift: |C - C0 - X| over int n|Q| dV)
 BED_ROUND_OFF = ("solids_mass_drift", "charge_drift")
 BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
@@ -265,7 +268,7 @@ def test_bad_input_under_mpirun_is_one_line_and_exit_2_on_every_rank(tmp_path, b
         command = ["mpirun"] + rank + base + [":"] + rank + base + bad
     env = _env(None)
     env["PATH"] = f"{Path(TRIBOPDE).parent}:{env['PATH']}"
-    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=120, env=env)
     lines = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("tribopde")]
     assert lines == ["tribopde: error: domain.nx = 1 is out of range: must be >= 2"], done.stderr[-2000:]
     assert done.returncode == 2

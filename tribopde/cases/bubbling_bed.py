@@ -33,7 +33,9 @@ Solves: ``[numerics] assembly`` (``auto``: the direct numpy assembly with SuperL
 through FiPy's solver objects on several ranks; ``direct``; ``fipy``, :mod:`tribopde.equations.twofluid2d_fipy`).
 ``FIPY_SOLVERS=petsc mpirun -np N tribopde run`` partitions the bed over N ranks (PETSc solves, global
 reductions, rank 0 writes summary.json, the gathered fields.h5 and the plots; the same summary as serial to
-~1e-14, tests/test_mpi.py); periodic sides and a charged bed run serially only.
+~1e-14, tests/test_mpi.py); a charged bed too (its charge step by PETSc's GMRES preconditioned by MUMPS's LU for
+``charge_solver`` ``lu`` and ``auto``, the wall current, charge balance, total and mean charge summed over the
+ranks; the same summary to ~4e-15); periodic sides run serially only.
 
 Python API::
 
@@ -120,7 +122,8 @@ SCHEMA = {
                                  "systems: direct (numpy + SuperLU, serial), fipy (FiPy's equations and solvers, "
                                  "serial or MPI), auto (direct serially, fipy on several ranks)"),
                  "charge_solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled charge step "
-                                      "(auto: LU up to 2500 cells, block-preconditioned GMRES above)")},
+                                      "(auto: LU up to 2500 cells, block-preconditioned GMRES above; on several "
+                                      "MPI ranks auto and lu are PETSc GMRES + MUMPS LU)")},
 }
 
 BUBBLE_ALPHA = 0.2

@@ -55,6 +55,12 @@ everywhere.  A pre-charged bed without exchange is not exempt: with no wall
 flux its conduction current along E_w is balanced by diffusion back into the bed, so its wall faces too carry
 Q_w > Q_P (Taylor: Q_w - Q_P = -sigma_q delta E_w.k/kappa_eff; measured ~10 Q_P on the tiny bed after 3 ms).
 
+On several MPI ranks (FiPy splits the grid along y, each rank holding its rows and two ghost rows) the charge
+step is one distributed PETSc solve (ChargeTransport's solver), and every sum over wall faces or cells is global
+(:func:`tribopde.parallel.face_sum`, :func:`tribopde.parallel.integral`): a ghost row's wall faces are also its
+owner's, so a local sum would count them on two ranks.  The wall layer's next cell (``bulk``) is the wall cell's
+neighbour along x, in the same row and so on the same rank, ghost rows included.
+
 Diagnostics: :meth:`ChargedTwoFluid2D.wall_current` (the charge the walls give to the particles per unit time,
 from the wall exchange law h (q_eq - Q_w) + sigma'_qw E_w.k at the wall faces), ``wall_exchange`` (its
 time integral over the accepted charge steps, implicit Euler like the step), :meth:`total_charge`.

@@ -41,7 +41,8 @@ value; the model's numpy face and cell algebra runs on the local mesh unchanged,
 
 The refresh gathers the whole field on every rank: correct and simple, not scalable (fine for 2 to a few ranks;
 a halo exchange of the ghost rows would be the scalable form).  Periodic grids are refused on several ranks
-(FiPy cannot split them, FiPy issue 518), so are the periodic riser and the charged bed.
+(FiPy cannot split them, FiPy issue 518), so is the periodic riser.  Every PETSc solve of the bed (the three
+systems and the granular energy) is checked by its normwise backward error (:func:`checked_solve`).
 """
 import numpy as np
 
