@@ -7,7 +7,10 @@ taken from global values, so each rank computes the same number and takes the sa
 state, divergence), and the result does not depend on the number of ranks:
 
     integral of f  = sum_i f_i V_i  over the global cells        (:func:`integral`)
+    sum over faces = sum_f g_f  over the global faces of a mask, each once (:func:`face_sum`)
     max            = the largest of the ranks' values (:func:`global_max`)
+
+Bad input found by any rank is every rank's (:func:`agreed`), so that all ranks stop with one InputError.
 
 Only rank 0 writes files (:func:`is_root`); a serial run is rank 0 of 1 and everything here is the identity.
 

@@ -47,8 +47,9 @@ def model_class(kind):
 
 def build(case, overrides=()):
     """The model of a case (a path, a dict of tables or a :class:`~tribopde.cases.Case`, with ``"table.key=value"``
-    overrides); bad input raises InputError here, before anything is solved or written."""
-    case = as_case(case, overrides)
+    overrides); bad input raises InputError here, before anything is solved or written (on several MPI ranks on
+    every rank, also when only one rank's reading found it: :func:`tribopde.parallel.agreed`)."""
+    case = parallel.agreed(as_case, case, overrides)
     return model_class(case.kind)(case)
 
 
