@@ -316,3 +316,25 @@ def test_bed_energy_solve_short_of_its_tolerance_is_refused_on_two_ranks():
     assert [o[:2] for o in outcomes["500"]] == [["ok", "0"], ["ok", "1"]]
     assert [o[:3] for o in outcomes["1"]] == [["diverged", "0", "True"], ["diverged", "1", "True"]]
     assert all("PETSc solve of the granular energy missed its tolerance" in o[3] for o in outcomes["1"])
+
+
+# the same check through the command line: every PETSc solve stopped after one Jacobi-preconditioned iteration
+# (PETSC_OPTIONS overrides the solvers' settings); the first step's momentum solve misses its bound, the step is
+# rejected down to dt_min, and both ranks stop with exit status 3, one line from rank 0, the start state kept
+@needs_mpi
+@pytest.mark.slow
+def test_bed_solve_short_of_its_tolerance_stops_both_ranks_with_exit_3(tmp_path):
+    from tribopde.monitor import read_storage
+    out = tmp_path / "run"
+    env = dict(_env(None), PETSC_OPTIONS="-ksp_max_it 1 -pc_type jacobi")
+    command = ["mpirun", "-np", "2", TRIBOPDE, "run", str(ROOT / "models/bubbling_bed.toml"), "--out", str(out),
+               "--no-progress"] + sum((["--set", c] for c in BED + ["time.dt_min=1e-3"]), [])
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("tribopde")]
+    assert done.returncode == 3 and len(lines) == 1, done.stderr[-3000:]
+    assert lines[0].startswith("tribopde: diverged:") and "missed its tolerance: normwise backward error" in lines[0]
+    assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+    storage = read_storage(out / "fields.h5")
+    times, alpha = list(storage.times), np.asarray(storage[-1]["alpha"].data)
+    storage.close()
+    assert times == [0.0] and set(np.round(np.unique(alpha), 12)) == {1e-6, 0.55}   # the initial bed
