@@ -1,5 +1,6 @@
 """Runs on 2 MPI ranks with FiPy's PETSc solvers against the serial SciPy run (issue 15): the 2-D channel and the
-bubbling bed (its tolerance at BED below); and the halo exchange of ghost cells on 2 and 3 ranks (_HALO below).
+bubbling beds, plain, charged and with Johnson-Jackson walls (their tolerance at BED below); bad input under mpirun;
+the PETSc backward-error checks; and the halo exchange of ghost cells on 2 and 3 ranks (_HALO below).
 
 Skipped unless mpirun and petsc4py are there (``bash scripts/install-mpi.sh``).  Each test starts
 ``mpirun -np 2 tribopde run`` in a subprocess (FIPY_SOLVERS=petsc is chosen by tribopde under mpirun) and the
@@ -219,16 +220,27 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # equations with PETSc (GMRES + MUMPS LU, relative residual 1e-12, backward error ~1e-15).  Its summary agrees
 # with the serial one to 3e-14 relative (measured), RTOL allows 1e-10; with ghost cells left stale (the cell
 # velocities not refreshed from their owners, parallel.refresh_ghosts) the 2-rank run breaks its solids-volume
-# guard (1e-10) in the second step
+# guard (1e-10) in the second step.  Three beds: the plain one (no-slip walls); the charged one
+# (models/bubbling_bed_charged.toml: the charge step by the serial LU with its refinement against, on 2 ranks,
+# numerics.charge_solver = "lu" = GMRES + MUMPS's LU, componentwise backward error <= 1e-10; summary equal to
+# 4e-15 measured, wall_charge, mean_charge and wall_alpha included; a local sum of the wall current, which counts
+# the ghost rows' wall faces twice, gives charge_drift 8e-8, the ghost rows being freeboard); and the plain one with Johnson-Jackson walls
+# (partial slip and the wall's granular energy flux in the wall cells); and the charged one pre-charged with walls
+# that exchange no charge, whose run guards its total charge (1e-8 of int n|Q| dV) over the gathered fields.
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
-BED_ROUND_OFF = ("solids_mass_drift",)         # round-off itself (1e-16): compared against a bound instead
+BEDS = {"plain": ("models/bubbling_bed.toml", []), "charged": ("models/bubbling_bed_charged.toml", []),
+        "johnson-jackson": ("models/bubbling_bed.toml", ["wall.solids=johnson-jackson"]),
+        "charged-insulating": ("models/bubbling_bed_charged.toml", ["charge.wall_charging=false", "initial.Q0=1e-15"])}
+# round-off itself (1e-16): compared against a bound instead (charge_drift: |C - C0 - X| over int n|Q| dV)
+BED_ROUND_OFF = ("solids_mass_drift", "charge_drift")
 BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
 
 
-@pytest.fixture(scope="module")
-def bed_runs(tmp_path_factory):
-    return serial_and_parallel(tmp_path_factory, "mpi_bed", "models/bubbling_bed.toml", BED)
+@pytest.fixture(scope="module", params=list(BEDS))
+def bed_runs(request, tmp_path_factory):
+    model, overrides = BEDS[request.param]
+    return serial_and_parallel(tmp_path_factory, f"mpi_bed_{request.param}", model, BED + overrides)
 
 
 @needs_mpi
@@ -242,7 +254,10 @@ def test_bubbling_bed_on_two_ranks_matches_serial(bed_runs):
         if key in BED_ROUND_OFF + BED_TIMING or not isinstance(value, float):
             continue
         assert parallel[key] == pytest.approx(value, rel=RTOL, abs=1e-30), key
-    assert serial["solids_mass_drift"] < 1e-13 and parallel["solids_mass_drift"] < 1e-13
+    for key in set(BED_ROUND_OFF) & set(serial):
+        assert serial[key] < 1e-13 and parallel[key] < 1e-13, key
+    if "wall_charge" in serial:   # the walls charged the bed: the compared charges are not zeros
+        assert serial["wall_charge"] > 1e-15 and serial["mean_charge"] > 1e-17
 
 
 @needs_mpi
@@ -253,11 +268,12 @@ def test_two_rank_bed_writes_one_summary_and_one_storage(bed_runs):
     stored = []
     for out in bed_runs:
         storage = read_storage(out / "fields.h5")
-        stored.append((np.asarray(storage.times), {name: np.asarray(storage[-1][name].data)
-                                                   for name in ("alpha", "P", "U_sy", "theta")}, storage.grid.shape))
+        names = [n for n in ("alpha", "P", "U_sy", "theta", "Q", "phi") if n in storage[-1].labels]
+        stored.append((np.asarray(storage.times), {name: np.asarray(storage[-1][name].data) for name in names},
+                       storage.grid.shape))
         storage.close()
     (t_s, f_s, shape_s), (t_p, f_p, shape_p) = stored
-    assert shape_p == shape_s == (6, 20)
+    assert shape_p == shape_s == (6, 20) and set(f_p) == set(f_s)
     np.testing.assert_allclose(t_p, t_s, rtol=1e-12)
     for name in f_s:   # the gathered fields in the global cell order
         assert np.max(np.abs(f_p[name] - f_s[name])) <= RTOL * np.max(np.abs(f_s[name])), name
@@ -286,3 +302,99 @@ def test_serial_suite_under_mpirun_is_refused(tmp_path):
                           capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
     assert done.returncode == 2 and "FIPY_SOLVERS = 'scipy'" in done.stderr
     assert not (tmp_path / "x").exists()
+
+
+# bad input under mpirun: one line from rank 0, exit status 2 on every rank (each rank writes its status to a file:
+# a rank that hangs in a collective step and is killed by mpirun writes none), nothing written.  "every": each
+# rank reads the bad override; "rank 1": only rank 1 gets it (mpirun's MPMD form), the others a good case, which
+# they would start to build, waiting in its first collective step for rank 1 (parallel.agreed)
+BAD = ["domain.nx=1"]
+
+
+@needs_mpi
+@pytest.mark.slow
+@pytest.mark.parametrize("bad_ranks", ["every", "rank 1"])
+def test_bad_input_under_mpirun_is_one_line_and_exit_2_on_every_rank(tmp_path, bad_ranks):
+    out = tmp_path / "run"
+    base = [str(ROOT / "models/bubbling_bed_charged.toml"), "--out", str(out), "--no-progress"] + sum(
+        (["--set", c] for c in BED), [])
+    report = 'tribopde run "$@"; status=$?; echo $status > {}/status.$OMPI_COMM_WORLD_RANK; exit $status'.format(
+        tmp_path)
+    rank = ["-np", "1", "sh", "-c", report, "sh"]
+    bad = sum((["--set", c] for c in BAD), [])
+    if bad_ranks == "every":
+        command = ["mpirun", "-np", "2", "sh", "-c", report, "sh"] + base + bad
+    else:
+        command = ["mpirun"] + rank + base + [":"] + rank + base + bad
+    env = _env(None)
+    env["PATH"] = f"{Path(TRIBOPDE).parent}:{env['PATH']}"
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=120, env=env)
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("tribopde")]
+    assert lines == ["tribopde: error: domain.nx = 1 is out of range: must be >= 2"], done.stderr[-2000:]
+    assert done.returncode == 2
+    assert sorted(p.read_text().strip() for p in tmp_path.glob("status.*")) == ["2", "2"]
+    assert not out.exists()
+
+
+# the PETSc solves of the bed are checked (twofluid2d_fipy.checked_solve): a granular-energy solve stopped far short
+# (Jacobi-preconditioned GMRES, 1 iteration: normwise backward error 5.7e-5, measured) fails the step on both ranks
+# with a DivergenceError naming it, and the state before the step is kept; the same solver run to its tolerance
+# (500 iterations) passes.  The model's other systems keep their solver (FiPySystems holds its own reference).
+_ENERGY = """
+import sys
+import numpy as np
+from tribopde import parallel
+from tribopde.cases.bubbling_bed import build
+from tribopde.equations.petsc_solvers import petsc_solver
+from tribopde.errors import DivergenceError
+bed = build("models/bubbling_bed.toml", sys.argv[2:])
+m = bed.model
+m.step(1e-3)
+theta, t = parallel.global_values(m.theta).copy(), m.t
+m.solver = petsc_solver(pc="jacobi", iterations=int(sys.argv[1]), zero_guess=True)
+try:
+    m.step(1e-3, 1e-3)
+    outcome = f"ok {parallel.rank()} {m.t}"
+except DivergenceError as exc:
+    kept = m.t == t and np.array_equal(parallel.global_values(m.theta), theta)
+    outcome = f"diverged {parallel.rank()} {kept} {exc}"
+outcomes = parallel.comm().allgather(outcome)   # printed by one rank: two ranks' lines may interleave
+if parallel.is_root():
+    print(*outcomes, sep=chr(10))
+"""
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_bed_energy_solve_short_of_its_tolerance_is_refused_on_two_ranks():
+    outcomes = {}
+    for iterations in ("500", "1"):
+        done = subprocess.run(["mpirun", "-np", "2", sys.executable, "-c", _ENERGY, iterations] + BED,
+                              capture_output=True, text=True, cwd=ROOT, timeout=300, env=_env(None))
+        assert done.returncode == 0, done.stderr[-3000:]
+        outcomes[iterations] = sorted(line.split(" ", 3) for line in done.stdout.splitlines())
+    assert [o[:2] for o in outcomes["500"]] == [["ok", "0"], ["ok", "1"]]
+    assert [o[:3] for o in outcomes["1"]] == [["diverged", "0", "True"], ["diverged", "1", "True"]]
+    assert all("PETSc solve of the granular energy missed its tolerance" in o[3] for o in outcomes["1"])
+
+
+# the same check through the command line: every PETSc solve stopped after one Jacobi-preconditioned iteration
+# (PETSC_OPTIONS overrides the solvers' settings); the first step's momentum solve misses its bound, the step is
+# rejected down to dt_min, and both ranks stop with exit status 3, one line from rank 0, the start state kept
+@needs_mpi
+@pytest.mark.slow
+def test_bed_solve_short_of_its_tolerance_stops_both_ranks_with_exit_3(tmp_path):
+    from tribopde.monitor import read_storage
+    out = tmp_path / "run"
+    env = dict(_env(None), PETSC_OPTIONS="-ksp_max_it 1 -pc_type jacobi")
+    command = ["mpirun", "-np", "2", TRIBOPDE, "run", str(ROOT / "models/bubbling_bed.toml"), "--out", str(out),
+               "--no-progress"] + sum((["--set", c] for c in BED + ["time.dt_min=1e-3"]), [])
+    done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=300, env=env)
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("tribopde")]
+    assert done.returncode == 3 and len(lines) == 1, done.stderr[-3000:]
+    assert lines[0].startswith("tribopde: diverged:") and "missed its tolerance: normwise backward error" in lines[0]
+    assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+    storage = read_storage(out / "fields.h5")
+    times, alpha = list(storage.times), np.asarray(storage[-1]["alpha"].data)
+    storage.close()
+    assert times == [0.0] and set(np.round(np.unique(alpha), 12)) == {1e-6, 0.55}   # the initial bed

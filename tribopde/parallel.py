@@ -7,12 +7,15 @@ taken from global values, so each rank computes the same number and takes the sa
 state, divergence), and the result does not depend on the number of ranks:
 
     integral of f  = sum_i f_i V_i  over the global cells        (:func:`integral`)
+    sum over faces = sum_f g_f  over the global faces of a mask, each once (:func:`face_sum`)
     max            = the largest of the ranks' values (:func:`global_max`)
 
 Inside a step nothing is gathered: the decisions reduce numbers over the cells each rank owns
 (:func:`integral`, :func:`global_range`), and the ghost cells of derived cell arrays are refreshed by a halo
 exchange with the neighbouring ranks only (:class:`Halo`, :func:`refresh_ghosts`).  Only rank 0 writes files
 (:func:`is_root`); a serial run is rank 0 of 1 and everything here is the identity.
+
+Bad input found by any rank is every rank's (:func:`agreed`), so that all ranks stop with one InputError.
 
 FiPy's parallel communicator is ``fipy.tools.parallelComm`` (a PETSc/Trilinos wrapper of MPI when the suite
 is parallel, a dummy otherwise); it is imported lazily, so that importing tribopde does not import FiPy.
@@ -26,6 +29,8 @@ from .errors import InputError
 
 #: environment variables by which MPI launchers (Open MPI, MPICH/Hydra, Slurm) announce the number of ranks
 LAUNCHER_SIZE_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "SLURM_NTASKS")
+#: environment variables by which MPI launchers announce this process's rank
+LAUNCHER_RANK_VARIABLES = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK")
 #: the solver suites of FiPy that partition meshes over MPI ranks
 PARALLEL_SUITES = ("petsc", "trilinos")
 
@@ -36,6 +41,33 @@ def launched_ranks():
         if os.environ.get(name, "").isdigit():
             return int(os.environ[name])
     return 1
+
+
+def launched_rank():
+    """This process's rank among those the MPI launcher started (0 outside mpirun), from its environment: known
+    before FiPy is imported, and also when each rank runs FiPy serially (a refused launch)."""
+    for name in LAUNCHER_RANK_VARIABLES:
+        if os.environ.get(name, "").isdigit():
+            return int(os.environ[name])
+    return 0
+
+
+def agreed(function, *args, **kwargs):
+    """``function(*args, **kwargs)`` on every rank with one outcome: if it raises InputError on any rank, every
+    rank raises the InputError of the lowest such rank (so that one rank can report it, and no rank goes on to
+    wait for the others in a collective step).  For work that is local to each rank and has no collective
+    operation in it (reading the case file and its overrides, the memory check of each rank's machine).
+    Serially the plain call."""
+    if size() == 1:
+        return function(*args, **kwargs)
+    try:
+        result, error = function(*args, **kwargs), None
+    except InputError as exc:
+        result, error = None, str(exc)
+    errors = [e for e in comm().allgather(error) if e is not None]
+    if errors:
+        raise InputError(errors[0])
+    return result
 
 
 def configure(environ=os.environ):
@@ -123,6 +155,17 @@ def global_face_mask(mesh, faces):
     """A local boolean face mask of ``mesh`` as the mask of the same faces in the global face order."""
     from fipy import FaceVariable
     return global_values(FaceVariable(mesh=mesh, value=np.asarray(faces, dtype=float))) > 0.5
+
+
+def face_sum(mesh, values, faces):
+    """Sum over the whole mesh of a local face array ``values`` of ``mesh`` on the faces of the local mask ``faces``
+    (e.g. a wall's), each face once: a face of a ghost row is also a face of its owner's rows, so a sum over the
+    local faces would count it on both ranks.  Serially ``sum(values[faces])``."""
+    values = np.asarray(values, dtype=float)
+    if size() == 1:
+        return float(np.sum(values[np.asarray(faces, dtype=bool)]))
+    from fipy import FaceVariable
+    return float(np.sum(global_values(FaceVariable(mesh=mesh, value=values))[global_face_mask(mesh, faces)]))
 
 
 def integral(var, mesh=None):
@@ -282,7 +325,8 @@ def refuse(what, why):
         raise InputError(f"{what} runs on one rank only, not on {size()} MPI ranks: {why}; run it serially")
 
 
-__all__ = ["LAUNCHER_SIZE_VARIABLES", "PARALLEL_SUITES", "refuse", "configure", "check_launch", "launched_ranks",
+__all__ = ["LAUNCHER_SIZE_VARIABLES", "LAUNCHER_RANK_VARIABLES", "PARALLEL_SUITES", "refuse", "configure",
+           "check_launch", "launched_ranks", "launched_rank", "agreed",
            "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
-           "global_cell_volumes", "global_cell_centres", "global_face_mask", "integral", "local_cells", "global_min",
-           "global_cell_values", "refresh_ghosts", "owned_cells", "global_range", "Halo", "halo"]
+           "global_cell_volumes", "global_cell_centres", "global_face_mask", "face_sum", "integral", "local_cells",
+           "global_min", "global_cell_values", "refresh_ghosts", "owned_cells", "global_range", "Halo", "halo"]
