@@ -398,3 +398,31 @@ def test_bed_solve_short_of_its_tolerance_stops_both_ranks_with_exit_3(tmp_path)
     times, alpha = list(storage.times), np.asarray(storage[-1]["alpha"].data)
     storage.close()
     assert times == [0.0] and set(np.round(np.unique(alpha), 12)) == {1e-6, 0.55}   # the initial bed
+
+
+# the case keys numerics.flow_ksp / flow_pc reach the flow's PETSc solves: with GAMG-preconditioned BiCGStab the
+# 2-rank bed's solver is that one (FiPySystems takes the model's), and two steps pass the backward-error checks
+# (1e-10) with the solids volume kept (the guard's bound)
+_FLOW_SOLVER = """
+import sys
+from tribopde import parallel
+from tribopde.cases.bubbling_bed import build
+bed = build("models/bubbling_bed.toml", sys.argv[1:])
+m = bed.model
+volume = m.solids_volume()
+m.step(1e-3)
+m.step(1e-3)
+drift = abs(m.solids_volume() / volume - 1)
+if parallel.is_root():
+    print(m.solver.name, m.systems.solver is m.solver if m.systems else None, m.steps, m.rejected, drift < 1e-10)
+"""
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_flow_solver_keys_reach_the_petsc_solves():
+    done = subprocess.run(["mpirun", "-np", "2", sys.executable, "-c", _FLOW_SOLVER, *BED, "numerics.flow_ksp=bcgs",
+                           "numerics.flow_pc=gamg"], capture_output=True, text=True, cwd=ROOT, timeout=300,
+                          env=_env(None))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split() == ["petsc", "bcgs", "+", "gamg", "True", "2", "0", "True"]

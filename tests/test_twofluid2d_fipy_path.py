@@ -67,3 +67,14 @@ def test_assembly_names_are_checked():
     assert resolve_assembly("auto") == "direct"   # serially
     with pytest.raises(InputError, match="numerics.assembly = 'petsc' is unknown: allowed are auto, direct, fipy"):
         resolve_assembly("petsc")
+
+
+def test_flow_solver_names_are_checked():
+    """A case-file typo in the PETSc flow solver is one InputError naming the key, from the case reading (the
+    schema) and from model_solver itself (the Python API), serially too, where the SciPy LU ignores the names."""
+    from tribopde.equations.twofluid2d_fipy import model_solver
+    with pytest.raises(InputError, match="numerics.flow_pc"):
+        load_case("models/bubbling_bed.toml", ["numerics.flow_pc=ilu"])
+    with pytest.raises(InputError, match="numerics.flow_ksp = 'preonly' is unknown: allowed are gmres, fgmres, bcgs"):
+        model_solver(ksp="preonly")
+    assert type(model_solver(ksp="bcgs", pc="gamg")).__name__ == "EquilibratedLUSolver"    # serial: the SciPy LU

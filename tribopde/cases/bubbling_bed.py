@@ -72,7 +72,7 @@ import numpy as np
 from .. import parallel
 from ..closures.friction import FRICTION_MODELS
 from ..equations.twofluid2d import WALL_SOLIDS
-from ..equations.twofluid2d_fipy import ASSEMBLIES
+from ..equations.twofluid2d_fipy import ASSEMBLIES, FLOW_KSP_TYPES, FLOW_PC_TYPES
 from ..errors import InputError
 from ..equations.boundaries import WALL_LAYERS
 from ..equations.charge import SOLVERS
@@ -123,7 +123,12 @@ SCHEMA = {
                                  "serial or MPI), auto (direct serially, fipy on several ranks)"),
                  "charge_solver": Key("auto", str, choices=SOLVERS, doc="linear solver of the coupled charge step "
                                       "(auto: LU up to 2500 cells, block-preconditioned GMRES above; on several "
-                                      "MPI ranks auto and lu are PETSc GMRES + MUMPS LU)")},
+                                      "MPI ranks auto and lu are PETSc GMRES + MUMPS LU)"),
+                 "flow_ksp": Key("gmres", str, choices=FLOW_KSP_TYPES, doc="PETSc Krylov method of the flow's "
+                                 "solves (momentum, pressure, solids fraction, granular energy) under FiPy's PETSc "
+                                 "suite (PETSC_OPTIONS overrides it; serial SciPy runs use LU)"),
+                 "flow_pc": Key("lu", str, choices=FLOW_PC_TYPES, doc="PETSc preconditioner of the flow's solves "
+                                "(lu: MUMPS's parallel LU; gamg, hypre: algebraic multigrid for large grids)")},
 }
 
 BUBBLE_ALPHA = 0.2
@@ -186,7 +191,8 @@ class BubblingBed(Model):
         flow = dict(inlet_velocity=case["flow"]["gas_inlet_velocity"], gravity=case["flow"]["gravity"],
                     shear_rate_floor=fr["shear_rate_floor"], theta_min=case["granular"]["theta_min"],
                     outer=case["numerics"]["outer_iterations"], solve_theta=case["granular"]["solve"],
-                    wall=case.wall, wall_solids=case["wall"]["solids"], assembly=case["numerics"]["assembly"])
+                    wall=case.wall, wall_solids=case["wall"]["solids"], assembly=case["numerics"]["assembly"],
+                    petsc_solver=(case["numerics"]["flow_ksp"], case["numerics"]["flow_pc"]))
         self.charged = case["charge"]["enabled"]
         if self.charged:
             self.model = ChargedTwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,

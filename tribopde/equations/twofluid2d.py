@@ -313,13 +313,15 @@ class TwoFluid2D:
     assembly: the three linear systems, ``"direct"`` (numpy assembly and SuperLU), ``"fipy"`` (FiPy's equations
     and solver objects) or ``"auto"`` (direct serially, fipy on several ranks): see
     :func:`tribopde.equations.twofluid2d_fipy.resolve_assembly`.
+    petsc_solver: (KSP, PC) of the FiPy solves under FiPy's PETSc suite (the granular energy, and the three systems
+    on the fipy path): :func:`tribopde.equations.twofluid2d_fipy.model_solver`.
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
                  gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells",
-                 assembly="auto"):
+                 assembly="auto", petsc_solver=("gmres", "lu")):
         import fipy as fp
 
         from .vertical import energy_equation
@@ -341,7 +343,7 @@ class TwoFluid2D:
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.body_force, self.solve_theta = body_force, solve_theta
         self.assembly = resolve_assembly(assembly)
-        self.solver = model_solver()
+        self.solver = model_solver(*petsc_solver)
         normals = np.asarray(mesh.faceNormals)
         self.normals = normals
         self.exterior = np.asarray(mesh.exteriorFaces.value, dtype=bool)

@@ -76,15 +76,27 @@ def resolve_assembly(name):
     return name
 
 
-def model_solver():
+#: PETSc Krylov methods of the flow systems (``preonly`` is left out: FiPy's PETSc solve gives it a nonzero initial
+#: guess, which PETSc refuses)
+FLOW_KSP_TYPES = ("gmres", "fgmres", "bcgs")
+#: PETSc preconditioners of the flow systems (lu: MUMPS's parallel LU; the charge step's field split does not apply)
+FLOW_PC_TYPES = ("lu", "gamg", "hypre", "asm", "bjacobi", "jacobi", "none")
+
+
+def model_solver(ksp="gmres", pc="lu"):
     """The FiPy solver object of TwoFluid2D's FiPy solves (the granular energy, and the three systems on the fipy
     path), chosen by FiPy's solver suite (``FIPY_SOLVERS``, set by :func:`tribopde.parallel.configure`):
-    ``petsc``: :func:`~tribopde.equations.petsc_solvers.petsc_solver` (GMRES + MUMPS LU, from x = 0); ``scipy``: the
-    row-equilibrated SuperLU (:func:`~tribopde.equations.assembly.equilibrated_solver`); InputError otherwise."""
+    ``petsc``: :func:`~tribopde.equations.petsc_solvers.petsc_solver` (KSP ``ksp`` with preconditioner ``pc``, one
+    of :data:`FLOW_KSP_TYPES` and :data:`FLOW_PC_TYPES`; default GMRES + MUMPS LU; from x = 0); ``scipy``: the
+    row-equilibrated SuperLU (:func:`~tribopde.equations.assembly.equilibrated_solver`; ``ksp`` and ``pc`` do not
+    apply); InputError otherwise."""
+    for key, value, allowed in (("numerics.flow_ksp", ksp, FLOW_KSP_TYPES), ("numerics.flow_pc", pc, FLOW_PC_TYPES)):
+        if value not in allowed:
+            raise InputError(f"{key} = {value!r} is unknown: allowed are {', '.join(allowed)}")
     suite = parallel.suite()
     if suite == "petsc":
         from .petsc_solvers import petsc_solver
-        return petsc_solver(zero_guess=True)
+        return petsc_solver(ksp=ksp, pc=pc, zero_guess=True)
     if suite != "scipy":
         raise InputError(f"FIPY_SOLVERS = {suite!r}: the two-fluid models solve with 'scipy' (serial) or 'petsc'")
     from .assembly import equilibrated_solver
@@ -181,4 +193,4 @@ class FiPySystems:
             checked_solve(self.alpha_equation, self.solver, "solids fraction", var=self.model.alpha, dt=dt)
 
 
-__all__ = ["BACKWARD_ERROR_LIMIT", "ASSEMBLIES", "resolve_assembly", "model_solver", "checked_solve", "FiPySystems"]
+__all__ = ["BACKWARD_ERROR_LIMIT", "ASSEMBLIES", "FLOW_KSP_TYPES", "FLOW_PC_TYPES", "resolve_assembly", "model_solver", "checked_solve", "FiPySystems"]
