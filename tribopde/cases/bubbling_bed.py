@@ -77,7 +77,7 @@ from ..errors import InputError
 from ..equations.boundaries import WALL_LAYERS
 from ..equations.charge import SOLVERS
 from .casefile import REQUIRED, Key
-from .model import Conserved, Model, conserved_solids_volume
+from .model import Model, conserved_solids_volume, conserved_total_charge
 
 POS = dict(lo=0, lo_open=True)
 
@@ -266,11 +266,8 @@ class BubblingBed(Model):
         volumes = parallel.global_cell_volumes(self.mesh)   # the watched fields are the whole (gathered) fields
         guards = [conserved_solids_volume(self.mesh, 1e-10)]
         if self.charged and not self.case["charge"]["wall_charging"]:
-            # no wall exchange: the total charge is conserved (bound 1e-8 of int n |Q| dV at the start)
-            def nQ(v):
-                return v["Q"] * parallel.global_values(self.model.charge.n) * volumes
-            guards.append(Conserved("total charge", lambda v: float(np.sum(nQ(v))),
-                                    tolerance=lambda v: max(1e-8 * float(np.sum(np.abs(nQ(v)))), 1e-300)))
+            guards.append(conserved_total_charge(lambda v: v["Q"] * parallel.global_values(self.model.charge.n)
+                                                 * volumes))
         return guards
 
     # -- diagnostics ----------------------------------------------------------------------------------

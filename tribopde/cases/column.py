@@ -47,7 +47,7 @@ from scipy.optimize import brentq
 from ..closures import charging, kinetic
 from ..errors import DivergenceError, InputError
 from .casefile import REQUIRED, Key, as_case
-from .model import Conserved, Model, Series, conserved_solids_volume
+from .model import Model, Series, conserved_solids_volume, conserved_total_charge
 
 POS = dict(lo=0, lo_open=True)
 
@@ -274,13 +274,9 @@ class Column(Model):
         """What the time loop checks every step (Conserved): the solids volume (the plates keep the
         solids in; measured drift ~1e-15 relative, bound 1e-10) and, without wall charging, the total charge
         (bound 1e-8 of int n |Q| dz at the start)."""
-        def charge(v):
-            return np.sum(v["n"] * v["Q"]) * self.dz
-
         out = [conserved_solids_volume(self.mesh, 1e-10)]
         if self.transport is not None and not self.case["charge"]["wall_charging"]:
-            out.append(Conserved("total charge", charge,
-                                 tolerance=lambda v: max(1e-8 * np.sum(np.abs(v["n"] * v["Q"])) * self.dz, 1e-300)))
+            out.append(conserved_total_charge(lambda v: v["n"] * v["Q"] * self.dz))
         return out
 
     def solids_volume(self):

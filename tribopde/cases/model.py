@@ -177,6 +177,13 @@ def conserved_solids_volume(mesh, rtol):
     return Conserved("solids volume", solids_volume, tolerance=lambda v: rtol * solids_volume(v))
 
 
+def conserved_total_charge(cell_charges):
+    """The guard of a model whose walls exchange no charge: the total charge sum_i (n Q V)_i [C] stays within 1e-8
+    of sum_i |n Q V|_i at the start; ``cell_charges(values)`` gives the cells' n Q V from the watched fields."""
+    return Conserved("total charge", lambda v: float(np.sum(cell_charges(v))),
+                     tolerance=lambda v: max(1e-8 * float(np.sum(np.abs(cell_charges(v)))), 1e-300))
+
+
 @dataclass(frozen=True)
 class Bounded:
     """A quantity that physics forbids to grow: ``quantity(values)`` must stay <= its start value times
@@ -195,4 +202,4 @@ class Bounded:
         return None
 
 
-__all__ = ["Model", "Series", "Conserved", "Bounded", "conserved_solids_volume"]
+__all__ = ["Model", "Series", "Conserved", "Bounded", "conserved_solids_volume", "conserved_total_charge"]
