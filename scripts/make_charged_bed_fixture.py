@@ -40,9 +40,29 @@ CASE = ROOT / "models" / "bubbling_bed_charged.toml"
 VARIANTS = {"uncharged": ["charge.enabled=false"],
             "wall-charged": [],
             "pre-charged": ["initial.Q0=1e-14", "charge.wall_charging=false", "wall.q_eq=0"]}
-SERIES = ("pressure_drop", "bed_height", "bubble_diameter", "wall_alpha")
-SAMPLE_COLUMNS = {"pressure_drop": 1, "bed_height": 3, "bubble_diameter": 4, "wall_alpha": 7}   # of bed.samples
+SAMPLE_COLUMNS = {"pressure_drop": 0, "bed_height": 2, "bubble_diameter": 3, "wall_alpha": 6, "bubble_fraction": 7,
+                  "bubble_count": 8, "bubble_area": 9, "bubble_moment": 10}   # of BubblingBed.sample()
+SERIES = tuple(SAMPLE_COLUMNS) + ("dilute_fraction",)
 SNAPSHOTS = 4
+KEYS = ("pressure_drop", "bed_height", "wall_alpha", "bubble_diameter", "bubble_area_diameter", "bubble_fraction",
+        "bubble_count", "dilute_fraction")    # the summary keys compared
+
+
+def dilute_fraction(bed, height):
+    """Area share of the cells below the bed height with alpha < half of [initial] bed_alpha (the bed surface's
+    dense/dilute criterion, BubblingBed.bed_height, applied inside the bed: the bubbles as a 7.5 mm grid sees
+    them, without the connected-region labels or the 0.2 of bubble_diameter)."""
+    alpha = bed.rows(bed.model.alpha.value)
+    y = bed.rows(np.asarray(bed.mesh.cellCenters.value[1]))
+    below = y < height
+    return float(np.mean(alpha[below] < 0.5 * bed.case["initial"]["bed_alpha"])) if below.any() else 0.0
+
+
+def wall_field(bed):
+    """max |E_w| [V/m] over the conducting wall faces (0 uncharged): against air's breakdown, ~3 MV/m."""
+    if not bed.charged or not bed.model.charge.walls:
+        return 0.0
+    return max(float(np.max(np.abs(np.asarray(w.field.value)[w.faces]))) for w in bed.model.charge.walls)
 
 
 def window_means(t, dt, values, start, end, windows):
@@ -55,13 +75,15 @@ def window_means(t, dt, values, start, end, windows):
 
 
 def change(record, variant, key):
-    """(charged minus uncharged time average of ``key`` in a fixture record, its noise: twice the standard error of
-    that difference, 2 sqrt(s_c^2/N + s_u^2/N), s the sample standard deviation of a run's N sub-window means)."""
+    """(charged minus uncharged time average of ``key`` in a fixture record, its noise: twice the batch-means
+    standard error of that difference, 2 s_d/sqrt(N), s_d the sample standard deviation of the N sub-window
+    differences d_k = c_k - u_k).  Paired, because both runs start from the same state with the same numerics:
+    until the charge has grown (wall-charged) their windows are nearly equal, and s_d counts that correlation,
+    which sqrt(s_c^2/N + s_u^2/N) would not; once the runs have decorrelated both give the same."""
     runs = record["runs"]
     diff = runs[variant]["results"][key] - runs["uncharged"]["results"][key]
-    var = sum(np.var(runs[name]["windows"][key], ddof=1) / len(runs[name]["windows"][key])
-              for name in (variant, "uncharged"))
-    return diff, 2 * float(np.sqrt(var))
+    d = np.subtract(runs[variant]["windows"][key], runs["uncharged"]["windows"][key])
+    return diff, 2 * float(np.std(d, ddof=1) / np.sqrt(len(d)))
 
 
 def run(name, overrides, windows):
@@ -79,7 +101,8 @@ def run(name, overrides, windows):
         step(t, dt)
         sampled = len(bed.samples) > count
         sample = bed.samples[-1][1:] if sampled else bed.sample()
-        rows.append((bed.model.t, dt) + tuple(sample[SAMPLE_COLUMNS[k] - 1] for k in SERIES))
+        rows.append((bed.model.t, dt) + tuple(sample[c] for c in SAMPLE_COLUMNS.values())
+                    + (dilute_fraction(bed, sample[SAMPLE_COLUMNS["bed_height"]]), wall_field(bed)))
         alpha = bed.rows(bed.model.alpha.value)
         if sampled:
             mean_alpha[:] += dt * alpha
@@ -94,11 +117,15 @@ def run(name, overrides, windows):
     averaged = t >= start - 1e-12
     record = {"overrides": overrides + VARIANTS[name], "results": bed.results(), "cpu_s": cpu, "wall_s": wall,
               "solids_volume": [volume0, bed.model.solids_volume()],
-              "series": {"t": t.tolist(), "dt": dt.tolist(),
+              "series": {"t": t.tolist(), "dt": dt.tolist(), "wall_field": s[:, -1].tolist(),
                          **{k: s[:, 2 + i].tolist() for i, k in enumerate(SERIES)}},
               "windows": {k: window_means(t[averaged], dt[averaged], s[averaged, 2 + i], start, t_end, windows)
                           for i, k in enumerate(SERIES)},
               "mean_alpha": np.round(mean_alpha / dt[averaged].sum(), 5).tolist(), "snapshots": snaps}
+    w = record["windows"]
+    w["bubble_area_diameter"] = [m / a if a else 0.0 for m, a in zip(w["bubble_moment"], w["bubble_area"])]
+    record["results"]["dilute_fraction"] = float(np.sum(dt[averaged] * s[averaged, 2 + SERIES.index(
+        "dilute_fraction")]) / dt[averaged].sum())
     if bed.charged:
         m = bed.model
         record["charge_series"] = np.asarray(bed.charge_series).T.tolist()
@@ -109,11 +136,11 @@ def run(name, overrides, windows):
 
 def main():
     parser = argparse.ArgumentParser()
-    bed_arguments(parser, nx=20, ny=100, t_end=2.0, average_from=0.5)
+    bed_arguments(parser, nx=20, ny=100, t_end=4.0, average_from=0.5)
     parser.add_argument("--variants", nargs="+", choices=[v for v in VARIANTS if v != "uncharged"],
                         default=["wall-charged", "pre-charged"], help="the charged runs beside the uncharged one")
-    parser.add_argument("--windows", type=int, default=6, help="sub-windows of the averaging window")
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--windows", type=int, default=7, help="sub-windows of the averaging window")
+    parser.add_argument("--jobs", type=int, default=3)
     parser.add_argument("--out", default=None)
     parser.add_argument("--allow-dirty", action="store_true")
     args = parser.parse_args()
@@ -130,12 +157,12 @@ def main():
     out = Path(args.out or ROOT / "tests" / "fixtures" / f"charged_bed_{args.nx}x{args.ny}.json")
     out.write_text(json.dumps(record) + "\n")
     for name, r in runs.items():
-        print(name, f"cpu {r['cpu_s']:.0f} s", {k: r["results"].get(k) for k in SERIES + ("wall_charge",
+        print(name, f"cpu {r['cpu_s']:.0f} s", {k: r["results"].get(k) for k in KEYS + ("wall_charge",
               "mean_charge", "charge_drift", "solids_mass_drift")}, {k: np.round(v, 5).tolist() for k, v in
               r["windows"].items()})
     for variant in args.variants:
         print(variant, "minus uncharged (difference, 2 standard errors):",
-              {k: change(record, variant, k) for k in SERIES})
+              {k: change(record, variant, k) for k in KEYS})
 
 
 if __name__ == "__main__":

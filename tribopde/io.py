@@ -49,7 +49,8 @@ RESULT_UNITS = {
     # bubbling_bed
     "pressure_drop_weight_ratio": "-", "wall_shear_share": "-", "distributor_solids_share": "-",
     "face_pressure_drop_weight_ratio": "-",
-    "bubble_diameter": "m", "alpha_min": "-",
+    "bubble_diameter": "m", "bubble_fraction": "-", "bubble_count": "-", "bubble_area_diameter": "m",
+    "alpha_min": "-",
     "alpha_max_reached": "-", "rejected_steps": "-", "mean_dt": "s", "wall_clock_s": "s",
     "cell_steps_per_second": "1/s", "wall_alpha": "-",
     # riser

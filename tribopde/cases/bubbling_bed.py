@@ -53,7 +53,10 @@ out), ``face_pressure_drop_weight_ratio`` (the same ratio with the pressure drop
 extrapolated from the two bottom rows, to the outlet face, less the gas column of the whole height), ``bed_height`` [m] (where
 the laterally averaged alpha falls through half of ``bed_alpha``, searching down from the top),
 ``bubble_diameter`` [m] (mean equivalent diameter 2 sqrt(A/pi) of the connected regions with alpha < 0.2
-below the bed height; 0 if none), ``solids_mass_drift`` (max |M(t) - M(0)|/M(0) over every step),
+below the bed height; 0 if none), ``bubble_fraction`` (their total area over the area of the cells below the bed
+height), ``bubble_count`` (their number), ``bubble_area_diameter`` [m] (all bubbles of all samples pooled,
+weighted by area and dt: sum dt sum_i A_i d_i / sum dt sum_i A_i; 0 if none: unlike ``bubble_diameter`` neither
+a sample without bubbles nor a one-cell bubble counts as much as a large one), ``solids_mass_drift`` (max |M(t) - M(0)|/M(0) over every step),
 ``alpha_min``, ``alpha_max_reached`` (the extremes over every step), ``steps``, ``rejected_steps``,
 ``mean_dt`` [s], ``wall_clock_s``, ``cell_steps_per_second``, ``t_final`` [s], ``wall_alpha`` (time-averaged
 mean alpha of the wall cells, the first and last cell columns over the full height), ``units``; charged beds
@@ -295,17 +298,21 @@ class BubblingBed(Model):
         a0, a1 = profile[top], profile[top + 1]
         return float(y[top] + (a0 - half) / (a0 - a1) * (y[top + 1] - y[top]))
 
-    def bubble_diameters(self, bed_height):
-        """Equivalent diameters 2 sqrt(A/pi) [m] of the connected regions with alpha < 0.2 below bed_height."""
+    def bubble_areas(self, bed_height):
+        """(Areas A [m2] of the connected regions with alpha < 0.2 below bed_height, the area [m2] of all cells
+        below bed_height)."""
         from scipy import ndimage
         alpha = self.rows(self.model.alpha)
         y = self.rows(np.asarray(self.mesh.cellCenters.value[1]))
         area = self.rows(np.asarray(self.mesh.cellVolumes))
-        labels, count = ndimage.label((alpha < BUBBLE_ALPHA) & (y < bed_height))
-        if count == 0:
-            return np.zeros(0)
-        areas = ndimage.sum(area, labels, index=np.arange(1, count + 1))
-        return 2 * np.sqrt(np.asarray(areas) / np.pi)
+        below = y < bed_height
+        labels, count = ndimage.label((alpha < BUBBLE_ALPHA) & below)
+        areas = ndimage.sum(area, labels, index=np.arange(1, count + 1)) if count else np.zeros(0)
+        return np.asarray(areas, dtype=float), float(area[below].sum())
+
+    def bubble_diameters(self, bed_height):
+        """Equivalent diameters 2 sqrt(A/pi) [m] of the connected regions with alpha < 0.2 below bed_height."""
+        return 2 * np.sqrt(self.bubble_areas(bed_height)[0] / np.pi)
 
     def wall_shear_force(self):
         """Upward shear force of both phases on the side walls [N/m per unit depth]: sum over the wall faces of
@@ -338,13 +345,17 @@ class BubblingBed(Model):
         """(pressure drop [Pa], wall shear force [N/m], bed height [m], mean bubble diameter [m], solids pressure
         of the bottom cell row [Pa], pressure drop from the distributor face to the outlet [Pa]: the bottom rows'
         mean pressures extrapolated linearly to the distributor, 1.5 P_0 - 0.5 P_1 on a uniform grid, minus the
-        outlet's P = 0, wall-cell alpha [-]) now."""
+        outlet's P = 0, wall-cell alpha [-], bubble fraction [-], bubble count, sum_i A_i [m2], sum_i A_i d_i
+        [m3]) now (bubbles of :meth:`bubble_areas`, d_i = 2 sqrt(A_i/pi))."""
         P = self.rows(self.model.P)
         height = self.bed_height()
-        bubbles = self.bubble_diameters(height)
+        areas, bed_area = self.bubble_areas(height)
+        diameters = 2 * np.sqrt(areas / np.pi)
         return (float(P[0].mean() - P[-1].mean()), self.wall_shear_force(), height,
-                float(bubbles.mean()) if len(bubbles) else 0.0, float(self.rows(self.model.P_s)[0].mean()),
-                float(1.5 * P[0].mean() - 0.5 * P[1].mean()), self.wall_alpha())
+                float(diameters.mean()) if len(areas) else 0.0, float(self.rows(self.model.P_s)[0].mean()),
+                float(1.5 * P[0].mean() - 0.5 * P[1].mean()), self.wall_alpha(),
+                float(areas.sum() / bed_area) if bed_area else 0.0, float(len(areas)), float(areas.sum()),
+                float(np.sum(areas * diameters)))
 
     def results(self):
         """The summary scalars (see the module docstring) with their units under ``units``."""
@@ -355,16 +366,18 @@ class BubblingBed(Model):
         if self.samples:
             s = np.asarray(self.samples)
             w = s[:, 0] / s[:, 0].sum()
-            dp, shear, height, bubble, bottom_Ps, dp_faces, wall_alpha = (float(np.sum(w * s[:, k]))
-                                                                           for k in range(1, 8))
+            (dp, shear, height, bubble, bottom_Ps, dp_faces, wall_alpha, fraction, count, area,
+             moment) = (float(np.sum(w * s[:, k])) for k in range(1, s.shape[1]))
         else:
-            dp, shear, height, bubble, bottom_Ps, dp_faces, wall_alpha = self.sample()
+            dp, shear, height, bubble, bottom_Ps, dp_faces, wall_alpha, fraction, count, area, moment = self.sample()
         steps = self.model.steps
         return {"pressure_drop": dp, "pressure_drop_weight_ratio": (dp - gas_column) * self.width / weight,
                 "wall_shear_share": shear / weight, "distributor_solids_share": bottom_Ps * self.width / weight,
                 "face_pressure_drop_weight_ratio": (dp_faces - c.gas.rho * c["flow"]["gravity"] * self.height)
                 * self.width / weight,
                 "bed_height": height, "bubble_diameter": bubble, "wall_alpha": wall_alpha,
+                "bubble_fraction": fraction, "bubble_count": count,
+                "bubble_area_diameter": moment / area if area else 0.0,
                 "solids_mass_drift": self.mass_drift, "alpha_min": self.alpha_extremes[0],
                 "alpha_max_reached": self.alpha_extremes[1], "steps": steps,
                 "rejected_steps": self.model.rejected, "mean_dt": self.model.t / steps if steps else None,
