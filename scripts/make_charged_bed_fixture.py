@@ -25,6 +25,7 @@ wall time.  The record carries the git commit and refuses uncommitted sources (t
 import argparse
 import json
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -34,7 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from benchutil import bed_arguments, bed_overrides, machine, source_stamp, timed_solve  # noqa: E402
+import tribopde  # noqa: E402
+from benchutil import bed_arguments, bed_overrides, machine, source_stamp  # noqa: E402
 
 CASE = ROOT / "models" / "bubbling_bed_charged.toml"
 VARIANTS = {"uncharged": ["charge.enabled=false"],
@@ -74,6 +76,23 @@ def window_means(t, dt, values, start, end, windows):
     return [float(np.sum(dt[which == k] * values[which == k]) / np.sum(dt[which == k])) for k in range(windows)]
 
 
+def autocorrelation_time(t, values):
+    """Integrated autocorrelation time tau = h (1/2 + sum_{k=1}^{K-1} rho_k) [s] of a series sampled at times t,
+    linearly resampled to its median step h; rho_k the normalised autocovariance at lag k h and K the first lag
+    with rho_K <= 0 (the noisy tail cut).  The variance of a mean over a span T >> tau is 2 tau var/T, and
+    sub-window (batch) means are nearly independent when the windows are several tau long.  0 for a constant."""
+    t = np.asarray(t)
+    h = float(np.median(np.diff(t)))
+    grid = np.arange(t[0], t[-1], h)
+    x = np.interp(grid, t, values)
+    x = x - x.mean()
+    if not np.any(x):
+        return 0.0
+    rho = np.correlate(x, x, "full")[len(x) - 1:] / np.dot(x, x)
+    cut = int(np.argmax(rho <= 0)) or len(rho)
+    return float(h * (0.5 + rho[1:cut].sum()))
+
+
 def change(record, variant, key):
     """(charged minus uncharged time average of ``key`` in a fixture record, its noise: twice the batch-means
     standard error of that difference, 2 s_d/sqrt(N), s_d the sample standard deviation of the N sub-window
@@ -86,15 +105,18 @@ def change(record, variant, key):
     return diff, 2 * float(np.std(d, ddof=1) / np.sqrt(len(d)))
 
 
-def run(name, overrides, windows):
-    """One bed: build, solve with a per-step recorder, and the record of the module docstring."""
+def run(name, overrides, window, checkpoints=None):
+    """One bed: build, solve with a per-step recorder, and the record of the module docstring; with
+    ``checkpoints`` (a directory) also the record so far at the end of every averaging window, as
+    ``<name>_<k>.json`` (k windows done), so that a run stopped early still gives whole windows."""
     from tribopde.cases.bubbling_bed import build
+    cpu0, wall0 = time.process_time(), time.perf_counter()
     bed = build(CASE, overrides + VARIANTS[name])
     t_end, start = bed.case["time"]["t_end"], bed.case["time"]["average_from"]
-    snap_times = list(np.linspace(start, t_end, SNAPSHOTS))
     rows, snaps, mean_alpha = [], [], np.zeros((bed.ny, bed.nx))
     step = bed.step
     volume0 = bed.model.solids_volume()
+    done = [0]                                        # whole windows recorded
 
     def recorded(t, dt):
         count = len(bed.samples)
@@ -106,32 +128,73 @@ def run(name, overrides, windows):
         alpha = bed.rows(bed.model.alpha.value)
         if sampled:
             mean_alpha[:] += dt * alpha
-        if snap_times and bed.model.t >= snap_times[0] - 1e-9:
+        if bed.model.t >= start + (len(snaps) * window / 2) - 1e-9:
             snaps.append({"t": bed.model.t, "alpha": np.round(alpha, 4).tolist()})
-            snap_times.pop(0)
+        if checkpoints and bed.model.t >= start + (done[0] + 1) * window - 1e-9:
+            done[0] += 1
+            path = Path(checkpoints) / f"{name}_{done[0]:03d}.json"
+            path.write_text(json.dumps(record(done[0])) + "\n")
+
+    def record(windows):
+        s = np.asarray(rows)
+        t, dt = s[:, 0], s[:, 1]
+        averaged = t >= start - 1e-12
+        now = bed.model.t
+        shown = [min(snaps, key=lambda snap: abs(snap["t"] - t_shot)) for t_shot in np.linspace(start, now, SNAPSHOTS)]
+        out = {"overrides": overrides + VARIANTS[name], "results": bed.results(),
+               "cpu_s": time.process_time() - cpu0, "wall_s": time.perf_counter() - wall0,
+               "solids_volume": [volume0, bed.model.solids_volume()],
+               "series": {"t": t.tolist(), "dt": dt.tolist(), "wall_field": s[:, -1].tolist(),
+                          **{k: s[:, 2 + i].tolist() for i, k in enumerate(SERIES)}},
+               "windows": {k: window_means(t[averaged], dt[averaged], s[averaged, 2 + i], start, now, windows)
+                           for i, k in enumerate(SERIES)},
+               "mean_alpha": np.round(mean_alpha / dt[averaged].sum(), 5).tolist(), "snapshots": shown}
+        w = out["windows"]
+        w["bubble_area_diameter"] = [m / a if a else 0.0 for m, a in zip(w["bubble_moment"], w["bubble_area"])]
+        out["results"]["dilute_fraction"] = float(np.sum(dt[averaged] * s[averaged, 2 + SERIES.index(
+            "dilute_fraction")]) / dt[averaged].sum())
+        if bed.charged:
+            m = bed.model
+            out["charge_series"] = np.asarray(bed.charge_series).T.tolist()
+            out["charge_budget"] = {"total": m.total_charge(), "initial": bed.charge0,
+                                    "wall_exchange": m.wall_exchange, "largest_abs": bed.charge_scale}
+        return out
 
     bed.step = recorded
-    wall, cpu = timed_solve(bed)
-    s = np.asarray(rows)
-    t, dt = s[:, 0], s[:, 1]
-    averaged = t >= start - 1e-12
-    record = {"overrides": overrides + VARIANTS[name], "results": bed.results(), "cpu_s": cpu, "wall_s": wall,
-              "solids_volume": [volume0, bed.model.solids_volume()],
-              "series": {"t": t.tolist(), "dt": dt.tolist(), "wall_field": s[:, -1].tolist(),
-                         **{k: s[:, 2 + i].tolist() for i, k in enumerate(SERIES)}},
-              "windows": {k: window_means(t[averaged], dt[averaged], s[averaged, 2 + i], start, t_end, windows)
-                          for i, k in enumerate(SERIES)},
-              "mean_alpha": np.round(mean_alpha / dt[averaged].sum(), 5).tolist(), "snapshots": snaps}
-    w = record["windows"]
-    w["bubble_area_diameter"] = [m / a if a else 0.0 for m, a in zip(w["bubble_moment"], w["bubble_area"])]
-    record["results"]["dilute_fraction"] = float(np.sum(dt[averaged] * s[averaged, 2 + SERIES.index(
-        "dilute_fraction")]) / dt[averaged].sum())
-    if bed.charged:
-        m = bed.model
-        record["charge_series"] = np.asarray(bed.charge_series).T.tolist()
-        record["charge_budget"] = {"total": m.total_charge(), "initial": bed.charge0, "wall_exchange": m.wall_exchange,
-                                   "largest_abs": bed.charge_scale}
-    return record
+    tribopde.solve(bed)
+    return record(int(round((t_end - start) / window)))
+
+
+def report(record):
+    """Print every run's summary and windows and every charged-minus-uncharged change of :data:`KEYS`."""
+    runs = record["runs"]
+    for name, r in runs.items():
+        print(name, f"cpu {r['cpu_s']:.0f} s", {k: r["results"].get(k) for k in KEYS + ("wall_charge",
+              "mean_charge", "charge_drift", "solids_mass_drift", "t_final")}, {k: np.round(v, 5).tolist() for k, v in
+              r["windows"].items()})
+        print("  autocorrelation times [s]:", {k: round(autocorrelation_time(*after(r, record, k)), 3) for k in KEYS})
+    for variant in (v for v in runs if v != "uncharged"):
+        print(variant, "minus uncharged (difference, 2 standard errors):",
+              {k: change(record, variant, k) for k in KEYS})
+
+
+def after(run_record, record, key):
+    """(t, values) of a run's per-step series of ``key`` from average_from on (bubble_area_diameter: the
+    bubble_moment series, its numerator)."""
+    start = float(next(o for o in record["overrides"] if o.startswith("time.average_from=")).split("=")[1])
+    s = run_record["series"]
+    t = np.asarray(s["t"])
+    return t[t >= start - 1e-12], np.asarray(s["bubble_moment" if key == "bubble_area_diameter" else key])[
+        t >= start - 1e-12]
+
+
+def assemble(directory):
+    """The record from the checkpoints of ``directory``: every run at the most windows all runs have done."""
+    directory = Path(directory)
+    meta = json.loads((directory / "meta.json").read_text())
+    done = min(max(int(p.stem.rsplit("_", 1)[1]) for p in directory.glob(f"{name}_*.json")) for name in meta["names"])
+    runs = {name: json.loads((directory / f"{name}_{done:03d}.json").read_text()) for name in meta["names"]}
+    return dict(meta["record"], windows=done, load_after=machine()["uptime"], runs=runs)
 
 
 def main():
@@ -139,30 +202,34 @@ def main():
     bed_arguments(parser, nx=20, ny=100, t_end=4.0, average_from=0.5)
     parser.add_argument("--variants", nargs="+", choices=[v for v in VARIANTS if v != "uncharged"],
                         default=["wall-charged", "pre-charged"], help="the charged runs beside the uncharged one")
-    parser.add_argument("--windows", type=int, default=7, help="sub-windows of the averaging window")
+    parser.add_argument("--window", type=float, default=0.5, help="length [s] of the averaging sub-windows")
     parser.add_argument("--jobs", type=int, default=3)
+    parser.add_argument("--checkpoints", default=None, help="directory for every run's record after each window")
+    parser.add_argument("--assemble", default=None, help="write the fixture from this checkpoint directory")
     parser.add_argument("--out", default=None)
     parser.add_argument("--allow-dirty", action="store_true")
     args = parser.parse_args()
+    out = Path(args.out or ROOT / "tests" / "fixtures" / f"charged_bed_{args.nx}x{args.ny}.json")
+    if args.assemble:
+        record = assemble(args.assemble)
+        out.write_text(json.dumps(record) + "\n")
+        report(record)
+        return
     commit, clean = source_stamp(ROOT, args.allow_dirty)
     overrides = bed_overrides(args) + ["output.plots=false", "output.progress=false"]
     names = ["uncharged"] + args.variants
-    load_before = machine()
+    head = {"case": str(CASE.relative_to(ROOT)), "overrides": overrides, "window_s": args.window,
+            "git_commit": commit, "sources_clean": clean, "machine_before": machine()}
+    if args.checkpoints:
+        Path(args.checkpoints).mkdir(parents=True, exist_ok=True)
+        (Path(args.checkpoints) / "meta.json").write_text(json.dumps({"names": names, "record": head}))
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {name: pool.submit(run, name, overrides, args.windows) for name in names}
+        futures = {name: pool.submit(run, name, overrides, args.window, args.checkpoints) for name in names}
         runs = {name: future.result() for name, future in futures.items()}
-    record = {"case": str(CASE.relative_to(ROOT)), "overrides": overrides, "windows": args.windows,
-              "git_commit": commit, "sources_clean": clean, "machine_before": load_before,
-              "load_after": machine()["uptime"], "runs": runs}
-    out = Path(args.out or ROOT / "tests" / "fixtures" / f"charged_bed_{args.nx}x{args.ny}.json")
+    record = dict(head, windows=len(runs["uncharged"]["windows"]["wall_alpha"]), load_after=machine()["uptime"],
+                  runs=runs)
     out.write_text(json.dumps(record) + "\n")
-    for name, r in runs.items():
-        print(name, f"cpu {r['cpu_s']:.0f} s", {k: r["results"].get(k) for k in KEYS + ("wall_charge",
-              "mean_charge", "charge_drift", "solids_mass_drift")}, {k: np.round(v, 5).tolist() for k, v in
-              r["windows"].items()})
-    for variant in args.variants:
-        print(variant, "minus uncharged (difference, 2 standard errors):",
-              {k: change(record, variant, k) for k in KEYS})
+    report(record)
 
 
 if __name__ == "__main__":
