@@ -48,7 +48,7 @@ from pde import MemoryStorage
 from tribopde import build, solve
 
 sys.path.insert(0, str(Path("../scripts").resolve()))
-from make_charged_bed_fixture import change  # noqa: E402
+from make_charged_bed_fixture import after, autocorrelation_time, change  # noqa: E402
 
 TINY = ["domain.nx=6", "domain.ny=12", "domain.height=0.06", "domain.width=0.02", "initial.bed_height=0.03",
         "time.t_end=0.03", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0", "output.plots=false",
@@ -144,17 +144,25 @@ ax.set(xlabel="wall-cell alpha minus uncharged (time average) [-]", ylabel="y [c
 ax.legend()
 fig.tight_layout()
 
-keys = ("wall_alpha", "bubble_diameter", "pressure_drop", "bed_height")
-print(f"20 x 100, 2 s, averages from 0.5 s (commit {record['git_commit'][:10]}):")
-print(f"{'':22s}" + "".join(f"{k:>18s}" for k in keys))
+keys = ("wall_alpha", "bubble_diameter", "bubble_area_diameter", "bubble_fraction", "dilute_fraction",
+        "bubble_count", "pressure_drop", "bed_height")
+end = runs["uncharged"]["results"]["t_final"]
+print(f"20 x 100, {end:.2f} s, averages from 0.5 s over {record['windows']} windows of {record['window_s']} s "
+      f"(commit {record['git_commit'][:10]}):")
+print(f"{'':18s}" + "".join(f"{k[:14]:>15s}" for k in keys))
 for name, run in runs.items():
-    print(f"{name:22s}" + "".join(f"{run['results'][k]:18.5g}" for k in keys))
-    print(f"{'  sub-window sd':22s}" + "".join(f"{np.std(run['windows'][k], ddof=1):18.2g}" for k in keys))
+    print(f"{name:18s}" + "".join(f"{run['results'][k]:15.5g}" for k in keys))
+    print(f"{'  window sd':18s}" + "".join(f"{np.std(run['windows'][k], ddof=1):15.2g}" for k in keys))
+    print(f"{'  tau [s]':18s}" + "".join(f"{autocorrelation_time(*after(run, record, k)):15.3f}" for k in keys))
 for name in ("wall-charged", "pre-charged"):
-    print(f"{name} minus uncharged, +- 2 standard errors:")
+    print(f"{name} minus uncharged, +- 2 standard errors (paired windows):")
     for k in keys:
         diff, noise = change(record, name, k)
         verdict = "resolved" if abs(diff) > noise else "not resolved at this length"
-        print(f"  {k:16s} {diff:+.3g} +- {noise:.2g}  {verdict}")
+        print(f"  {k:20s} {diff:+.3g} +- {noise:.2g}  {verdict}")
     print("  end: wall charge {:.3g} C, mean charge {:.3g} C, charge_drift {:.1e}".format(
         *(runs[name]["results"][k] for k in ("wall_charge", "mean_charge", "charge_drift"))))
+    field = np.asarray(runs[name]["series"]["wall_field"])
+    over = np.asarray(runs[name]["series"]["t"])[field > 3e6]
+    print(f"  largest wall field {field.max() / 1e6:.2f} MV/m (air breaks down at ~3 MV/m)"
+          + (f", above 3 MV/m from t = {over[0]:.2f} s" if len(over) else ""))

@@ -1,26 +1,31 @@
 """Run the charged bubbling bed and the same bed uncharged with identical numerics, long enough for time averages,
 and write tests/fixtures/charged_bed_<nx>x<ny>.json, which tests/test_charged_bed_fixture.py checks (the sign
-of the change of wall_alpha and bubble_diameter where it exceeds the window-to-window spread, the charge budget,
-solids conservation) and gallery/charged_bed.py shows.
+of the change of wall_alpha and of the bubble statistics where it exceeds twice its standard error, the charge
+budget, solids conservation, the sub-windows against the autocorrelation times) and gallery/charged_bed.py shows.
 
     nice -n 10 .venv/bin/python scripts/make_charged_bed_fixture.py [--variants wall-charged pre-charged]
-        [--nx 20 --ny 100 --t-end 2 --average-from 0.5 --windows 6 --jobs 2]
+        [--nx 20 --ny 100 --t-end 4 --average-from 0.5 --window 0.5 --jobs 3] [--checkpoints DIR]
+    .venv/bin/python scripts/make_charged_bed_fixture.py --assemble DIR [--window 0.25]
 
 Every run is models/bubbling_bed_charged.toml with the grid and times overridden; the runs differ only in the
 charge keys of :data:`VARIANTS`: ``uncharged`` (``charge.enabled = false``: the same flow, walls and solver),
 ``wall-charged`` (the case file as it is: grounded walls charging a neutral bed toward q_eq = 10 pC) and
 ``pre-charged`` (uniform Q0 = 10 fC, no wall exchange, q_eq = 0: no charge source, a space charge from the start;
 its wall faces carry Q_w > Q_P, the zero-flux balance of conduction along E_w and diffusion back).
-The uncharged run is always made.  The runs go in parallel over ``--jobs`` processes.
+The uncharged run is always made.  The runs go in parallel over ``--jobs`` processes.  With ``--checkpoints``
+every run also writes its record so far after each ``--window`` of the averaging span (``<name>_<k>.json``);
+``--assemble`` makes the fixture from the most windows that all runs have passed, with the sub-window means
+recomputed for ``--window`` (a run stopped early for time still gives a whole, consistent fixture).
 
 Per run: the summary results (:meth:`tribopde.cases.bubbling_bed.BubblingBed.results`: time averages over t >=
-average_from), the per-step series from t = 0 (t, dt, pressure_drop, bed_height, bubble_diameter, wall_alpha),
-the time averages of those four over ``--windows`` equal sub-windows of [average_from, t_end] (the spread that a
-charged-minus-uncharged difference is judged against), the time-averaged alpha field and alpha snapshots (rows
-bottom to top), for charged runs the (t, wall charge, mean charge) series and the end charge budget (total
-charge C, initial C0, wall exchange X, largest int n|Q| dV), the solids volume at the start and the end, CPU and
-wall time.  The record carries the git commit and refuses uncommitted sources (tribopde/, models/) unless
-``--allow-dirty`` (then ``sources_clean`` = false).
+average_from, and ``dilute_fraction``, see :func:`dilute_fraction`), the per-step series from t = 0 (t, dt, the
+:data:`SERIES` and the largest wall field, :func:`wall_field`), the time averages of those over equal sub-windows
+of [average_from, t_final] (the batches that a charged-minus-uncharged difference is judged by, :func:`change`;
+``bubble_area_diameter`` per window is the window's bubble_moment over its bubble_area), the time-averaged alpha
+field and four alpha snapshots (rows bottom to top), for charged runs the (t, wall charge, mean charge) series
+and the end charge budget (total charge C, initial C0, wall exchange X, largest int n|Q| dV), the solids volume
+at the start and the end, CPU (of the worker process) and wall time.  The record carries the git commit and
+refuses uncommitted sources (tribopde/, models/) unless ``--allow-dirty`` (then ``sources_clean`` = false).
 """
 import argparse
 import json
@@ -188,13 +193,25 @@ def after(run_record, record, key):
         t >= start - 1e-12]
 
 
-def assemble(directory):
-    """The record from the checkpoints of ``directory``: every run at the most windows all runs have done."""
+def assemble(directory, window=None):
+    """The record from the checkpoints of ``directory``: every run at the most checkpoints all runs have passed,
+    its sub-window means recomputed from the series for sub-windows of ``window`` [s] (default: the run's)."""
     directory = Path(directory)
     meta = json.loads((directory / "meta.json").read_text())
     done = min(max(int(p.stem.rsplit("_", 1)[1]) for p in directory.glob(f"{name}_*.json")) for name in meta["names"])
     runs = {name: json.loads((directory / f"{name}_{done:03d}.json").read_text()) for name in meta["names"]}
-    return dict(meta["record"], windows=done, load_after=machine()["uptime"], runs=runs)
+    head = dict(meta["record"], load_after=machine()["uptime"])
+    window = window or head["window_s"]
+    start = float(next(o for o in head["overrides"] if o.startswith("time.average_from=")).split("=")[1])
+    for r in runs.values():
+        t, dt = np.asarray(r["series"]["t"]), np.asarray(r["series"]["dt"])
+        averaged = t >= start - 1e-12
+        count = int(round((t[-1] - start) / window))
+        r["windows"] = {k: window_means(t[averaged], dt[averaged], np.asarray(r["series"][k])[averaged], start, t[-1],
+                                        count) for k in SERIES}
+        w = r["windows"]
+        w["bubble_area_diameter"] = [m / a if a else 0.0 for m, a in zip(w["bubble_moment"], w["bubble_area"])]
+    return dict(head, window_s=window, windows=count, runs=runs)
 
 
 def main():
@@ -211,7 +228,7 @@ def main():
     args = parser.parse_args()
     out = Path(args.out or ROOT / "tests" / "fixtures" / f"charged_bed_{args.nx}x{args.ny}.json")
     if args.assemble:
-        record = assemble(args.assemble)
+        record = assemble(args.assemble, args.window if "--window" in sys.argv else None)
         out.write_text(json.dumps(record) + "\n")
         report(record)
         return

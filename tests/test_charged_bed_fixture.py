@@ -1,13 +1,15 @@
-"""The charged bubbling bed against the uncharged one over 2 s (tests/fixtures/charged_bed_20x100.json, made by
+"""The charged bubbling bed against the uncharged one (tests/fixtures/charged_bed_20x100.json, made by
 scripts/make_charged_bed_fixture.py: models/bubbling_bed_charged.toml on 20 x 100 cells, averages from 0.5 s,
 the uncharged run the same case with charge.enabled = false).
 
 The direction of each change is the physics', fixed before the runs (see :data:`EXPECTED`), and asserted only
-where the difference is resolved: larger than twice its standard error from the six 0.25 s sub-window means of
-each run (``change`` of scripts/make_charged_bed_fixture.py).  A difference inside that noise is asserted to be inside it (:data:`NOT_RESOLVED`):
-"not resolved at this length", so a longer or finer rerun that resolves it fails here until it is judged; a
-resolved change against the expectation is listed in :data:`OPPOSITE_SIGN` with why.
-Beside the signs: the charge budget (charge in = wall exchange) and the solids volume (no solids leave).
+where the difference is resolved: larger than twice its batch-means standard error from the sub-window
+differences of the paired runs (``change`` of scripts/make_charged_bed_fixture.py), the sub-windows longer than
+every compared statistic's autocorrelation time (checked here).  A difference inside that noise is asserted to
+be inside it (:data:`NOT_RESOLVED`): "not resolved at this length", so a longer or finer rerun that resolves it
+fails here until it is judged; a resolved change against the expectation is listed in :data:`OPPOSITE_SIGN`
+with why.  Beside the signs: the charge budget (charge in = wall exchange), the solids volume (no solids leave)
+and the pre-charged bed's first wall field against the uniform slab's.
 """
 import json
 import sys
@@ -19,26 +21,21 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from make_charged_bed_fixture import change  # noqa: E402
+from make_charged_bed_fixture import after, autocorrelation_time, change  # noqa: E402
 
 FIXTURE = ROOT / "tests" / "fixtures" / "charged_bed_20x100.json"
-WINDOWS = 6
+START = 0.5
 
 # The direction the physics gives, charged minus uncharged.  wall_alpha: the grounded walls carry the image charge
 # of the particles' space charge, so E points from the charged bed into the walls and n Q E (Q^2 E/Q: either sign
-# of Q) pushes the solids toward them: +1.  bubble_diameter: a bubble is a hole in the space charge, i.e. a charge
-# of the opposite sign in the uniform one, so n Q E pulls the surrounding solids into it: -1.
-EXPECTED = {("pre-charged", "wall_alpha"): +1, ("pre-charged", "bubble_diameter"): -1,
-            ("wall-charged", "wall_alpha"): +1, ("wall-charged", "bubble_diameter"): -1}
-# Measured (the fixture's commit: no-slip walls, the unresolved-layer wall closure, the momentum-conserving cell
-# velocities): both wall_alpha changes are resolved with the physics' sign (wall-charged +0.0061 +- 0.0044,
-# pre-charged +0.0111 +- 0.0038); both bubble_diameter changes are inside the noise at 2 s (+0.2 mm +- 4.6 mm,
-# +2.5 mm +- 4.9 mm: the half-second bubble sizes swing between 0 and 13 mm): not resolved at this length.
-NOT_RESOLVED = {("wall-charged", "bubble_diameter"), ("pre-charged", "bubble_diameter")}
-# Resolved against the expectation: none at this fixture.  (The previous fixture, with free-slip walls and the
-# Taylor wall closure, had the pre-charged bubbles grow by 6.0 mm +- 4.9 mm and the wall-charged wall_alpha
-# unresolved.)
-OPPOSITE_SIGN = set()
+# of Q) pushes the solids toward them: +1.  The bubble statistics (bubble_diameter, the per-sample mean size;
+# bubble_area_diameter, all bubbles pooled and weighted by area; bubble_fraction, their area share of the bed;
+# dilute_fraction, the share of bed cells below half the bed's alpha): a bubble is a hole in the space charge,
+# i.e. a charge of the opposite sign in the uniform one, so n Q E pulls the surrounding solids into it: -1.
+BUBBLE_KEYS = ("bubble_diameter", "bubble_area_diameter", "bubble_fraction", "dilute_fraction")
+EXPECTED = {(variant, key): (+1 if key == "wall_alpha" else -1)
+            for variant in ("wall-charged", "pre-charged") for key in ("wall_alpha",) + BUBBLE_KEYS}
+MEASURED_PLACEHOLDER
 
 
 def load():
@@ -65,15 +62,43 @@ def swapped(record, variant):
 
 
 def test_fixture_is_from_committed_sources_with_identical_numerics():
+    """The same overrides but the charge keys, the same end time (checkpoints at the same window ends), whole
+    sub-windows of window_s from 0.5 s, no rejected step."""
     record = load()
     assert record["sources_clean"] and len(record["git_commit"]) == 40
-    assert record["windows"] == WINDOWS
     runs = record["runs"]
     assert set(runs) == {"uncharged", "wall-charged", "pre-charged"}
     charge_keys = ("charge.", "initial.Q0", "wall.q_eq")
+    end = runs["uncharged"]["results"]["t_final"]
+    assert record["windows"] == round((end - START) / record["window_s"]) >= 6
     for run in runs.values():
         assert [o for o in run["overrides"] if not o.startswith(charge_keys)] == record["overrides"]
-        assert run["results"]["t_final"] == pytest.approx(2.0) and run["results"]["rejected_steps"] == 0
+        assert run["results"]["t_final"] == pytest.approx(end, abs=1e-9) and run["results"]["rejected_steps"] == 0
+        assert all(len(w) == record["windows"] for w in run["windows"].values())
+
+
+@pytest.mark.parametrize("variant", ["uncharged", "wall-charged", "pre-charged"])
+def test_sub_windows_are_longer_than_the_autocorrelation_times(variant):
+    """Batch means are nearly independent only if the windows are longer than the series' integrated
+    autocorrelation time (the variance of a T-long mean is 2 tau var/T); measured here on the stored per-step
+    series of every compared statistic, and on the paired difference charged minus uncharged."""
+    record = load()
+    for key in ("wall_alpha",) + BUBBLE_KEYS:
+        t, values = after(record["runs"][variant], record, key)
+        assert autocorrelation_time(t, values) < record["window_s"], (variant, key)
+        if variant != "uncharged":
+            _, base = after(record["runs"]["uncharged"], record, key)
+            assert autocorrelation_time(t, values - base) < record["window_s"], (variant, key, "difference")
+
+
+def test_pre_charged_wall_field_is_the_uniform_slabs_and_at_breakdown():
+    """At the first step the pre-charged bed is a uniform space charge rho = n Q0 (n = alpha/V_p, alpha = 0.55)
+    between grounded walls W apart, so at mid-bed (the largest wall field) E_w = rho W/(2 eps0) = 3.30 MV/m: air's
+    breakdown field (~3 MV/m), so no larger pre-charge is physical.  2 %: the bed's finite height and top."""
+    E = load()["runs"]["pre-charged"]["series"]["wall_field"]
+    rho = 0.55 / (np.pi / 6 * 300e-6 ** 3) * 1e-14
+    assert E[0] == pytest.approx(rho * 0.15 / 2 / 8.8541878128e-12, rel=0.02)
+    assert max(E) < 1.1 * E[0]                # the charge spreads toward the walls but the field does not grow
 
 
 def test_the_charge_moves_the_solids_in_the_physical_direction_where_resolved():
@@ -90,7 +115,7 @@ def test_swapped_runs_fail_the_direction_test():
 @pytest.mark.parametrize("variant", ["wall-charged", "pre-charged"])
 def test_charge_budget_closes(variant):
     """C(t) - C(0) = X(t), the wall exchange integrated from the wall law (0 for the pre-charged bed), to
-    round-off over the ~2000 steps against the larger of |X| and int n|Q| dV: each step's coupled charge solve
+    round-off over the thousands of steps against the larger of |X| and int n|Q| dV: each step's coupled charge solve
     passes a componentwise backward error of 1e-10 (ChargeTransport), so 1e-9 is a loose bound."""
     run = load()["runs"][variant]
     b = run["charge_budget"]
