@@ -35,7 +35,9 @@ START = 0.5
 BUBBLE_KEYS = ("bubble_diameter", "bubble_area_diameter", "bubble_fraction", "dilute_fraction")
 EXPECTED = {(variant, key): (+1 if key == "wall_alpha" else -1)
             for variant in ("wall-charged", "pre-charged") for key in ("wall_alpha",) + BUBBLE_KEYS}
-MEASURED_PLACEHOLDER
+# Measured: to be filled from the regenerated fixture.
+NOT_RESOLVED = set()
+OPPOSITE_SIGN = set()
 
 
 def load():
