@@ -98,16 +98,36 @@ def autocorrelation_time(t, values):
     return float(h * (0.5 + rho[1:cut].sum()))
 
 
+def standard_error(record, name, key):
+    """Standard error of run ``name``'s time average of ``key``: the larger of the batch-means estimate
+    s/sqrt(N) (s the standard deviation of the N sub-window means) and the autocorrelation estimate
+    (2 tau var/T)^(1/2) of the per-step series over the averaging span T (:func:`autocorrelation_time`; for
+    bubble_area_diameter = <m>/<a>, the ratio of the bubble_moment and bubble_area means, the linearised series
+    (m - R a)/<a>).  Batch means read low when the windows are not many tau long (by ~tau/b for a window b),
+    the autocorrelation estimate when the correlation has a long tail: the larger is the safe one."""
+    run = record["runs"][name]
+    windows = run["windows"][key]
+    batch = float(np.std(windows, ddof=1) / np.sqrt(len(windows)))
+    if key == "bubble_area_diameter":
+        t, m = after(run, record, "bubble_moment")
+        a = after(run, record, "bubble_area")[1]
+        values = (m - run["results"][key] * a) / a.mean() if a.any() else np.zeros_like(m)
+    else:
+        t, values = after(run, record, key)
+    tau = autocorrelation_time(t, values)
+    return max(batch, float(np.sqrt(2 * tau * np.var(values) / (t[-1] - t[0]))))
+
+
 def change(record, variant, key):
-    """(charged minus uncharged time average of ``key`` in a fixture record, its noise: twice the batch-means
-    standard error of that difference, 2 s_d/sqrt(N), s_d the sample standard deviation of the N sub-window
-    differences d_k = c_k - u_k).  Paired, because both runs start from the same state with the same numerics:
-    until the charge has grown (wall-charged) their windows are nearly equal, and s_d counts that correlation,
-    which sqrt(s_c^2/N + s_u^2/N) would not; once the runs have decorrelated both give the same."""
+    """(charged minus uncharged time average of ``key`` in a fixture record, its noise: twice the standard error of
+    that difference, 2 (SE_c^2 + SE_u^2)^(1/2) with :func:`standard_error`).  Not paired window by window: the
+    runs start from the same state, and until the charge has grown (the wall-charged bed: its bubbles are the
+    uncharged bed's to the bit up to ~1.3 s) their window differences are zero, which would make the paired
+    spread small without saying anything about the charged bed's own statistics; treating the runs as
+    independent can only overstate the noise of positively correlated runs."""
     runs = record["runs"]
     diff = runs[variant]["results"][key] - runs["uncharged"]["results"][key]
-    d = np.subtract(runs[variant]["windows"][key], runs["uncharged"]["windows"][key])
-    return diff, 2 * float(np.std(d, ddof=1) / np.sqrt(len(d)))
+    return diff, 2 * float(np.hypot(standard_error(record, variant, key), standard_error(record, "uncharged", key)))
 
 
 def run(name, overrides, window, checkpoints=None):

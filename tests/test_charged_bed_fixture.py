@@ -3,9 +3,9 @@ scripts/make_charged_bed_fixture.py: models/bubbling_bed_charged.toml on 20 x 10
 the uncharged run the same case with charge.enabled = false).
 
 The direction of each change is the physics', fixed before the runs (see :data:`EXPECTED`), and asserted only
-where the difference is resolved: larger than twice its batch-means standard error from the sub-window
-differences of the paired runs (``change`` of scripts/make_charged_bed_fixture.py), the sub-windows longer than
-every compared statistic's autocorrelation time (checked here).  A difference inside that noise is asserted to
+where the difference is resolved: larger than twice its standard error, the runs' batch-means (sub-window)
+or autocorrelation estimates, whichever is larger (``change`` of scripts/make_charged_bed_fixture.py), the
+sub-windows longer than every compared statistic's autocorrelation time (checked here).  A difference inside that noise is asserted to
 be inside it (:data:`NOT_RESOLVED`): "not resolved at this length", so a longer or finer rerun that resolves it
 fails here until it is judged; a resolved change against the expectation is listed in :data:`OPPOSITE_SIGN`
 with why.  Beside the signs: the charge budget (charge in = wall exchange), the solids volume (no solids leave)
@@ -83,14 +83,12 @@ def test_fixture_is_from_committed_sources_with_identical_numerics():
 def test_sub_windows_are_longer_than_the_autocorrelation_times(variant):
     """Batch means are nearly independent only if the windows are longer than the series' integrated
     autocorrelation time (the variance of a T-long mean is 2 tau var/T); measured here on the stored per-step
-    series of every compared statistic, and on the paired difference charged minus uncharged."""
+    series of every compared statistic.  (``standard_error`` also takes the autocorrelation estimate where it is
+    the larger, so a window only a few tau long does not make the noise look small.)"""
     record = load()
     for key in ("wall_alpha",) + BUBBLE_KEYS:
         t, values = after(record["runs"][variant], record, key)
         assert autocorrelation_time(t, values) < record["window_s"], (variant, key)
-        if variant != "uncharged":
-            _, base = after(record["runs"]["uncharged"], record, key)
-            assert autocorrelation_time(t, values - base) < record["window_s"], (variant, key, "difference")
 
 
 def test_pre_charged_wall_field_is_the_uniform_slabs_and_at_breakdown():
