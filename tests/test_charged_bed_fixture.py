@@ -35,8 +35,16 @@ START = 0.5
 BUBBLE_KEYS = ("bubble_diameter", "bubble_area_diameter", "bubble_fraction", "dilute_fraction")
 EXPECTED = {(variant, key): (+1 if key == "wall_alpha" else -1)
             for variant in ("wall-charged", "pre-charged") for key in ("wall_alpha",) + BUBBLE_KEYS}
-# Measured: to be filled from the regenerated fixture.
-NOT_RESOLVED = set()
+# Measured (the fixture: 3.0 s, averages over 2.5 s in five 0.5 s windows; the runs repeat the previous 2 s
+# fixture's steps and extend them): both wall_alpha changes are resolved with the physics' sign (wall-charged
+# +0.0121 +- 0.0101, pre-charged +0.0113 +- 0.0032 against the uncharged 0.281).  No bubble statistic is resolved
+# in either bed: bubble_diameter -0.2 / +0.9 mm +- 4.0 / 4.2 mm, bubble_area_diameter +4.1 / +3.1 mm +- 7.4 /
+# 4.0 mm, bubble_fraction -0.00004 / +0.0003 +- 0.0011 / 0.0012, dilute_fraction +0.0002 / +0.0026 +- 0.016 /
+# 0.015 (wall-charged / pre-charged): the window means of every bubble statistic swing by 20-40 % of their mean.
+NOT_RESOLVED = {(variant, key) for variant in ("wall-charged", "pre-charged") for key in BUBBLE_KEYS}
+# Resolved against the expectation: none at this fixture.  (An earlier fixture, with free-slip walls and the
+# Taylor wall closure, had the pre-charged bubbles grow by 6.0 mm +- 4.9 mm and the wall-charged wall_alpha
+# unresolved.)
 OPPOSITE_SIGN = set()
 
 
@@ -72,7 +80,7 @@ def test_fixture_is_from_committed_sources_with_identical_numerics():
     assert set(runs) == {"uncharged", "wall-charged", "pre-charged"}
     charge_keys = ("charge.", "initial.Q0", "wall.q_eq")
     end = runs["uncharged"]["results"]["t_final"]
-    assert record["windows"] == round((end - START) / record["window_s"]) >= 6
+    assert record["windows"] == round((end - START) / record["window_s"]) >= 5
     for run in runs.values():
         assert [o for o in run["overrides"] if not o.startswith(charge_keys)] == record["overrides"]
         assert run["results"]["t_final"] == pytest.approx(end, abs=1e-9) and run["results"]["rejected_steps"] == 0
@@ -137,3 +145,15 @@ def test_solids_volume_is_the_initial_bed_and_is_kept(variant):
     assert start == pytest.approx(exact, rel=1e-12)
     assert end == pytest.approx(exact, rel=1e-11) and run["results"]["solids_mass_drift"] < 1e-11
     assert np.sum(run["mean_alpha"]) * (0.15 / 20) * (1.0 / 100) == pytest.approx(exact, rel=1e-4)   # rounded field
+
+
+def test_autocorrelation_time_of_an_ar1_series():
+    """x_k = phi x_(k-1) + noise: rho_k = phi^k, so tau = h (1/2 + phi/(1 - phi)) exactly (10 ms here); 40000
+    steps of 1 ms give it to ~10 % (the estimate's own noise: seeds 0-4 within 10 %)."""
+    h, phi = 1e-3, np.exp(-1e-3 / 0.01)
+    rng = np.random.default_rng(0)
+    x = np.zeros(40_000)
+    for k, e in enumerate(rng.normal(size=len(x) - 1), start=1):
+        x[k] = phi * x[k - 1] + e
+    assert autocorrelation_time(np.arange(len(x)) * h, x) == pytest.approx(h * (0.5 + phi / (1 - phi)), rel=0.15)
+    assert autocorrelation_time(np.arange(10) * h, np.ones(10)) == 0.0
