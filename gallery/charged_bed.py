@@ -12,9 +12,9 @@ the continuity equation's solids flux, conducts and diffuses, and its field push
 Two parts.  **Run here** (so that the page builds in seconds): the three beds on a tiny grid (6 x 12 cells, a
 2 cm x 6 cm box with a 3 cm bed) for 30 ms: alpha snapshots, pressure drop, wall charge.  **Read from the
 fixture** ``tests/fixtures/charged_bed_20x100.json`` (``scripts/make_charged_bed_fixture.py``: the full
-0.15 m x 1 m bed on 20 x 100 cells for 2 s, averages from 0.5 s, about 6 min of CPU per run, the commit it was
+0.15 m x 1 m bed on 20 x 100 cells for 3 s, averages from 0.5 s, 11-18 min of CPU per run, the commit it was
 made at recorded in it; ``tests/test_charged_bed_fixture.py`` checks it): snapshots and time-averaged alpha, the
-pressure drop and the wall charge over 2 s, and the measured changes against their noise.
+pressure drop and the wall charge over 3 s, and the measured changes against their noise.
 
 **The direction, from the physics.**  *Wall cells gain solids.*  The grounded walls carry the image charge of
 the particles' space charge, so the field points from the charged bed into the walls, and n Q E (which goes
@@ -101,18 +101,30 @@ print("tiny grid, 30 ms: wall_alpha (time-averaged, all wall cells):",
 # The long run, read from the fixture
 # -----------------------------------
 #
-# 20 x 100 cells, 2 s, time averages over t >= 0.5 s; each run's averages over six 0.25 s sub-windows give the
-# noise of a charged-minus-uncharged difference: twice its standard error, 2 sqrt(s_c^2/6 + s_u^2/6) with s the
-# sub-window means' standard deviation.  A difference inside it is "not resolved at this length".
+# 20 x 100 cells, 3 s, time averages over t >= 0.5 s.  The noise of a charged-minus-uncharged difference is twice
+# its standard error, 2 (SE_c^2 + SE_u^2)^(1/2), each run's SE the larger of the batch-means estimate over five
+# 0.5 s windows and (2 tau var/T)^(1/2) from the series' integrated autocorrelation time tau (printed below; every
+# tau is shorter than a window).  A difference inside it is "not resolved at this length".
 #
-# **Measured** (the fixture's commit, printed below; 20 x 100, 2 s, averages from 0.5 s, no-slip walls).
-# *Wall cells gain solids in both charged beds*, the physics' direction: wall_alpha +0.0061 +- 0.0044
-# (wall-charged) and +0.0111 +- 0.0038 (pre-charged) against the uncharged 0.281 (resolved: larger than twice
-# the standard error of the difference over six 0.25 s sub-windows).  *Bubbles*: +0.2 mm +- 4.6 mm and
-# +2.5 mm +- 4.9 mm against the uncharged 4.2 mm, **not resolved at this length** (the half-second bubble sizes
-# swing between 0 and 13 mm in every run); the expected shrinking (a 0.3 % force) is far below that noise.  The
-# pre-charged bed's pressure drop is lower (-122 Pa +- 50 Pa): the walls carry part of its weight.  The
-# wall-charged particles reach ~0.9 pC at the wall faces and 13 fC on average.
+# **Measured** (the fixture's commit, printed below).  *Wall cells gain solids in both charged beds*, the
+# physics' direction: wall_alpha +0.0121 +- 0.0101 (wall-charged) and +0.0113 +- 0.0032 (pre-charged) against
+# the uncharged 0.281.  *Bubbles*: none of four statistics moves beyond its noise in either bed -- the
+# per-sample mean size bubble_diameter (-0.2 / +0.9 mm +- 4.0 / 4.2 mm against the uncharged 5.4 mm), the pooled
+# area-weighted bubble_area_diameter (+4.1 / +3.1 mm +- 7.4 / 4.0 mm against 14.3 mm), the bubbles' area share
+# bubble_fraction (-0.00004 / +0.0003 +- 0.0011 / 0.0012 against 0.0013) and the share of bed cells below half
+# the bed's alpha, dilute_fraction (+0.0002 / +0.0026 +- 0.016 / 0.015 against 0.021): **not resolved at this
+# length**.  Why: bubbles with alpha < 0.2 are rare on 7.5 mm x 10 mm cells (none in ~60 % of the steps, 0.7-0.8
+# per step), and every bubble statistic's 0.5 s window means scatter by 16-66 % of the mean, while the expected pull
+# into a bubble is ~0.3 % of the weight density.  The pre-charged bed's pressure drop is lower (-100 Pa +- 39 Pa:
+# the walls carry part of its weight) and its bed a centimetre lower (-10.4 mm +- 10.1 mm).
+#
+# *The charge level is at its physical limit.*  The pre-charged bed's wall field starts at n Q0 W/(2 eps0) =
+# 3.30 MV/m (measured at the first step), air's breakdown field, and stays below 3.62 MV/m: a larger Q0 would
+# arc, so a stronger effect cannot be bought with charge.  The wall-charged bed's mean charge grows to 16 fC by
+# 3 s; its largest wall-face field passes 3 MV/m at 1.16 s and reaches 8 MV/m (no discharge is modelled: the
+# later part of that run is beyond what air holds).  The screening length (0.17-0.18 mm at alpha = 0.55,
+# Theta = 1e-4 .. 1e-2 m2/s2, ``tribopde closures``) is 1/21 of the wall cell's half width (3.75 mm) whatever
+# q_eq is: the wall layer stays unresolved (the ``auto`` closure).
 
 record = json.loads(Path("../tests/fixtures/charged_bed_20x100.json").read_text())
 runs = record["runs"]
@@ -155,7 +167,7 @@ for name, run in runs.items():
     print(f"{'  window sd':18s}" + "".join(f"{np.std(run['windows'][k], ddof=1):15.2g}" for k in keys))
     print(f"{'  tau [s]':18s}" + "".join(f"{autocorrelation_time(*after(run, record, k)):15.3f}" for k in keys))
 for name in ("wall-charged", "pre-charged"):
-    print(f"{name} minus uncharged, +- 2 standard errors (paired windows):")
+    print(f"{name} minus uncharged, +- 2 standard errors:")
     for k in keys:
         diff, noise = change(record, name, k)
         verdict = "resolved" if abs(diff) > noise else "not resolved at this length"

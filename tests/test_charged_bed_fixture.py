@@ -5,8 +5,9 @@ the uncharged run the same case with charge.enabled = false).
 The direction of each change is the physics', fixed before the runs (see :data:`EXPECTED`), and asserted only
 where the difference is resolved: larger than twice its standard error, the runs' batch-means (sub-window)
 or autocorrelation estimates, whichever is larger (``change`` of scripts/make_charged_bed_fixture.py), the
-sub-windows longer than every compared statistic's autocorrelation time (checked here).  A difference inside that noise is asserted to
-be inside it (:data:`NOT_RESOLVED`): "not resolved at this length", so a longer or finer rerun that resolves it
+sub-windows longer than every compared statistic's autocorrelation time (checked here).  A difference inside
+that noise is asserted to be inside it (:data:`NOT_RESOLVED`): "not resolved at this length", so a longer or
+finer rerun that resolves it
 fails here until it is judged; a resolved change against the expectation is listed in :data:`OPPOSITE_SIGN`
 with why.  Beside the signs: the charge budget (charge in = wall exchange), the solids volume (no solids leave)
 and the pre-charged bed's first wall field against the uniform slab's.
@@ -40,7 +41,7 @@ EXPECTED = {(variant, key): (+1 if key == "wall_alpha" else -1)
 # +0.0121 +- 0.0101, pre-charged +0.0113 +- 0.0032 against the uncharged 0.281).  No bubble statistic is resolved
 # in either bed: bubble_diameter -0.2 / +0.9 mm +- 4.0 / 4.2 mm, bubble_area_diameter +4.1 / +3.1 mm +- 7.4 /
 # 4.0 mm, bubble_fraction -0.00004 / +0.0003 +- 0.0011 / 0.0012, dilute_fraction +0.0002 / +0.0026 +- 0.016 /
-# 0.015 (wall-charged / pre-charged): the window means of every bubble statistic swing by 20-40 % of their mean.
+# 0.015 (wall-charged / pre-charged): the 0.5 s window means of every bubble statistic scatter by 16-66 % of its mean.
 NOT_RESOLVED = {(variant, key) for variant in ("wall-charged", "pre-charged") for key in BUBBLE_KEYS}
 # Resolved against the expectation: none at this fixture.  (An earlier fixture, with free-slip walls and the
 # Taylor wall closure, had the pre-charged bubbles grow by 6.0 mm +- 4.9 mm and the wall-charged wall_alpha

@@ -55,8 +55,9 @@ the laterally averaged alpha falls through half of ``bed_alpha``, searching down
 ``bubble_diameter`` [m] (mean equivalent diameter 2 sqrt(A/pi) of the connected regions with alpha < 0.2
 below the bed height; 0 if none), ``bubble_fraction`` (their total area over the area of the cells below the bed
 height), ``bubble_count`` (their number), ``bubble_area_diameter`` [m] (all bubbles of all samples pooled,
-weighted by area and dt: sum dt sum_i A_i d_i / sum dt sum_i A_i; 0 if none: unlike ``bubble_diameter`` neither
-a sample without bubbles nor a one-cell bubble counts as much as a large one), ``solids_mass_drift`` (max |M(t) - M(0)|/M(0) over every step),
+weighted by area and dt: sum dt sum_i A_i d_i / sum dt sum_i A_i; 0 if none: unlike in ``bubble_diameter``, a
+sample without bubbles adds no zero and a one-cell bubble weighs less than a large one), ``solids_mass_drift``
+(max |M(t) - M(0)|/M(0) over every step),
 ``alpha_min``, ``alpha_max_reached`` (the extremes over every step), ``steps``, ``rejected_steps``,
 ``mean_dt`` [s], ``wall_clock_s``, ``cell_steps_per_second``, ``t_final`` [s], ``wall_alpha`` (time-averaged
 mean alpha of the wall cells, the first and last cell columns over the full height), ``units``; charged beds
