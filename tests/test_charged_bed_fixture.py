@@ -7,10 +7,9 @@ where the difference is resolved: larger than twice its standard error, the runs
 or autocorrelation estimates, whichever is larger (``change`` of scripts/make_charged_bed_fixture.py), the
 sub-windows longer than every compared statistic's autocorrelation time (checked here).  A difference inside
 that noise is asserted to be inside it (:data:`NOT_RESOLVED`): "not resolved at this length", so a longer or
-finer rerun that resolves it
-fails here until it is judged; a resolved change against the expectation is listed in :data:`OPPOSITE_SIGN`
-with why.  Beside the signs: the charge budget (charge in = wall exchange), the solids volume (no solids leave)
-and the pre-charged bed's first wall field against the uniform slab's.
+finer rerun that resolves it fails here until it is judged; a resolved change against the expectation is listed
+in :data:`OPPOSITE_SIGN` with why.  Beside the signs: the charge budget (charge in = wall exchange), the solids
+volume (no solids leave) and the pre-charged bed's first wall field against the uniform slab's.
 """
 import json
 import sys
