@@ -261,3 +261,22 @@ def test_a_charged_bed_without_any_charge_source_is_refused():
                   ["charge.enabled=true", "charge.wall_charging=false", "wall.q_eq=1e-12"]):
         with pytest.raises(InputError, match="initial.Q0 = 0 and no charging walls"):
             build(MODEL, TINY + extra)
+
+
+def test_wall_field_max_is_the_uniform_slabs_field():
+    """A bed pre-charged uniformly (Q0 = 1 fC, walls exchanging none) is, at its start, the space charge
+    rho = n Q0 (n = alpha/V_p) between grounded walls W apart: at mid-bed the wall field is rho W/(2 eps0) (Gauss
+    across a slab), the largest |E_w.k| of the wall (the bed's top and bottom lower it); ``wall_field_max`` reports
+    it within 3 % (the bed's finite height: 3 cm against a 2 cm width) and, being a running maximum, never below
+    the last step's field."""
+    bed = build(MODEL, TINY + ["charge.enabled=true", "charge.wall_charging=false", "wall.q_eq=0",
+                               "initial.Q0=1e-15"])
+    start = bed.results()["wall_field_max"]
+    p = bed.case.particle
+    alpha = bed.case["initial"]["bed_alpha"]
+    slab = alpha / (np.pi / 6 * p.d ** 3) * 1e-15 * 0.02 / (2 * EPS0)
+    assert start == pytest.approx(slab, rel=0.03)
+    for _ in range(3):
+        bed.step(bed.time(), 1e-3)
+    last = max(np.abs(np.asarray(w.field.value)[w.faces]).max() for w in bed.model.charge.walls)
+    assert bed.results()["wall_field_max"] >= last > 0

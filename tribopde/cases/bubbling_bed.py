@@ -66,7 +66,9 @@ mean alpha of the wall cells, the first and last cell columns over the full heig
 also ``wall_charge`` [C] (mean Q_w over the wall faces, at the end), ``mean_charge`` [C] (int n Q dV / int n dV,
 at the end) and ``charge_drift`` (max over the steps of |C(t) - C(0) - X(t)| over the largest int n |Q| dV so
 far, C the total charge and X the time integral of the wall current summed from the wall law at the wall faces:
-round-off when the charge changes only by the wall exchange).  fields.h5 then also holds Q [C] and phi [V].
+round-off when the charge changes only by the wall exchange) and ``wall_field_max`` [V/m] (the largest |E_w.k|
+at a conducting wall face over every step; above air's breakdown field, ~3 MV/m (:data:`AIR_BREAKDOWN_FIELD`), the
+run has left what air holds: no discharge is modelled).  fields.h5 then also holds Q [C] and phi [V].
 """
 import time
 from pathlib import Path
@@ -136,6 +138,8 @@ SCHEMA = {
 }
 
 BUBBLE_ALPHA = 0.2
+#: the field at which air breaks down between the particles and a wall [V/m] (order of magnitude, ~1 atm)
+AIR_BREAKDOWN_FIELD = 3e6
 
 
 def check_inputs(case):
@@ -205,6 +209,7 @@ class BubblingBed(Model):
                                            solver=case["numerics"]["charge_solver"],
                                            wall_layer=case["charge"]["wall_layer"], **flow)
             self.charge0, self.charge_drift, self.charge_scale = self.model.total_charge(), 0.0, 0.0
+            self.wall_field_max = self._wall_field()
         else:
             self.model = TwoFluid2D(self.mesh, case.particle, case.gas, case.closures, friction, alpha0,
                                     case.state.theta, **flow)
@@ -250,6 +255,12 @@ class BubblingBed(Model):
             self.charge_drift = max(self.charge_drift, unexplained / self.charge_scale)
         wall = m.charge.wall_charge() if m.charge.walls else 0.0
         self.charge_series.append((m.t, wall, m.mean_charge()))
+        self.wall_field_max = max(self.wall_field_max, self._wall_field())
+
+    def _wall_field(self):
+        """max |E_w.k| [V/m] over the conducting walls' faces of every rank (0 without conducting walls)."""
+        local = [np.abs(np.asarray(w.field.value)[np.asarray(w.faces)]).max(initial=0.0) for w in self.model.charge.walls]
+        return parallel.global_max(max(local, default=0.0))
 
     def next_dt(self, t):
         """The adaptive step: the first step [time] dt, then the Courant step."""
@@ -395,7 +406,8 @@ class BubblingBed(Model):
             return {}
         m = self.model
         return {"wall_charge": m.charge.wall_charge() if m.charge.walls else None,
-                "mean_charge": m.mean_charge(), "charge_drift": self.charge_drift}
+                "mean_charge": m.mean_charge(), "charge_drift": self.charge_drift,
+                "wall_field_max": self.wall_field_max}
 
     def plot(self, out):
         """alpha snapshots side by side (alpha.png), an animation (alpha.gif), the pressure-drop series
@@ -472,4 +484,4 @@ def _plot(bed, out):
 
 MODEL = BubblingBed
 
-__all__ = ["SCHEMA", "MODEL", "BubblingBed", "build", "check_inputs"]
+__all__ = ["SCHEMA", "MODEL", "AIR_BREAKDOWN_FIELD", "BubblingBed", "build", "check_inputs"]
