@@ -55,6 +55,7 @@ import time
 import numpy as np
 
 from .. import parallel
+from ..equations.outer_solve import ACCELERATIONS, ConvergedOuter
 from ..equations.twofluid2d_fipy import ASSEMBLIES
 from ..errors import DivergenceError, InputError
 from .casefile import Key
@@ -63,22 +64,41 @@ from .riser import SCHEMA as RISER_SCHEMA
 
 POS = dict(lo=0, lo_open=True)
 
+METHODS = ("pseudo-transient", "transient")
+"""``[time] method`` of the kind (module docstring)."""
+
 SCHEMA = {
     **RISER_SCHEMA,
     "domain": {**RISER_SCHEMA["domain"],
                "cells_y": Key(2, int, lo=2, doc="rows in the periodic vertical direction (FiPy needs >= 2)"),
                "height": Key(1e-3, **POS, unit="m", doc="vertical (periodic) extent of the rows")},
-    "time": {"t_end": Key(30.0, **POS, unit="s", doc="longest simulated time to reach the steady state"),
-             "dt": Key(0.01, **POS, unit="s", doc="largest implicit time step"),
+    "time": {"method": Key("pseudo-transient", str, choices=METHODS,
+                           doc="pseudo-transient: converged implicit steps growing to time.pseudo_dt_max (settles "
+                           "on the steady riser); transient: time.outer_iterations per step up to time.dt (the "
+                           "physical transient, which does not settle)"),
+             "t_end": Key(30.0, **POS, unit="s", doc="transient: longest simulated time to reach the steady state"),
+             "dt": Key(0.01, **POS, unit="s", doc="transient: largest implicit time step"),
              "dt_first": Key(1e-5, **POS, unit="s", doc="first step (the gas wall layer forms within ~1e-4 s)"),
-             "dt_growth": Key(1.2, lo=1, doc="factor from one step to the next, up to time.dt"),
+             "dt_growth": Key(1.2, lo=1, doc="transient: factor from one step to the next, up to time.dt"),
+             "pseudo_growth": Key(2.0, lo=1, lo_open=True, hi=100,
+                                  doc="pseudo-transient: factor from a converged step to the next"),
+             "pseudo_dt_max": Key(1e4, **POS, unit="s", doc="pseudo-transient: largest step"),
+             "max_steps": Key(200, int, lo=1, doc="pseudo-transient: most steps to reach the steady state"),
              "steady_tolerance": Key(1e-5, **POS, doc="largest change of the scaled unknowns over one step at "
                                      "which the run counts as steady")},
     "wall": {"solids": Key("johnson-jackson", str, choices=("johnson-jackson", "no-slip"),
                            doc="solids at the walls: Johnson-Jackson partial slip and energy flux, or no slip")},
     "closures": {"friction": Key("none", str, choices=("none", "schaeffer", "johnson-jackson"),
                                  doc="frictional stress")},
-    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="outer iterations per step"),
+    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="transient: outer iterations per step"),
+                 "acceleration": Key("newton", str, choices=ACCELERATIONS,
+                                     doc="pseudo-transient: how the outer iterations are converged, Newton's "
+                                     "method once plain iteration has not, or plain iteration only"),
+                 "outer_tolerance": Key(1e-8, **POS, hi=1e-6, doc="pseudo-transient: largest max |Phi(x) - x| "
+                                        "of the scaled unknowns at which a step's outer iterations count as "
+                                        "converged"),
+                 "outer_max": Key(40, int, lo=1, hi=1000, doc="pseudo-transient: most Newton corrections (plain "
+                                  "iterations with acceleration = none) per try of a step"),
                  "assembly": Key("auto", str, choices=ASSEMBLIES, doc="the momentum, pressure and solids-fraction "
                                  "systems: direct (numpy + SuperLU), fipy (FiPy's equations and solvers), auto "
                                  "(direct)")},
@@ -115,6 +135,12 @@ class RiserTransient(Model):
         self.U, self.abar = flow["gas_superficial_velocity"], flow["mean_alpha"]
         up = self.U / (1 - self.abar)
         self.G_scale = (self.abar * case.particle.rho + (1 - self.abar) * case.gas.rho) * flow["gravity"]
+        self.pseudo = case["time"]["method"] == "pseudo-transient"
+        numerics = case["numerics"]
+        outer_solver = ConvergedOuter(
+            {"alpha": self.abar, "velocity": self.U, "pressure": self.G_scale * dom["length"],
+             "pressure_gradient": self.G_scale}, tolerance=numerics["outer_tolerance"],
+            max_iterations=numerics["outer_max"], acceleration=numerics["acceleration"]) if self.pseudo else None
         self.charged = bool(case.q_eq)
         model, charge = TwoFluid2D, {}
         if self.charged:      # the riser's start: Q = q_eq/(1 + 3 abar W/(2d)) uniformly
@@ -127,8 +153,9 @@ class RiserTransient(Model):
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
             gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True,
             conductivity_mean="arithmetic", shear_work_form="faces",   # the steady 1-D riser's
-            assembly=case["numerics"]["assembly"], **charge)
+            assembly=numerics["assembly"], outer_solver=outer_solver, **charge)
         self.change, self.wall_clock = np.inf, 0.0
+        self.dt_next, self.largest_dt, self.taken = case["time"]["dt_first"], 0.0, 0
 
     def fields(self):
         """The cell fields by name (FiPy CellVariables): the 2-D model's, with Q and phi when charged."""
@@ -170,28 +197,43 @@ class RiserTransient(Model):
         return np.concatenate(parts), m.G / self.G_scale
 
     def step(self, t, dt):
-        """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns."""
+        """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns.
+        Pseudo-transient: the next step is dt x [time] pseudo_growth (at most pseudo_dt_max) after a step that
+        converged at once, dt/2 after one that had to be retried in halves."""
         wall0 = time.perf_counter()
         before, G = self._scaled()
+        rejected = self.model.rejected
         self.model.step(dt)
         after, G_new = self._scaled()
         self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
+        self.taken += 1
+        self.largest_dt = max(self.largest_dt, dt if self.model.rejected == rejected else 0.0)  # accepted whole
+        times = self.case["time"]
+        self.dt_next = (min(times["pseudo_dt_max"], dt * times["pseudo_growth"]) if self.model.rejected == rejected
+                        else dt / 2)
         self.wall_clock += time.perf_counter() - wall0
 
     def next_dt(self, t=None):
-        """The next step [s]: [time] dt_first x dt_growth^steps, at most dt; StopIteration("steady") once the
-        last step changed the scaled unknowns by at most [time] steady_tolerance."""
+        """The next step [s]; StopIteration("steady") once the last step changed the scaled unknowns by at most
+        [time] steady_tolerance (pseudo-transient: StopIteration("max_steps") after [time] max_steps steps).
+        Transient: [time] dt_first x dt_growth^steps, at most dt; pseudo-transient: :meth:`step`'s."""
         times = self.case["time"]
         if self.change <= times["steady_tolerance"]:
             raise StopIteration("steady")
-        return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
+        if not self.pseudo:
+            return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
+        if self.taken >= times["max_steps"]:
+            raise StopIteration("max_steps")
+        return self.dt_next
 
     def time(self):
         return self.model.t
 
     def time_span(self):
-        """(``[time] t_end``, :meth:`next_dt`) [s]."""
-        return self.case["time"]["t_end"], self.next_dt
+        """(``[time] t_end``, :meth:`next_dt`) [s]; pseudo-transient: the end max_steps x pseudo_dt_max, which
+        :meth:`next_dt`'s step limit comes before."""
+        times = self.case["time"]
+        return (times["max_steps"] * times["pseudo_dt_max"] if self.pseudo else times["t_end"]), self.next_dt
 
     def guards(self):
         """The periodic rows and the walls keep the solids in: the solids volume is conserved (1e-10 of it)."""
@@ -205,21 +247,27 @@ class RiserTransient(Model):
 
     def check_steady(self):
         times = self.case["time"]
-        if self.change > times["steady_tolerance"]:
-            raise DivergenceError(f"the periodic riser is not steady by time.t_end = {times['t_end']:g} s (last "
-                                  f"change {self.change:.3g} > time.steady_tolerance = "
-                                  f"{times['steady_tolerance']:g}); the steady 1-D riser is not an attracting state of "
-                                  "this model (see the kind's documentation)")
+        if self.change <= times["steady_tolerance"]:
+            return
+        change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}")
+        if self.pseudo:
+            raise DivergenceError(f"the periodic riser is not steady within time.max_steps = {times['max_steps']} "
+                                  f"pseudo-transient steps ({change})")
+        raise DivergenceError(f"the periodic riser is not steady by time.t_end = {times['t_end']:g} s ({change}); "
+                              "the steady 1-D riser is not an attracting state of this model's physical transient "
+                              "(see the kind's documentation; time.method = 'pseudo-transient' settles on it)")
 
     def settle(self, progress=False):
         """Step by :meth:`next_dt` until steady (change <= [time] steady_tolerance) without the run layer;
-        return :meth:`results`.  DivergenceError if not steady by [time] t_end (or if the model's step fails)."""
-        t_end = self.case["time"]["t_end"]
+        return :meth:`results`.  DivergenceError if not steady by [time] t_end (pseudo-transient: within
+        max_steps), or if the model's step fails."""
+        t_end = self.time_span()[0]
         try:
-            while self.model.t < t_end - 1e-9 * self.case["time"]["dt"]:
-                self.step(self.model.t, self.next_dt())
-                if progress and self.model.steps % 50 == 0:
-                    print(f"riser_transient: t = {self.model.t:.3g} s, change {self.change:.3g}", flush=True)
+            while self.model.t < t_end * (1 - 1e-12):
+                self.step(self.model.t, min(self.next_dt(), t_end - self.model.t))
+                if progress:
+                    print(f"riser_transient: step {self.taken}, t = {self.model.t:.3g} s, change {self.change:.3g}"
+                          + (f", {self.model.outer_solver.images} outer images" if self.pseudo else ""), flush=True)
         except StopIteration:
             pass
         self.check_steady()
@@ -255,7 +303,11 @@ class RiserTransient(Model):
         res = {k: v for k, v in profiles.items()
                if not isinstance(v, np.ndarray) and k not in ("newton_iterations", "sweeps")}
         res.update(steps=self.model.steps, t_final=self.model.t, steady_change=self.change,
-                   asymmetry=self.asymmetry(), wall_clock_s=self.wall_clock)
+                   asymmetry=self.asymmetry(), wall_clock_s=self.wall_clock, rejected_steps=self.model.rejected,
+                   largest_dt=self.largest_dt)
+        if self.pseudo:
+            res.update(outer_images=self.model.outer_solver.total_images,
+                       jacobians=self.model.outer_solver.total_jacobians)
         return res
 
 

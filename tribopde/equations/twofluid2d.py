@@ -313,13 +313,16 @@ class TwoFluid2D:
     assembly: the three linear systems, ``"direct"`` (numpy assembly and SuperLU), ``"fipy"`` (FiPy's equations
     and solver objects) or ``"auto"`` (direct serially, fipy on several ranks): see
     :func:`tribopde.equations.twofluid2d_fipy.resolve_assembly`.
+    outer_solver: None (``outer`` outer iterations per step) or an object whose ``solve(model, dt)`` iterates
+    :meth:`_outer_iteration` to a tolerance and raises DivergenceError when it misses it (a failed try, retried
+    with half the step): :class:`tribopde.equations.outer_solve.ConvergedOuter`.
     """
 
     def __init__(self, mesh, particle, gas, choice, friction, alpha0, theta0, inlet_velocity=0.0, gravity=9.81,
                  shear_rate_floor=1.0, theta_min=1e-8, outer=2, body_force=None, solve_theta=True, wall=None,
                  wall_solids="no-slip", superficial_velocity=0.0, velocity0=((0.0, 0.0), (0.0, 0.0)),
                  gas_viscosity=None, predictor_forces=False, conductivity_mean="harmonic", shear_work_form="cells",
-                 assembly="auto"):
+                 assembly="auto", outer_solver=None):
         import fipy as fp
 
         from .vertical import energy_equation
@@ -339,6 +342,7 @@ class TwoFluid2D:
         self.predictor_forces = predictor_forces
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
+        self.outer_solver = outer_solver
         self.body_force, self.solve_theta = body_force, solve_theta
         self.assembly = resolve_assembly(assembly)
         self.solver = model_solver()
@@ -527,13 +531,14 @@ class TwoFluid2D:
     def _store(self):
         names = ["alpha", "theta", "P"] + [f"U_g{c}" for c in "xy"] + [f"U_s{c}" for c in "xy"]
         vars_ = [self.alpha, self.theta, self.P] + self.U_g + self.U_s
-        return ({n: np.array(v.value) for n, v in zip(names, vars_)},
+        return ({**{n: np.array(v.value) for n, v in zip(names, vars_)}, "G": self.G},
                 [a.copy() for a in (self.u_gas_n, self.u_solids_n, self.solids_flux_n, self.gas_flux_n)])
 
     def _restore(self, saved):
         values, faces = saved
         for v in [self.alpha, self.theta, self.P] + self.U_g + self.U_s:
             v.setValue(values[v.name])
+        self.G = values["G"]
         self.u_gas_n, self.u_solids_n, self.solids_flux_n, self.gas_flux_n = [a.copy() for a in faces]
         self._update_coefficients(np.asarray(self.alpha.value))
 
@@ -565,8 +570,11 @@ class TwoFluid2D:
     def _try_step(self, dt):
         for v in [self.alpha, self.theta] + self.U_g + self.U_s:
             v.updateOld()
-        for _ in range(self.outer):
-            self._outer_iteration(dt)
+        if self.outer_solver is None:
+            for _ in range(self.outer):
+                self._outer_iteration(dt)
+        else:
+            self.outer_solver.solve(self, dt)
         self._update_coefficients(np.asarray(self.alpha.value))
 
     def _outer_iteration(self, dt):
