@@ -27,6 +27,7 @@ QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient", "
 
 def perturbed(overrides, outer):
     case = load_case(ROOT / "models" / "riser.toml", ["case.kind=riser_transient", "domain.cells=12", "wall.q_eq=0",
+                                                     "time.method=transient",
                                                      f"numerics.outer_iterations={outer}"] + overrides)
     rt = RiserTransient(case)
     reference = rt.riser.solve_steady()
@@ -68,7 +69,8 @@ def grow(dt, outer, t_end, overrides):
 
 def start(dt_max, t_end, overrides):
     case = load_case(ROOT / "models" / "riser.toml", ["case.kind=riser_transient", "domain.cells=12",
-                                                     f"time.dt={dt_max}", f"time.t_end={t_end}"] + overrides)
+                                                     "time.method=transient", f"time.dt={dt_max}",
+                                                     f"time.t_end={t_end}"] + overrides)
     rt = RiserTransient(case)
     reference = rt.riser.solve_steady()
     rt = RiserTransient(case)

@@ -43,7 +43,8 @@ def git(*args):
 
 def spectrum(overrides, dt, outer, h=1e-6, keep=8):
     case = load_case(ROOT / "models" / "riser.toml", ["case.kind=riser_transient", "domain.cells=12",
-                                                     f"numerics.outer_iterations={outer}"] + overrides)
+                                                     "time.method=transient", f"numerics.outer_iterations={outer}"]
+                     + overrides)
     rt = RiserTransient(case)
     rt.start_from_steady(rt.riser.solve_steady())
     m, nx = rt.model, 2 * rt.half_cells

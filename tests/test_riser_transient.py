@@ -15,7 +15,7 @@ from tribopde.io import RESULT_UNITS  # noqa: E402
 from tribopde.errors import InputError  # noqa: E402
 
 RISER = "models/riser.toml"
-COARSE = ["case.kind=riser_transient", "domain.cells=12"]
+COARSE = ["case.kind=riser_transient", "domain.cells=12", "time.method=transient"]
 QUANTITIES = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient")
 
 
