@@ -54,14 +54,13 @@ def test_a_large_converged_step_damps_the_growing_mode():
     plain outer iterations diverge.  The step converges (the outer solver's residual <= numerics.outer_tolerance,
     and, checked independently of its bookkeeping, one more outer iteration from the state it leaves moves the
     scaled unknowns by <= 1e-7: the model holds a fixed point of the step, not an iterate) and the perturbation
-    falls from 1e-3 to below 1e-4 (measured 3.7e-5), the solids volume kept to 1e-12; the next step is 2 x 5 s."""
+    falls from 1e-3 to below 1e-4 (measured 3.7e-5), the solids volume kept to 1e-12."""
     rt, a0 = perturbed([])
     m, volumes = rt.model, np.asarray(rt.mesh.cellVolumes)
     volume = np.sum(np.asarray(m.alpha.value) * volumes)
-    rt.step(m.t, 5.0)
-    assert m.rejected == 0 and m.outer_solver.residual <= 1e-8, (m.rejected, m.outer_solver.residual)
+    m.step(5.0, dt_floor=5.0)               # a failed try raises at once instead of being retried in halves
+    assert m.outer_solver.residual <= 1e-8, m.outer_solver.residual
     assert m.outer_solver.jacobians_formed >= 1          # plain iteration alone does not converge at 5 s
-    assert rt.dt_next == 10.0 and rt.largest_dt == 5.0
     before = m.outer_solver.pack(m)
     m._outer_iteration(5.0)
     assert np.abs(m.outer_solver.pack(m) - before).max() <= 1e-7
@@ -80,6 +79,28 @@ def test_an_unconverged_step_is_rejected_not_accepted():
         m.step(5.0, dt_floor=2.5)
     assert m.rejected == 2 and m.t == 0.0 and m.steps == 0
     np.testing.assert_array_equal(np.asarray(m.alpha.value), alpha)
+
+
+def test_step_control_grows_after_a_whole_step_and_halves_after_a_retried_one():
+    """time.pseudo_growth = 2 after a step converged whole; after one whose first try failed (forced here) and
+    was covered by two half steps, the next step is half the failed one, and largest_dt counts whole steps."""
+    rt = RiserTransient(load_case(RISER, COARSE))
+    rt.step(0.0, 1e-5)
+    assert rt.dt_next == 2e-5 and rt.largest_dt == 1e-5 and rt.model.rejected == 0
+    m, tries = rt.model, []
+    original = m._try_step
+
+    def first_try_fails(dt):
+        tries.append(dt)
+        if len(tries) == 1:
+            raise DivergenceError("forced")
+        original(dt)
+
+    m._try_step = first_try_fails
+    rt.step(m.t, 2e-5)
+    assert tries == [2e-5, 1e-5, 1e-5] and m.rejected == 1
+    assert rt.dt_next == 1e-5 and rt.largest_dt == 1e-5
+    assert m.t == pytest.approx(3e-5, rel=1e-12)
 
 
 def test_pseudo_transient_settles_on_the_newton_riser():

@@ -18,17 +18,34 @@ solids face flux) with both walls grounded conducting Robin walls of ``[wall]`` 
 and the face force (n Q)_f E_n in the solids face balance, the 2-D form of the riser's lateral balance
 P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i); its start Q = q_eq/(1 + 3 abar W/(2d)) uniformly, phi from Gauss.
 
-Steps: implicit, from ``[time] dt_first`` growing by ``dt_growth`` per step up to ``dt``, until ``t_end``; the run is steady, and stops, when the largest change
-over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
-weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.  Not steady
-by ``t_end``: :class:`DivergenceError`.
+Steps: implicit Euler; ``[time] method`` chooses how they are taken.  The run is steady, and stops, when the
+largest change over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0
+the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.
+
+- ``"pseudo-transient"`` (the default: the kind's purpose is the steady riser, which the physical transient
+  does not reach, see below): every step's outer iterations are converged,
+  max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns the outer iteration carries
+  (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while it contracts fast, then a chord
+  Newton iteration with a forward-difference Jacobian over the y-uniform states, Anderson-mixed, at most
+  ``[numerics] outer_max`` corrections; ``[numerics] acceleration = "none"``: plain iteration only).  A try that
+  misses the tolerance is rejected and retried as two half steps (TwoFluid2D.step), never accepted.  Steps
+  from ``[time] dt_first``, times ``[time] pseudo_growth`` (2) after a step converged whole, halved after one
+  that was retried, at most ``[time] pseudo_dt_max`` (1e4 s); the time is pseudo-time (``t_end``, ``dt``,
+  ``dt_growth`` and ``[numerics] outer_iterations`` are not used).  Not steady within ``[time] max_steps``
+  (200): :class:`DivergenceError`.  Implicit Euler with steps of seconds damps the growing modes (it damps a
+  mode lambda for dt > 2 Re lambda/|lambda|^2, 0.2-2 s here) and with 1e2-1e4 s steps the slow lateral
+  diffusion (1-16 s): measured in bench/riser_transient.md section 5, checked in tests/test_riser_settle.py.
+  The charge step stays one implicit Euler step after the converged flow step (its force lagged by a step).
+- ``"transient"``: the physical transient: ``[numerics] outer_iterations`` outer iterations per step (not
+  checked), steps from ``dt_first`` growing by ``dt_growth`` up to ``dt``, until ``t_end``; not steady by
+  ``t_end``: :class:`DivergenceError` (it is not, from the uniform start: see below).
 
 Verified (tests/test_riser_transient.py): the converged Newton riser, uncharged and charged (q_eq = 10 fC of
 models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state of this model's step to
 round-off (6e-13 to 6e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
 within 1e-11), so both are the same discrete equations.
 
-Not an attracting state (scripts/riser_spectrum.py, tests/fixtures/riser_transient_spectrum.json,
+Not an attracting state of the physical transient (``method = "transient"``; scripts/riser_spectrum.py, tests/fixtures/riser_transient_spectrum.json,
 bench/riser_transient.md): the step map linearised about the steady riser, over laterally varying perturbations on
 12 half-width cells, has eigenvalues |mu| > 1 at every step measured (dt = 0.1, 1 and 10 ms), with converged outer
 iterations as with the default 3, uncharged and charged, for both particle/flow pairs. The leading mode lives in
@@ -39,8 +56,8 @@ modes grow at 0.04-4 /s, mirror-symmetric ones among them. So the 2-D model in t
 1-D riser, from the uniform start or from the perturbed steady state, at any step: a perturbation of 1e-3 of alpha
 grows to O(1) within 3-4 s (dt = 10 ms). Implicit Euler would damp a mode only with dt > 2 Re lambda/|lambda|^2 (~2
 s for the slowest growing one), where the segregated outer iterations no longer converge (measured: dt = 0.5 s
-stalls at 1e-4, 5 s diverges). Whether the instability survives grid refinement is not shown (its rate falls with
-it).
+stalls at 1e-4, 5 s diverges); with converged outer iterations (``pseudo-transient``) such steps settle on
+it. Whether the instability survives grid refinement is not shown (its rate falls with it).
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ``wall_charge``, ``center_charge``, ``wall_field``,
@@ -48,7 +65,8 @@ Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`:
 laterally mirrored mean of the rows,
 evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
 ``steady_change`` (the last step's change), ``asymmetry`` (max |f(x) - f(W - x)| / range f of alpha and
-Theta), ``wall_clock_s``.
+Theta), ``wall_clock_s``, ``rejected_steps`` (tries undone), ``largest_dt`` (the largest step accepted whole);
+pseudo-transient also ``outer_images`` (outer iterations taken, Jacobian columns included) and ``jacobians``.
 """
 import time
 
