@@ -23,7 +23,7 @@ largest change over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U
 the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.
 
 - ``"pseudo-transient"`` (the default: the kind's purpose is the steady riser, which the physical transient
-  does not reach, see below): every step's outer iterations are converged,
+  does not reach, see below, while converged large steps are attracted to it): every step's outer iterations are converged,
   max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns the outer iteration carries
   (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while it contracts fast, then a chord
   Newton iteration with a forward-difference Jacobian over the y-uniform states, Anderson-mixed, at most
@@ -32,10 +32,14 @@ the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls bel
   from ``[time] dt_first``, times ``[time] pseudo_growth`` (2) after a step converged whole, halved after one
   that was retried, at most ``[time] pseudo_dt_max`` (1e4 s); the time is pseudo-time (``t_end``, ``dt``,
   ``dt_growth`` and ``[numerics] outer_iterations`` are not used).  Not steady within ``[time] max_steps``
-  (200): :class:`DivergenceError`.  Implicit Euler with steps of seconds damps the growing modes (it damps a
-  mode lambda for dt > 2 Re lambda/|lambda|^2, 0.2-2 s here) and with 1e2-1e4 s steps the slow lateral
-  diffusion (1-16 s): measured in bench/riser_transient.md section 5, checked in tests/test_riser_settle.py.
-  The charge step stays one implicit Euler step after the converged flow step (its force lagged by a step).
+  (200): :class:`DivergenceError`.  Implicit Euler with converged steps of seconds damps the growing modes (it
+  damps a mode lambda for dt > 2 Re lambda/|lambda|^2, 0.2-2 s here): one 5 s step takes a 1e-3 perturbation
+  of the steady riser to 3.7e-5, a second to 1.4e-6 (bench/riser_transient.md section 5,
+  tests/test_riser_settle.py), where the physical transient grows it to O(1) in 3-4 s.  From the uniform start
+  settling is NOT yet shown: the runs measured so far (section 5) are still on the unsteady transient at
+  t ~ 1.4 s after ~20 steps of 0.1-0.3 s (steps twice as large had to be retried), at ~12 s of CPU per
+  Jacobian.  The charge step stays one implicit Euler step after the converged flow step (force lagged by a
+  step).
 - ``"transient"``: the physical transient: ``[numerics] outer_iterations`` outer iterations per step (not
   checked), steps from ``dt_first`` growing by ``dt_growth`` up to ``dt``, until ``t_end``; not steady by
   ``t_end``: :class:`DivergenceError` (it is not, from the uniform start: see below).
