@@ -23,10 +23,11 @@ largest change over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U
 the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.
 
 - ``"pseudo-transient"`` (the default: the kind's purpose is the steady riser, which the physical transient
-  does not reach, see below, while converged large steps are attracted to it): every step's outer iterations are converged,
-  max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns the outer iteration carries
-  (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while it contracts fast, then a chord
-  Newton iteration with a forward-difference Jacobian over the y-uniform states, Anderson-mixed, at most
+  does not reach, see below, while converged large steps are attracted to it): every step's outer
+  iterations are converged, max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns
+  the outer iteration carries (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while
+  it contracts fast, then a chord Newton iteration with a forward-difference Jacobian over the y-uniform
+  states, Anderson-mixed, at most
   ``[numerics] outer_max`` corrections; ``[numerics] acceleration = "none"``: plain iteration only).  A try that
   misses the tolerance is rejected and retried as two half steps (TwoFluid2D.step), never accepted.  Steps
   from ``[time] dt_first``, times ``[time] pseudo_growth`` (2) after a step converged whole, halved after one
@@ -49,7 +50,8 @@ models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state
 round-off (6e-13 to 6e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
 within 1e-11), so both are the same discrete equations.
 
-Not an attracting state of the physical transient (``method = "transient"``; scripts/riser_spectrum.py, tests/fixtures/riser_transient_spectrum.json,
+Not an attracting state of the physical transient (``method = "transient"``; scripts/riser_spectrum.py,
+tests/fixtures/riser_transient_spectrum.json,
 bench/riser_transient.md): the step map linearised about the steady riser, over laterally varying perturbations on
 12 half-width cells, has eigenvalues |mu| > 1 at every step measured (dt = 0.1, 1 and 10 ms), with converged outer
 iterations as with the default 3, uncharged and charged, for both particle/flow pairs. The leading mode lives in
@@ -335,4 +337,4 @@ class RiserTransient(Model):
 
 MODEL = RiserTransient
 
-__all__ = ["SCHEMA", "RiserTransient", "MODEL"]
+__all__ = ["SCHEMA", "METHODS", "RiserTransient", "MODEL"]

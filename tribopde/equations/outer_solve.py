@@ -38,7 +38,7 @@ ACCELERATIONS = ("newton", "none")
 """How :class:`ConvergedOuter` converges the outer iterations: Newton's method once plain iteration has not, or
 plain iteration only."""
 
-FAILURES = (RuntimeError, ArithmeticError, np.linalg.LinAlgError, FloatingPointError)
+_FAILURES = (RuntimeError, ArithmeticError, np.linalg.LinAlgError, FloatingPointError)
 
 
 class ConvergedOuter:
@@ -150,7 +150,7 @@ class ConvergedOuter:
         for _ in range(self.plain):
             try:
                 g = self._image(m, x, dt)
-            except FAILURES:
+            except _FAILURES:
                 break
             self.residual = float(np.abs(g - x).max())
             if self.residual <= self.tolerance:
@@ -206,7 +206,7 @@ class ConvergedOuter:
                     try:
                         g = self._image(m, trial, dt)
                         break
-                    except FAILURES:
+                    except _FAILURES:
                         pass
                 y, dF, dY = r + (y - r) / 2, [], []
             else:
