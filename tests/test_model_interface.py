@@ -48,8 +48,8 @@ def test_every_registered_kind_is_covered():
 def test_periodic_riser_through_the_interface(tmp_path):
     """riser_transient is transient and ends only when steady: three tiny steps from the uniform start are not,
     so the solve fails with DivergenceError after storing them, and run() records "diverged"."""
-    overrides = ["case.kind=riser_transient", "wall.q_eq=0", "domain.cells=8", "time.t_end=3e-5", "time.dt=1e-5",
-                 "time.dt_first=1e-5"]
+    overrides = ["case.kind=riser_transient", "time.method=transient", "wall.q_eq=0", "domain.cells=8",
+                 "time.t_end=3e-5", "time.dt=1e-5", "time.dt_first=1e-5"]
     model = build("models/riser.toml", overrides)
     assert isinstance(model, Model) and model.kind == "riser_transient" and model.transient
     with pytest.raises(DivergenceError, match="not steady"):

@@ -128,3 +128,13 @@ def test_pseudo_transient_settles_on_the_newton_riser():
                           ).solve_steady()
         for q in QUANTITIES:
             assert got[q] == pytest.approx(reference[q], rel=1e-2, abs=0 if reference[q] else 1e-30), (name, q)
+
+
+def test_pseudo_transient_through_the_run_layer_stops_at_max_steps():
+    """tribopde.solve on the run layer's time loop: two converged steps (1e-5 s, then 2e-5 s) from the uniform
+    start are far from steady, so time.max_steps = 2 ends the solve with DivergenceError naming the limit."""
+    from tribopde.runner import build, solve
+    model = build(RISER, COARSE + ["time.max_steps=2"])
+    with pytest.raises(DivergenceError, match="time.max_steps = 2"):
+        solve(model)
+    assert model.taken == 2 and model.model.t == pytest.approx(3e-5, rel=1e-12)
