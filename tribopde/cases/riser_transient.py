@@ -37,9 +37,9 @@ the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls bel
   damps a mode lambda for dt > 2 Re lambda/|lambda|^2, 0.2-2 s here): one 5 s step takes a 1e-3 perturbation
   of the steady riser to 3.7e-5, a second to 1.4e-6 (bench/riser_transient.md section 5,
   tests/test_riser_settle.py), where the physical transient grows it to O(1) in 3-4 s.  From the uniform start
-  settling is NOT yet shown: the runs measured so far (section 5) are still on the unsteady transient at
-  t ~ 1.4 s after ~20 steps of 0.1-0.3 s (steps twice as large had to be retried), at ~12 s of CPU per
-  Jacobian.  The charge step stays one implicit Euler step after the converged flow step (force lagged by a
+  settling is NOT yet shown: the runs measured so far (section 5) were still on the unsteady transient at
+  t = 1.4-2.3 s after 22-25 steps of 0.08-0.33 s (steps twice as large had to be retried), ~12 min of CPU,
+  ~12 s per Jacobian.  The charge step stays one implicit Euler step after the converged flow step (force lagged by a
   step).
 - ``"transient"``: the physical transient: ``[numerics] outer_iterations`` outer iterations per step (not
   checked), steps from ``dt_first`` growing by ``dt_growth`` up to ``dt``, until ``t_end``; not steady by
