@@ -18,17 +18,41 @@ solids face flux) with both walls grounded conducting Robin walls of ``[wall]`` 
 and the face force (n Q)_f E_n in the solids face balance, the 2-D form of the riser's lateral balance
 P_p,i+1 - P_p,i = -(nQ)_f (phi_i+1 - phi_i); its start Q = q_eq/(1 + 3 abar W/(2d)) uniformly, phi from Gauss.
 
-Steps: implicit, from ``[time] dt_first`` growing by ``dt_growth`` per step up to ``dt``, until ``t_end``; the run is steady, and stops, when the largest change
-over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0 the mixture
-weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.  Not steady
-by ``t_end``: :class:`DivergenceError`.
+Steps: implicit Euler; ``[time] method`` chooses how they are taken.  The run is steady, and stops, when the
+largest change over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0
+the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.
+
+- ``"pseudo-transient"`` (converged large steps, which are attracted to the steady riser near it, where the
+  physical transient repels; not the default, because from the uniform start it is not yet shown to settle and
+  costs far more, see below): every step's outer
+  iterations are converged, max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns
+  the outer iteration carries (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while
+  it contracts fast, then a chord Newton iteration with a forward-difference Jacobian over the y-uniform
+  states, Anderson-mixed, at most
+  ``[numerics] outer_max`` corrections; ``[numerics] acceleration = "none"``: plain iteration only).  A try that
+  misses the tolerance is rejected and retried as two half steps (TwoFluid2D.step), never accepted.  Steps
+  from ``[time] dt_first``, times ``[time] pseudo_growth`` (2) after a step converged whole, halved after one
+  that was retried, at most ``[time] pseudo_dt_max`` (1e4 s); the time is pseudo-time (``t_end``, ``dt``,
+  ``dt_growth`` and ``[numerics] outer_iterations`` are not used).  Not steady within ``[time] max_steps``
+  (200): :class:`DivergenceError`.  Implicit Euler with converged steps of seconds damps the growing modes (it
+  damps a mode lambda for dt > 2 Re lambda/|lambda|^2, 0.2-2 s here): one 5 s step takes a 1e-3 perturbation
+  of the steady riser to 3.7e-5, a second to 1.4e-6 (bench/riser_transient.md section 5,
+  tests/test_riser_settle.py), where the physical transient grows it to O(1) in 3-4 s.  From the uniform start
+  settling is NOT yet shown: the runs measured so far (section 5) were still on the unsteady transient at
+  t = 1.4-2.3 s after 22-25 steps of 0.08-0.33 s (steps twice as large had to be retried), ~12 min of CPU,
+  ~12 s per Jacobian.  The charge step stays one implicit Euler step after the converged flow step (force lagged by a
+  step).
+- ``"transient"`` (the default): the physical transient: ``[numerics] outer_iterations`` outer iterations per step (not
+  checked), steps from ``dt_first`` growing by ``dt_growth`` up to ``dt``, until ``t_end``; not steady by
+  ``t_end``: :class:`DivergenceError` (it is not, from the uniform start: see below).
 
 Verified (tests/test_riser_transient.py): the converged Newton riser, uncharged and charged (q_eq = 10 fC of
 models/riser.toml; 5 fC for 100 um particles at U_gs = 3 m/s), is a steady state of this model's step to
 round-off (6e-13 to 6e-12 relative over 50 ms steps, alpha_wall, alpha_center, theta_wall, wall_charge and G
 within 1e-11), so both are the same discrete equations.
 
-Not an attracting state (scripts/riser_spectrum.py, tests/fixtures/riser_transient_spectrum.json,
+Not an attracting state of the physical transient (``method = "transient"``; scripts/riser_spectrum.py,
+tests/fixtures/riser_transient_spectrum.json,
 bench/riser_transient.md): the step map linearised about the steady riser, over laterally varying perturbations on
 12 half-width cells, has eigenvalues |mu| > 1 at every step measured (dt = 0.1, 1 and 10 ms), with converged outer
 iterations as with the default 3, uncharged and charged, for both particle/flow pairs. The leading mode lives in
@@ -39,8 +63,11 @@ modes grow at 0.04-4 /s, mirror-symmetric ones among them. So the 2-D model in t
 1-D riser, from the uniform start or from the perturbed steady state, at any step: a perturbation of 1e-3 of alpha
 grows to O(1) within 3-4 s (dt = 10 ms). Implicit Euler would damp a mode only with dt > 2 Re lambda/|lambda|^2 (~2
 s for the slowest growing one), where the segregated outer iterations no longer converge (measured: dt = 0.5 s
-stalls at 1e-4, 5 s diverges). Whether the instability survives grid refinement is not shown (its rate falls with
-it).
+stalls at 1e-4, 5 s diverges); with converged outer iterations (``pseudo-transient``) such steps damp the
+perturbation near it.  The instability is the continuous model's, not the step's: an independent Chebyshev
+linear stability analysis of the fully developed riser (scripts/riser_stability.py, tests/test_riser_stability.py)
+converges to 5.11 +- 21.3i /s (shipped, uncharged) and 8.69 +- 21.7i /s (100 um, 3 m/s); the 2-D step on 48
+half-width cells gives 5.00 +- 19.05i /s.
 
 Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`: ``alpha_wall``,
 ``alpha_center``, ``theta_wall``, ``pressure_gradient``, ``wall_charge``, ``center_charge``, ``wall_field``,
@@ -48,13 +75,15 @@ Results: those of the steady riser (:meth:`tribopde.cases.riser.Riser.profiles`:
 laterally mirrored mean of the rows,
 evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
 ``steady_change`` (the last step's change), ``asymmetry`` (max |f(x) - f(W - x)| / range f of alpha and
-Theta), ``wall_clock_s``.
+Theta), ``wall_clock_s``, ``rejected_steps`` (tries undone), ``largest_dt`` (the largest step accepted whole);
+pseudo-transient also ``outer_images`` (outer iterations taken, Jacobian columns included) and ``jacobians``.
 """
 import time
 
 import numpy as np
 
 from .. import parallel
+from ..equations.outer_solve import ACCELERATIONS, ConvergedOuter
 from ..equations.twofluid2d_fipy import ASSEMBLIES
 from ..errors import DivergenceError, InputError
 from .casefile import Key
@@ -63,22 +92,42 @@ from .riser import SCHEMA as RISER_SCHEMA
 
 POS = dict(lo=0, lo_open=True)
 
+METHODS = ("pseudo-transient", "transient")
+"""``[time] method`` of the kind (module docstring)."""
+
 SCHEMA = {
     **RISER_SCHEMA,
     "domain": {**RISER_SCHEMA["domain"],
                "cells_y": Key(2, int, lo=2, doc="rows in the periodic vertical direction (FiPy needs >= 2)"),
                "height": Key(1e-3, **POS, unit="m", doc="vertical (periodic) extent of the rows")},
-    "time": {"t_end": Key(30.0, **POS, unit="s", doc="longest simulated time to reach the steady state"),
-             "dt": Key(0.01, **POS, unit="s", doc="largest implicit time step"),
+    "time": {"method": Key("transient", str, choices=METHODS,
+                           doc="transient: time.outer_iterations per step up to time.dt (the physical transient, "
+                           "which does not settle: the steady riser is unstable); pseudo-transient: converged "
+                           "implicit steps growing to time.pseudo_dt_max (damp the growing modes near the steady "
+                           "riser; from the uniform start not shown to settle, minutes of CPU per step)"),
+             "t_end": Key(30.0, **POS, unit="s", doc="transient: longest simulated time to reach the steady state"),
+             "dt": Key(0.01, **POS, unit="s", doc="transient: largest implicit time step"),
              "dt_first": Key(1e-5, **POS, unit="s", doc="first step (the gas wall layer forms within ~1e-4 s)"),
-             "dt_growth": Key(1.2, lo=1, doc="factor from one step to the next, up to time.dt"),
+             "dt_growth": Key(1.2, lo=1, doc="transient: factor from one step to the next, up to time.dt"),
+             "pseudo_growth": Key(2.0, lo=1, lo_open=True, hi=100,
+                                  doc="pseudo-transient: factor from a converged step to the next"),
+             "pseudo_dt_max": Key(1e4, **POS, unit="s", doc="pseudo-transient: largest step"),
+             "max_steps": Key(200, int, lo=1, doc="pseudo-transient: most steps to reach the steady state"),
              "steady_tolerance": Key(1e-5, **POS, doc="largest change of the scaled unknowns over one step at "
                                      "which the run counts as steady")},
     "wall": {"solids": Key("johnson-jackson", str, choices=("johnson-jackson", "no-slip"),
                            doc="solids at the walls: Johnson-Jackson partial slip and energy flux, or no slip")},
     "closures": {"friction": Key("none", str, choices=("none", "schaeffer", "johnson-jackson"),
                                  doc="frictional stress")},
-    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="outer iterations per step"),
+    "numerics": {"outer_iterations": Key(3, int, lo=1, hi=20, doc="transient: outer iterations per step"),
+                 "acceleration": Key("newton", str, choices=ACCELERATIONS,
+                                     doc="pseudo-transient: how the outer iterations are converged, Newton's "
+                                     "method once plain iteration has not, or plain iteration only"),
+                 "outer_tolerance": Key(1e-8, **POS, hi=1e-6, doc="pseudo-transient: largest max |Phi(x) - x| "
+                                        "of the scaled unknowns at which a step's outer iterations count as "
+                                        "converged"),
+                 "outer_max": Key(40, int, lo=1, hi=1000, doc="pseudo-transient: most Newton corrections (plain "
+                                  "iterations with acceleration = none) per try of a step"),
                  "assembly": Key("auto", str, choices=ASSEMBLIES, doc="the momentum, pressure and solids-fraction "
                                  "systems: direct (numpy + SuperLU), fipy (FiPy's equations and solvers), auto "
                                  "(direct)")},
@@ -115,6 +164,12 @@ class RiserTransient(Model):
         self.U, self.abar = flow["gas_superficial_velocity"], flow["mean_alpha"]
         up = self.U / (1 - self.abar)
         self.G_scale = (self.abar * case.particle.rho + (1 - self.abar) * case.gas.rho) * flow["gravity"]
+        self.pseudo = case["time"]["method"] == "pseudo-transient"
+        numerics = case["numerics"]
+        outer_solver = ConvergedOuter(
+            {"alpha": self.abar, "velocity": self.U, "pressure": self.G_scale * dom["length"],
+             "pressure_gradient": self.G_scale}, tolerance=numerics["outer_tolerance"],
+            max_iterations=numerics["outer_max"], acceleration=numerics["acceleration"]) if self.pseudo else None
         self.charged = bool(case.q_eq)
         model, charge = TwoFluid2D, {}
         if self.charged:      # the riser's start: Q = q_eq/(1 + 3 abar W/(2d)) uniformly
@@ -127,8 +182,9 @@ class RiserTransient(Model):
             superficial_velocity=self.U, velocity0=((0.0, up), (0.0, up)),
             gas_viscosity=flow["gas_viscosity_ratio"] * case.gas.mu, predictor_forces=True,
             conductivity_mean="arithmetic", shear_work_form="faces",   # the steady 1-D riser's
-            assembly=case["numerics"]["assembly"], **charge)
+            assembly=numerics["assembly"], outer_solver=outer_solver, **charge)
         self.change, self.wall_clock = np.inf, 0.0
+        self.dt_next, self.largest_dt, self.taken = case["time"]["dt_first"], 0.0, 0
 
     def fields(self):
         """The cell fields by name (FiPy CellVariables): the 2-D model's, with Q and phi when charged."""
@@ -170,28 +226,43 @@ class RiserTransient(Model):
         return np.concatenate(parts), m.G / self.G_scale
 
     def step(self, t, dt):
-        """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns."""
+        """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns.
+        Pseudo-transient: the next step is dt x [time] pseudo_growth (at most pseudo_dt_max) after a step that
+        converged at once, dt/2 after one that had to be retried in halves."""
         wall0 = time.perf_counter()
         before, G = self._scaled()
+        rejected = self.model.rejected
         self.model.step(dt)
         after, G_new = self._scaled()
         self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
+        self.taken += 1
+        self.largest_dt = max(self.largest_dt, dt if self.model.rejected == rejected else 0.0)  # accepted whole
+        times = self.case["time"]
+        self.dt_next = (min(times["pseudo_dt_max"], dt * times["pseudo_growth"]) if self.model.rejected == rejected
+                        else dt / 2)
         self.wall_clock += time.perf_counter() - wall0
 
     def next_dt(self, t=None):
-        """The next step [s]: [time] dt_first x dt_growth^steps, at most dt; StopIteration("steady") once the
-        last step changed the scaled unknowns by at most [time] steady_tolerance."""
+        """The next step [s]; StopIteration("steady") once the last step changed the scaled unknowns by at most
+        [time] steady_tolerance (pseudo-transient: StopIteration("max_steps") after [time] max_steps steps).
+        Transient: [time] dt_first x dt_growth^steps, at most dt; pseudo-transient: :meth:`step`'s."""
         times = self.case["time"]
         if self.change <= times["steady_tolerance"]:
             raise StopIteration("steady")
-        return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
+        if not self.pseudo:
+            return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
+        if self.taken >= times["max_steps"]:
+            raise StopIteration("max_steps")
+        return self.dt_next
 
     def time(self):
         return self.model.t
 
     def time_span(self):
-        """(``[time] t_end``, :meth:`next_dt`) [s]."""
-        return self.case["time"]["t_end"], self.next_dt
+        """(``[time] t_end``, :meth:`next_dt`) [s]; pseudo-transient: the end max_steps x pseudo_dt_max, which
+        :meth:`next_dt`'s step limit comes before."""
+        times = self.case["time"]
+        return (times["max_steps"] * times["pseudo_dt_max"] if self.pseudo else times["t_end"]), self.next_dt
 
     def guards(self):
         """The periodic rows and the walls keep the solids in: the solids volume is conserved (1e-10 of it)."""
@@ -205,21 +276,28 @@ class RiserTransient(Model):
 
     def check_steady(self):
         times = self.case["time"]
-        if self.change > times["steady_tolerance"]:
-            raise DivergenceError(f"the periodic riser is not steady by time.t_end = {times['t_end']:g} s (last "
-                                  f"change {self.change:.3g} > time.steady_tolerance = "
-                                  f"{times['steady_tolerance']:g}); the steady 1-D riser is not an attracting state of "
-                                  "this model (see the kind's documentation)")
+        if self.change <= times["steady_tolerance"]:
+            return
+        change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}")
+        if self.pseudo:
+            raise DivergenceError(f"the periodic riser is not steady within time.max_steps = {times['max_steps']} "
+                                  f"pseudo-transient steps ({change})")
+        raise DivergenceError(f"the periodic riser is not steady by time.t_end = {times['t_end']:g} s ({change}); "
+                              "the steady 1-D riser is not an attracting state of this model's physical transient "
+                              "(the model's clustering instability, see the kind's documentation; time.method = "
+                              "'pseudo-transient' damps it near the steady state)")
 
     def settle(self, progress=False):
         """Step by :meth:`next_dt` until steady (change <= [time] steady_tolerance) without the run layer;
-        return :meth:`results`.  DivergenceError if not steady by [time] t_end (or if the model's step fails)."""
-        t_end = self.case["time"]["t_end"]
+        return :meth:`results`.  DivergenceError if not steady by [time] t_end (pseudo-transient: within
+        max_steps), or if the model's step fails."""
+        t_end = self.time_span()[0]
         try:
-            while self.model.t < t_end - 1e-9 * self.case["time"]["dt"]:
-                self.step(self.model.t, self.next_dt())
-                if progress and self.model.steps % 50 == 0:
-                    print(f"riser_transient: t = {self.model.t:.3g} s, change {self.change:.3g}", flush=True)
+            while self.model.t < t_end * (1 - 1e-12):
+                self.step(self.model.t, min(self.next_dt(), t_end - self.model.t))
+                if progress:
+                    print(f"riser_transient: step {self.taken}, t = {self.model.t:.3g} s, change {self.change:.3g}"
+                          + (f", {self.model.outer_solver.images} outer images" if self.pseudo else ""), flush=True)
         except StopIteration:
             pass
         self.check_steady()
@@ -255,10 +333,14 @@ class RiserTransient(Model):
         res = {k: v for k, v in profiles.items()
                if not isinstance(v, np.ndarray) and k not in ("newton_iterations", "sweeps")}
         res.update(steps=self.model.steps, t_final=self.model.t, steady_change=self.change,
-                   asymmetry=self.asymmetry(), wall_clock_s=self.wall_clock)
+                   asymmetry=self.asymmetry(), wall_clock_s=self.wall_clock, rejected_steps=self.model.rejected,
+                   largest_dt=self.largest_dt)
+        if self.pseudo:
+            res.update(outer_images=self.model.outer_solver.total_images,
+                       jacobians=self.model.outer_solver.total_jacobians)
         return res
 
 
 MODEL = RiserTransient
 
-__all__ = ["SCHEMA", "RiserTransient", "MODEL"]
+__all__ = ["SCHEMA", "METHODS", "RiserTransient", "MODEL"]
