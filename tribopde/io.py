@@ -36,8 +36,8 @@ RESULT_UNITS = {
     # charge kinds
     "t_final": "s", "steps": "-", "stop_reason": "-", "total_charge_drift": "-", "decay_rate_mode1": "1/s",
     "decay_rate_mode": "1/s", "decay_rate_exact": "1/s", "decay_rate_rel_error": "-", "profile_error": "-",
-    "total_charge": "C/m2", "wall_charge": "C", "wall_field_max": "V/m", "mean_charge": "C", "steady": "-", "t_steady": "s",
-    "wall_charge_exact": "C", "wall_charge_rel_error": "-", "wall_charge_per_q_eq": "-",
+    "total_charge": "C/m2", "wall_charge": "C", "wall_field_max": "V/m", "mean_charge": "C", "steady": "-",
+    "t_steady": "s", "wall_charge_exact": "C", "wall_charge_rel_error": "-", "wall_charge_per_q_eq": "-",
     "last_relative_change": "-",
     # homogeneous_cooling
     "theta": "m2/s2", "theta_exact": "m2/s2", "relative_error": "-", "max_relative_error": "-", "tau": "s",

@@ -259,7 +259,8 @@ class BubblingBed(Model):
 
     def _wall_field(self):
         """max |E_w.k| [V/m] over the conducting walls' faces of every rank (0 without conducting walls)."""
-        local = [np.abs(np.asarray(w.field.value)[np.asarray(w.faces)]).max(initial=0.0) for w in self.model.charge.walls]
+        local = [np.abs(np.asarray(w.field.value)[np.asarray(w.faces)]).max(initial=0.0)
+                 for w in self.model.charge.walls]
         return parallel.global_max(max(local, default=0.0))
 
     def next_dt(self, t):
