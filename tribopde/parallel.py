@@ -160,12 +160,16 @@ def global_face_mask(mesh, faces):
 def face_sum(mesh, values, faces):
     """Sum over the whole mesh of a local face array ``values`` of ``mesh`` on the faces of the local mask ``faces``
     (e.g. a wall's), each face once: a face of a ghost row is also a face of its owner's rows, so a sum over the
-    local faces would count it on both ranks.  Serially ``sum(values[faces])``."""
-    values = np.asarray(values, dtype=float)
+    local faces would count it on both ranks.  Each rank counts the faces whose first cell (FiPy's
+    ``faceCellIDs[0]``: the only cell of a boundary face, the lower or left one of an interior face, the same cell
+    on every rank that holds the face) it owns, and the ranks' sums are added.  Serially ``sum(values[faces])``."""
+    values, faces = np.asarray(values, dtype=float), np.asarray(faces, dtype=bool)
     if size() == 1:
-        return float(np.sum(values[np.asarray(faces, dtype=bool)]))
-    from fipy import FaceVariable
-    return float(np.sum(global_values(FaceVariable(mesh=mesh, value=values))[global_face_mask(mesh, faces)]))
+        return float(np.sum(values[faces]))
+    owned = np.zeros(mesh.numberOfCells, dtype=bool)
+    owned[owned_cells(mesh, np.arange(mesh.numberOfCells))] = True
+    first = np.asarray(np.ma.filled(mesh.faceCellIDs[0], 0), dtype=int)
+    return float(comm().sum(np.sum(values[faces & owned[first]])))
 
 
 def integral(var, mesh=None):
