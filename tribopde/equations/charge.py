@@ -445,9 +445,8 @@ class ChargeTransport:
         walls = [w for w in self.walls if name is None or w.name == name]
         if not walls:
             raise ValueError(f"no conducting wall named {name!r}")
-        values = np.concatenate([parallel.global_values(w.charge)[parallel.global_face_mask(self.mesh, w.faces)]
-                                 for w in walls])
-        return float(values.mean())
+        total = sum(parallel.face_sum(self.mesh, np.asarray(w.charge.value), w.faces) for w in walls)
+        return total / sum(parallel.face_sum(self.mesh, np.ones(self.mesh.numberOfFaces), w.faces) for w in walls)
 
     def assemble(self, dt=None):
         """The scipy CSR matrix and right-hand side of one coupled step of ``dt`` from the current state
