@@ -151,12 +151,6 @@ def global_cell_centres(mesh):
                                    np.atleast_2d(np.asarray(mesh.cellCenters.value))]))
 
 
-def global_face_mask(mesh, faces):
-    """A local boolean face mask of ``mesh`` as the mask of the same faces in the global face order."""
-    from fipy import FaceVariable
-    return global_values(FaceVariable(mesh=mesh, value=np.asarray(faces, dtype=float))) > 0.5
-
-
 def face_sum(mesh, values, faces):
     """Sum over the whole mesh of a local face array ``values`` of ``mesh`` on the faces of the local mask ``faces``
     (e.g. a wall's), each face once: a face of a ghost row is also a face of its owner's rows, so a sum over the
@@ -332,5 +326,5 @@ def refuse(what, why):
 __all__ = ["LAUNCHER_SIZE_VARIABLES", "LAUNCHER_RANK_VARIABLES", "PARALLEL_SUITES", "refuse", "configure",
            "check_launch", "launched_ranks", "launched_rank", "agreed",
            "comm", "size", "rank", "is_root", "suite", "is_parallel", "global_max", "global_values",
-           "global_cell_volumes", "global_cell_centres", "global_face_mask", "face_sum", "integral", "local_cells",
+           "global_cell_volumes", "global_cell_centres", "face_sum", "integral", "local_cells",
            "global_min", "global_cell_values", "refresh_ghosts", "owned_cells", "global_range", "Halo", "halo"]
