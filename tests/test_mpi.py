@@ -304,8 +304,9 @@ def test_serial_suite_under_mpirun_is_refused(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-# bad input under mpirun: one line from rank 0, exit status 2 on every rank (each rank writes its status to a file:
-# a rank that hangs in a collective step and is killed by mpirun writes none), nothing written.  "every": each
+# bad input under mpirun: one line from rank 0, exit status 2 on every rank (each rank writes its status to a file
+# and then exits 0, so that mpirun does not kill a slower rank for the first one's non-zero exit before it writes; a
+# rank that hangs in a collective step runs into the timeout), nothing written.  "every": each
 # rank reads the bad override; "rank 1": only rank 1 gets it (mpirun's MPMD form), the others a good case, which
 # they would start to build, waiting in its first collective step for rank 1 (parallel.agreed)
 BAD = ["domain.nx=1"]
@@ -318,8 +319,7 @@ def test_bad_input_under_mpirun_is_one_line_and_exit_2_on_every_rank(tmp_path, b
     out = tmp_path / "run"
     base = [str(ROOT / "models/bubbling_bed_charged.toml"), "--out", str(out), "--no-progress"] + sum(
         (["--set", c] for c in BED), [])
-    report = 'tribopde run "$@"; status=$?; echo $status > {}/status.$OMPI_COMM_WORLD_RANK; exit $status'.format(
-        tmp_path)
+    report = 'tribopde run "$@"; echo $? > {}/status.$OMPI_COMM_WORLD_RANK'.format(tmp_path)
     rank = ["-np", "1", "sh", "-c", report, "sh"]
     bad = sum((["--set", c] for c in BAD), [])
     if bad_ranks == "every":
@@ -331,8 +331,7 @@ def test_bad_input_under_mpirun_is_one_line_and_exit_2_on_every_rank(tmp_path, b
     done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=120, env=env)
     lines = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("tribopde")]
     assert lines == ["tribopde: error: domain.nx = 1 is out of range: must be >= 2"], done.stderr[-2000:]
-    assert done.returncode == 2
-    assert sorted(p.read_text().strip() for p in tmp_path.glob("status.*")) == ["2", "2"]
+    assert sorted(p.read_text().strip() for p in tmp_path.glob("status.*")) == ["2", "2"], done.stderr[-2000:]
     assert not out.exists()
 
 

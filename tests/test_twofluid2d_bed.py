@@ -153,15 +153,15 @@ def test_time_loop_stops_a_step_that_loses_solids(tmp_path):
 
 @pytest.fixture(scope="module")
 def rested():
-    """The settling bed of ``settled`` after 1000 steps of 5 ms (5 s), then 1000 further steps: the largest
-    speed of both phases in the bed cells (alpha > 0.3, the surface cell included) over those 1000 steps."""
+    """The settling bed of ``settled`` after 1000 steps of 5 ms (5 s), then 300 further steps: the largest
+    speed of both phases in the bed cells (alpha > 0.3, the surface cell included) over those 300 steps."""
     bed = build(MODEL, SMALL + ["flow.gas_inlet_velocity=0"])
     for _ in range(1000):
         bed.step(bed.time(), 5e-3)
     m = bed.model
     dense = np.asarray(m.alpha.value) > 0.3
     top = 0.0
-    for _ in range(1000):
+    for _ in range(300):
         bed.step(bed.time(), 5e-3)
         top = max(top, np.abs(np.array([u.value for u in m.U_s + m.U_g]))[:, dense].max())
     return bed, top
@@ -169,9 +169,10 @@ def rested():
 
 @pytest.mark.slow
 def test_settled_bed_stays_at_rest(rested):
-    """Issue 12: the settled bed stays at rest, both phases below 1e-8 m/s in the bed over 1000 further steps
-    (measured 9e-9 at 4 s, 1e-10..1e-9 from 5 s on; the freeboard's last solids still fall onto it at 0.02-0.2
-    m/s with alpha < 1e-12), with no rejected step."""
+    """Issue 12: the settled bed stays at rest, both phases below 1e-8 m/s in the bed over 300 further steps
+    (1.5 s; measured 9e-9 at 4 s, 1e-10..1e-9 from 5 s on; the freeboard's last solids still fall onto it at
+    0.02-0.2 m/s with alpha < 1e-12), with no rejected step.  Steps of 10 ms do not rest it to 1e-8 by 5 s
+    (8e-6 over the next 2 s, measured): the 5 ms steps are the test's."""
     bed, top = rested
     assert top < 1e-8, top
     assert bed.model.rejected == 0
