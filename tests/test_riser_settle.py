@@ -23,7 +23,9 @@ COARSE = ["case.kind=riser_transient", "domain.cells=12", "wall.q_eq=0", "time.m
     ("numerics.outer_tolerance=0", "numerics.outer_tolerance"), ("numerics.outer_tolerance=1e-3",
                                                                  "numerics.outer_tolerance"),
     ("numerics.outer_max=0", "numerics.outer_max"), ("time.pseudo_growth=1", "time.pseudo_growth"),
-    ("time.pseudo_dt_max=0", "time.pseudo_dt_max"), ("time.max_steps=0", "time.max_steps")])
+    ("time.pseudo_dt_max=0", "time.pseudo_dt_max"), ("time.max_steps=0", "time.max_steps"),
+    ("time.pseudo_relaxation=-1", "time.pseudo_relaxation"),
+    ("time.pseudo_relaxation_ratio=1", "time.pseudo_relaxation_ratio")])
 def test_bad_pseudo_transient_keys_are_refused(override, key):
     with pytest.raises(InputError, match=key.replace(".", r"\.")) as info:
         load_case(RISER, COARSE + [override])
@@ -108,3 +110,66 @@ def test_pseudo_transient_through_the_run_layer_stops_at_max_steps():
     with pytest.raises(DivergenceError, match="time.max_steps = 2"):
         solve(model)
     assert model.taken == 2 and model.model.t == pytest.approx(3e-5, rel=1e-12)
+
+
+def fake_steps(rt, fail_at):
+    """Replace the model's step by one that records (dt, dt_floor, relaxation rate) and raises DivergenceError on
+    the calls numbered in ``fail_at`` (counted from 1), changing nothing: the step controller alone."""
+    calls = []
+
+    def step(dt, dt_floor=None):
+        calls.append((dt, dt_floor, rt.model.theta_relaxation[0]))
+        if len(calls) in fail_at:
+            rt.model.rejected += 1
+            raise DivergenceError("forced")
+
+    rt.model.step = step
+    return calls
+
+
+def test_relaxation_is_lowered_at_the_largest_step_and_backs_off_after_a_failed_try():
+    """With time.pseudo_relaxation_ratio = 4: a step of pseudo_dt_max after a small change lowers S by 4; a failed
+    try (forced) leaves S, takes the step at the old S instead and halves the ratio's logarithm (4 -> 2), a success
+    raises it by 1.5 (2 -> 2.83); below RELAXATION_FLOOR S is switched off; a step shorter than pseudo_dt_max, or
+    after a large change, keeps S."""
+    from tribopde.cases.riser_transient import LOWERING_CHANGE, RELAXATION_FLOOR
+    rt = RiserTransient(load_case(RISER, COARSE + ["time.pseudo_relaxation=1", "time.pseudo_relaxation_ratio=4"]))
+    rate, big = rt.riser.relaxation_rate, rt.case["time"]["pseudo_dt_max"]
+    calls = fake_steps(rt, fail_at={2})
+    rt.change = 0.0
+    rt.step(0.0, big / 2)                          # shorter: S kept
+    assert rt.relaxation == 1 and calls[-1] == (big / 2, None, rate)
+    rt.change = 0.0
+    rt.step(0.0, big)                              # the lowering try fails, the step is taken at S = 1
+    assert rt.relaxation == 1 and rt.relaxation_ratio == pytest.approx(2)
+    assert calls[1] == (big, big, pytest.approx(rate / 4)) and calls[2] == (big, None, rate)
+    assert rt.dt_next == big                       # the failed lowering try is not a halved step
+    rt.change = 0.0
+    rt.step(0.0, big)                              # lowered by 2
+    assert rt.relaxation == pytest.approx(0.5) and rt.relaxation_ratio == pytest.approx(2 ** 1.5)
+    rt.change = 2 * LOWERING_CHANGE
+    rt.step(0.0, big)
+    assert rt.relaxation == pytest.approx(0.5)
+    rt.relaxation, rt.change = 2 * RELAXATION_FLOOR, 0.0
+    rt._relax(rt.relaxation)
+    rt.step(0.0, big)
+    assert rt.relaxation == 0 and calls[-1][2] == 0 and rt.model.theta_relaxation[0] == 0
+
+
+def test_relaxation_that_cannot_be_lowered_fails_and_is_never_steady():
+    """Every lowering try failing: the ratio falls below RELAXATION_RATIO_FLOOR and the run fails naming the
+    strength reached; and a state that does not change while the relaxation is on is not the steady riser (the
+    steady check refuses it, next_dt goes on)."""
+    from tribopde.cases.riser_transient import RELAXATION_RATIO_FLOOR
+    rt = RiserTransient(load_case(RISER, COARSE + ["time.pseudo_relaxation=1"]))
+    big = rt.case["time"]["pseudo_dt_max"]
+    fake_steps(rt, fail_at=set(range(1, 100, 2)))
+    with pytest.raises(DivergenceError, match="could not be lowered below 1 x 3 beta_ref"):
+        for _ in range(20):
+            rt.change = 0.0
+            rt.step(0.0, big)
+    assert rt.relaxation_ratio < RELAXATION_RATIO_FLOOR and rt.relaxation == 1
+    rt.change = 0.0
+    assert rt.next_dt() > 0
+    with pytest.raises(DivergenceError, match="not steady"):
+        rt.check_steady()

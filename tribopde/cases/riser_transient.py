@@ -22,26 +22,29 @@ Steps: implicit Euler; ``[time] method`` chooses how they are taken.  The run is
 largest change over one step of the scaled unknowns (alpha/abar, ln Theta, U_g/U_gs, U_s/U_gs, G/G_0 with G_0
 the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls below ``[time] steady_tolerance``.
 
-- ``"pseudo-transient"`` (converged large steps, which are attracted to the steady riser near it, where the
-  physical transient repels; not the default, because from the uniform start it is not yet shown to settle and
-  costs far more, see below): every step's outer
-  iterations are converged, max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns
-  the outer iteration carries (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while
-  it contracts fast, then a chord Newton iteration with a forward-difference Jacobian over the y-uniform
-  states, Anderson-mixed, at most
-  ``[numerics] outer_max`` corrections; ``[numerics] acceleration = "none"``: plain iteration only).  A try that
-  misses the tolerance is rejected and retried as two half steps (TwoFluid2D.step), never accepted.  Steps
-  from ``[time] dt_first``, times ``[time] pseudo_growth`` (2) after a step converged whole, halved after one
-  that was retried, at most ``[time] pseudo_dt_max`` (1e4 s); the time is pseudo-time (``t_end``, ``dt``,
-  ``dt_growth`` and ``[numerics] outer_iterations`` are not used).  Not steady within ``[time] max_steps``
-  (200): :class:`DivergenceError`.  Implicit Euler with converged steps of seconds damps the growing modes (it
-  damps a mode lambda for dt > 2 Re lambda/|lambda|^2, 0.2-2 s here): one 5 s step takes a 1e-3 perturbation
-  of the steady riser to 3.7e-5, a second to 1.4e-6 (bench/riser_transient.md section 5,
-  tests/test_riser_settle.py), where the physical transient grows it to O(1) in 3-4 s.  From the uniform start
-  settling is NOT yet shown: the runs measured so far (section 5) were still on the unsteady transient at
-  t = 1.4-2.3 s after 22-25 steps of 0.08-0.33 s (steps twice as large had to be retried), ~12 min of CPU,
-  ~12 s per Jacobian.  The charge step stays one implicit Euler step after the converged flow step (force lagged by a
-  step).
+- ``"pseudo-transient"`` (converged large implicit steps with a granular-temperature relaxation faded out; the
+  one that settles from the uniform start, tests/test_riser_settle.py): every step's outer iterations are
+  converged, max |Phi(x) - x| <= ``[numerics] outer_tolerance`` (1e-8) over all scaled unknowns the outer
+  iteration carries (:class:`tribopde.equations.outer_solve.ConvergedOuter`: plain iteration while it contracts
+  fast, then a chord Newton iteration with a forward-difference Jacobian over the y-uniform states,
+  Anderson-mixed, at most ``[numerics] outer_max`` corrections; ``[numerics] acceleration = "none"``: plain
+  iteration only).  A try that misses the tolerance is rejected and retried as two half steps
+  (TwoFluid2D.step), never accepted.  Steps from ``[time] dt_first``, times ``[time] pseudo_growth`` (2) after
+  a step converged whole, halved after one that was retried, at most ``[time] pseudo_dt_max`` (5 s); the time
+  is pseudo-time (``t_end``, ``dt``, ``dt_growth`` and ``[numerics] outer_iterations`` are not used).
+  The granular energy carries the relaxation S 3 beta_ref (theta_guess - Theta) (beta_ref = abar rho_p/tau_p,
+  the 1-D riser's homotopy), S = ``[time] pseudo_relaxation`` (100) at the start: it makes the laterally
+  uniform state an attracting one (with Theta held the steady riser's modes decay, bench/riser_transient.md).
+  Once the steps have reached pseudo_dt_max and a step changed the state by at most LOWERING_CHANGE, every
+  step lowers S by the ratio r (``[time] pseudo_relaxation_ratio``, 3), off below RELAXATION_FLOOR; a try that
+  fails is undone and taken at the old S with r -> sqrt(r) (DivergenceError below RELAXATION_RATIO_FLOOR).
+  The run is steady only with S = 0: its end state is a fixed point of the unmodified step.  Converged steps of
+  seconds damp the physical transient's growing modes (implicit Euler damps a mode lambda for dt > 2 Re
+  lambda/|lambda|^2): one 5 s step takes a 1e-3 perturbation of the steady riser to 3.7e-5.  Steps much
+  longer than 5 s were measured to fail to converge even at a steady state (the Jacobian cannot see the
+  upwind kinks at zero lateral velocity), hence the default.  Not steady within ``[time] max_steps`` (200):
+  :class:`DivergenceError`.  The charge step stays one implicit Euler step after the converged flow step
+  (force lagged by a step).
 - ``"transient"`` (the default): the physical transient: ``[numerics] outer_iterations`` outer iterations per step (not
   checked), steps from ``dt_first`` growing by ``dt_growth`` up to ``dt``, until ``t_end``; not steady by
   ``t_end``: :class:`DivergenceError` (it is not, from the uniform start: see below).
@@ -95,6 +98,17 @@ POS = dict(lo=0, lo_open=True)
 METHODS = ("pseudo-transient", "transient")
 """``[time] method`` of the kind (module docstring)."""
 
+RELAXATION_FLOOR = 1e-3
+"""A relaxation lowered below this strength (x 3 beta_ref, a thousandth of the drag's own Theta sink at the mean
+alpha) is switched off."""
+
+LOWERING_CHANGE = 0.05
+"""A pseudo-transient step lowers the relaxation only after a step that changed the scaled unknowns by at most this
+(the state has nearly settled at the current strength)."""
+
+RELAXATION_RATIO_FLOOR = 1.05
+"""The smallest factor by which a pseudo-transient step may lower the relaxation before the run counts as failed."""
+
 SCHEMA = {
     **RISER_SCHEMA,
     "domain": {**RISER_SCHEMA["domain"],
@@ -111,8 +125,15 @@ SCHEMA = {
              "dt_growth": Key(1.2, lo=1, doc="transient: factor from one step to the next, up to time.dt"),
              "pseudo_growth": Key(2.0, lo=1, lo_open=True, hi=100,
                                   doc="pseudo-transient: factor from a converged step to the next"),
-             "pseudo_dt_max": Key(1e4, **POS, unit="s", doc="pseudo-transient: largest step"),
+             "pseudo_dt_max": Key(5.0, **POS, unit="s", doc="pseudo-transient: largest step, at which the "
+                                  "relaxation is lowered"),
              "max_steps": Key(200, int, lo=1, doc="pseudo-transient: most steps to reach the steady state"),
+             "pseudo_relaxation": Key(100.0, lo=0, doc="pseudo-transient: strength S of the granular-temperature "
+                                      "relaxation S 3 beta_ref (solver.theta_guess - Theta) at the start, in units of "
+                                      "3 beta_ref (0: none), lowered to 0 once the steps reach "
+                                      "time.pseudo_dt_max"),
+             "pseudo_relaxation_ratio": Key(3.0, lo=1.5, hi=1e3, doc="pseudo-transient: the first factor by which "
+                                            "one step lowers the relaxation (its square root after a failed try)"),
              "steady_tolerance": Key(1e-5, **POS, doc="largest change of the scaled unknowns over one step at "
                                      "which the run counts as steady")},
     "wall": {"solids": Key("johnson-jackson", str, choices=("johnson-jackson", "no-slip"),
@@ -185,6 +206,14 @@ class RiserTransient(Model):
             assembly=numerics["assembly"], outer_solver=outer_solver, **charge)
         self.change, self.wall_clock = np.inf, 0.0
         self.dt_next, self.largest_dt, self.taken = case["time"]["dt_first"], 0.0, 0
+        times = case["time"]
+        self.relaxation = times["pseudo_relaxation"] if self.pseudo else 0.0
+        self.relaxation_ratio, self.relaxed_steps = times["pseudo_relaxation_ratio"], 0
+        self._relax(self.relaxation)
+
+    def _relax(self, strength):
+        """The model's granular-temperature relaxation strength x 3 beta_ref (solver.theta_guess - Theta)."""
+        self.model.theta_relaxation = (strength * self.riser.relaxation_rate, self.case["solver"]["theta_guess"])
 
     def fields(self):
         """The cell fields by name (FiPy CellVariables): the 2-D model's, with Q and phi when charged."""
@@ -193,7 +222,8 @@ class RiserTransient(Model):
     def start_from_steady(self, reference):
         """Put the steady riser's profiles (``reference``: :meth:`tribopde.cases.riser.Riser.solve_steady`'s dict,
         half width; mirrored here; Q, phi when charged) and G into the 2-D model as its state, with the face
-        velocities and fluxes of those cell values (the steady riser has no lateral flow)."""
+        velocities and fluxes of those cell values (the steady riser has no lateral flow); the pseudo-transient
+        relaxation, a device of the uniform start, is switched off."""
         from ..equations.charged2d import number_flux_vector
         from ..equations.twofluid2d import upwind_face_values
         m = self.model
@@ -210,6 +240,8 @@ class RiserTransient(Model):
         m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
         m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
         m.G = reference["pressure_gradient"]
+        self.relaxation = 0.0
+        self._relax(0.0)
         m._update_coefficients(np.asarray(m.alpha.value))
         if self.charged:
             m.Q.setValue(full(reference["Q"]))
@@ -228,26 +260,55 @@ class RiserTransient(Model):
     def step(self, t, dt):
         """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns.
         Pseudo-transient: the next step is dt x [time] pseudo_growth (at most pseudo_dt_max) after a step that
-        converged at once, dt/2 after one that had to be retried in halves."""
+        converged at once, dt/2 after one that had to be retried in halves; a step of pseudo_dt_max with the
+        relaxation on, after one that changed the state by at most LOWERING_CHANGE, lowers it (:meth:`_lowering_step`)."""
         wall0 = time.perf_counter()
         before, G = self._scaled()
         rejected = self.model.rejected
-        self.model.step(dt)
+        times = self.case["time"]
+        failed_lowering = 0
+        if self.relaxation > 0 and dt >= times["pseudo_dt_max"] * (1 - 1e-12) and self.change <= LOWERING_CHANGE:
+            failed_lowering = self._lowering_step(dt)
+        else:
+            self.model.step(dt)
+        self.relaxed_steps += self.relaxation > 0
         after, G_new = self._scaled()
         self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
         self.taken += 1
-        self.largest_dt = max(self.largest_dt, dt if self.model.rejected == rejected else 0.0)  # accepted whole
-        times = self.case["time"]
-        self.dt_next = (min(times["pseudo_dt_max"], dt * times["pseudo_growth"]) if self.model.rejected == rejected
-                        else dt / 2)
+        whole = self.model.rejected == rejected + failed_lowering
+        self.largest_dt = max(self.largest_dt, dt if whole else 0.0)  # accepted whole
+        self.dt_next = min(times["pseudo_dt_max"], dt * times["pseudo_growth"]) if whole else dt / 2
         self.wall_clock += time.perf_counter() - wall0
+
+    def _lowering_step(self, dt):
+        """One step of dt with the relaxation S lowered to S/r (0 once below RELAXATION_FLOOR), r the current
+        ratio; after a success r -> r^1.5 (at most time.pseudo_relaxation_ratio).  A try that fails is undone,
+        r -> sqrt(r), and the step is taken at the old S instead (:meth:`TwoFluid2D.step`, retried in halves if
+        need be).  Returns the number of failed tries (0 or 1); DivergenceError when r falls below
+        RELAXATION_RATIO_FLOOR."""
+        lowered = self.relaxation / self.relaxation_ratio
+        lowered = 0.0 if lowered < RELAXATION_FLOOR else lowered
+        self._relax(lowered)
+        try:
+            self.model.step(dt, dt_floor=dt)
+        except DivergenceError as exc:
+            self._relax(self.relaxation)
+            self.relaxation_ratio = np.sqrt(self.relaxation_ratio)
+            if self.relaxation_ratio < RELAXATION_RATIO_FLOOR:
+                raise DivergenceError(f"the granular-temperature relaxation could not be lowered below "
+                                      f"{self.relaxation:.3g} x 3 beta_ref at dt = {dt:.3g} s ({exc})") from None
+            self.model.step(dt)
+            return 1
+        self.relaxation = lowered
+        self.relaxation_ratio = min(self.case["time"]["pseudo_relaxation_ratio"], self.relaxation_ratio ** 1.5)
+        return 0
 
     def next_dt(self, t=None):
         """The next step [s]; StopIteration("steady") once the last step changed the scaled unknowns by at most
         [time] steady_tolerance (pseudo-transient: StopIteration("max_steps") after [time] max_steps steps).
         Transient: [time] dt_first x dt_growth^steps, at most dt; pseudo-transient: :meth:`step`'s."""
         times = self.case["time"]
-        if self.change <= times["steady_tolerance"]:
+        if self.change <= times["steady_tolerance"] and not self.relaxation:
             raise StopIteration("steady")
         if not self.pseudo:
             return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
@@ -276,7 +337,7 @@ class RiserTransient(Model):
 
     def check_steady(self):
         times = self.case["time"]
-        if self.change <= times["steady_tolerance"]:
+        if self.change <= times["steady_tolerance"] and not self.relaxation:
             return
         change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}")
         if self.pseudo:
@@ -337,10 +398,10 @@ class RiserTransient(Model):
                    largest_dt=self.largest_dt)
         if self.pseudo:
             res.update(outer_images=self.model.outer_solver.total_images,
-                       jacobians=self.model.outer_solver.total_jacobians)
+                       jacobians=self.model.outer_solver.total_jacobians, relaxed_steps=self.relaxed_steps)
         return res
 
 
 MODEL = RiserTransient
 
-__all__ = ["SCHEMA", "METHODS", "RiserTransient", "MODEL"]
+__all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR", "RiserTransient", "MODEL"]

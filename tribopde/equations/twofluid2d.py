@@ -345,6 +345,7 @@ class TwoFluid2D:
         self.gravity, self.inlet_velocity = gravity, inlet_velocity
         self.I_floor, self.theta_min, self.outer = shear_rate_floor ** 2, theta_min, outer
         self.outer_solver = outer_solver
+        self.theta_relaxation = (0.0, theta0)
         self.body_force, self.solve_theta = body_force, solve_theta
         self.assembly = resolve_assembly(assembly)
         self.solver = model_solver(*petsc_solver)
@@ -750,7 +751,8 @@ class TwoFluid2D:
             self.production.setValue(stress_production(self.mu_kinetic, self.lam, self.I_2D, self.div_u))
         self.compression_sink.setValue(per_theta * np.maximum(self.div_u, 0.0))
         self.compression_source.setValue(per_theta * theta * np.maximum(-self.div_u, 0.0))
-        sink, source = np.zeros(len(alpha)), np.zeros(len(alpha))
+        rate, target = self.theta_relaxation
+        sink, source = np.full(len(alpha), float(rate)), np.full(len(alpha), rate * target)
         if self.wall_solids == "johnson-jackson":
             from .walls import energy_flux_terms, wall_dissipation_coefficient
             i = self.wall_cells

@@ -1,0 +1,76 @@
+"""Step the periodic riser (kind riser_transient, ``time.method = "pseudo-transient"``) from its uniform start to
+its steady state for four particle/flow/charge cases, and write tests/fixtures/riser_settle.json, which
+tests/test_riser_settle.py compares with the steady 1-D riser (Newton on its own discrete system) solved in the
+test.
+
+    nice -n 10 .venv/bin/python scripts/make_riser_settle_fixture.py [--cells 12] [--jobs 2] [--cases NAME ...]
+
+Every run is models/riser.toml with ``case.kind = riser_transient``, ``domain.cells`` half-width cells and the
+overrides of :data:`CASES` (the cases of tests/test_riser_transient.py: the shipped riser uncharged and at its
+q_eq = 10 fC, and 100 um particles at U_gs = 3 m/s uncharged and at 5 fC, well inside their existence limits
+17.5 and ~23 fC).  Per run: the kind's results (alpha_wall, alpha_center, theta_wall, pressure_gradient,
+wall_charge, steps, rejected_steps, relaxed_steps, jacobians, steady_change, ...), the run's CPU time (of its
+worker process) and its status ("steady", or the error's message).  The record carries the git commit and refuses
+uncommitted sources (tribopde/, models/) unless ``--allow-dirty`` (then ``sources_clean`` = false).
+"""
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from benchutil import machine, source_stamp  # noqa: E402
+
+OTHER = ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]
+CASES = {"shipped": ["wall.q_eq=0"], "charged-10fC": [], "d100um-U3": ["wall.q_eq=0"] + OTHER,
+         "charged-d100um-U3-5fC": OTHER + ["wall.q_eq=5e-15"]}
+BASE = ["case.kind=riser_transient", "time.method=pseudo-transient"]
+FIXTURE = ROOT / "tests" / "fixtures" / "riser_settle.json"
+
+
+def overrides(name, cells):
+    return BASE + [f"domain.cells={cells}"] + CASES[name]
+
+
+def settle(name, cells):
+    """One run from the uniform start: (name, record)."""
+    from tribopde.cases import load_case
+    from tribopde.cases.riser_transient import RiserTransient
+    from tribopde.errors import DivergenceError
+    cpu0 = time.process_time()
+    rt = RiserTransient(load_case(str(ROOT / "models" / "riser.toml"), overrides(name, cells)))
+    try:
+        results, status = rt.settle(), "steady"
+    except DivergenceError as exc:
+        results, status = rt.results(), str(exc)
+    record = {k: v for k, v in results.items() if isinstance(v, (int, float))}
+    record.update(status=status, cpu_s=time.process_time() - cpu0, overrides=overrides(name, cells))
+    return name, record
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cells", type=int, default=12, help="half-width cells (domain.cells)")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--allow-dirty", action="store_true")
+    parser.add_argument("--out", type=Path, default=FIXTURE)
+    args = parser.parse_args(argv)
+    commit, clean = source_stamp(ROOT, args.allow_dirty)
+    started = machine()
+    with ProcessPoolExecutor(args.jobs) as pool:
+        runs = dict(pool.map(settle, args.cases, [args.cells] * len(args.cases)))
+    for name, record in runs.items():
+        print(f"{name}: {record['status']}, {record['steps']} steps, {record['cpu_s']:.0f} s CPU, alpha_wall "
+              f"{record['alpha_wall']:.6g}, alpha_center {record['alpha_center']:.6g}, G {record['pressure_gradient']:.6g}")
+    args.out.write_text(json.dumps({"commit": commit, "sources_clean": clean, "machine": started,
+                                    "cells": args.cells, "runs": runs}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
