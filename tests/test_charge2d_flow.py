@@ -280,3 +280,28 @@ def test_wall_field_max_is_the_uniform_slabs_field():
         bed.step(bed.time(), 1e-3)
     last = max(np.abs(np.asarray(w.field.value)[w.faces]).max() for w in bed.model.charge.walls)
     assert bed.results()["wall_field_max"] >= last > 0
+
+
+def test_a_wall_field_beyond_air_breakdown_is_warned_of(tmp_path, capsys):
+    """The slab field of the test above scales with Q0: 1 fC gives 0.044 MV/m (no warning), 100 fC 4.4 MV/m,
+    beyond air's breakdown (AIR_BREAKDOWN_FIELD, 3 MV/m): the bed's warnings() names the field reached and the
+    limit, summary.json carries it under ``warnings`` and the command line prints it as one
+    ``tribopde: warning:`` line (exit 0: the run is what was asked for, but not what air holds)."""
+    import json
+
+    from tribopde.cases.bubbling_bed import AIR_BREAKDOWN_FIELD
+    from tribopde.cli import main
+    pre = TINY + ["charge.enabled=true", "charge.wall_charging=false", "wall.q_eq=0"]
+    assert build(MODEL, pre + ["initial.Q0=1e-15"]).warnings() == []
+    bed = build(MODEL, pre + ["initial.Q0=1e-13"])
+    assert bed.wall_field_max > AIR_BREAKDOWN_FIELD
+    (note,) = bed.warnings()
+    assert f"{bed.wall_field_max / 1e6:.3g} MV/m" in note and "breakdown" in note
+    out = tmp_path / "run"
+    args = ["run", MODEL, "--out", str(out), "--no-progress"] + sum(
+        (["--set", o] for o in pre + ["initial.Q0=1e-13", "time.t_end=1e-3"]), [])
+    assert main(args) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("tribopde: warning:")]
+    assert len(lines) == 1 and "breakdown" in lines[0], lines
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and len(summary["warnings"]) == 1 and "MV/m" in summary["warnings"][0]

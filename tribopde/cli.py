@@ -80,6 +80,8 @@ def _run(args, registry_name):
         solve = runner.run_dem
     with interrupts.handled():
         summary = solve(case, out=OutputFolder(args.out, args.overwrite), progress=not args.no_progress)
+    for note in summary.get("warnings", [])[len(case.warnings):]:    # the case's own were printed by _warn
+        _say(f"tribopde: warning: {note}")
     if parallel.is_root():  # one report for a run on several MPI ranks
         if summary.get("stop_reason"):
             print(f"tribopde: stopped early: {summary['stop_reason']}")

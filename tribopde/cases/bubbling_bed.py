@@ -68,7 +68,8 @@ at the end) and ``charge_drift`` (max over the steps of |C(t) - C(0) - X(t)| ove
 far, C the total charge and X the time integral of the wall current summed from the wall law at the wall faces:
 round-off when the charge changes only by the wall exchange) and ``wall_field_max`` [V/m] (the largest |E_w.k|
 at a conducting wall face over every step; above air's breakdown field, ~3 MV/m (:data:`AIR_BREAKDOWN_FIELD`), the
-run has left what air holds: no discharge is modelled).  fields.h5 then also holds Q [C] and phi [V].
+run has left what air holds: no discharge is modelled, and the run's summary.json ``warnings`` and the command
+line say so).  fields.h5 then also holds Q [C] and phi [V].
 """
 import time
 from pathlib import Path
@@ -409,6 +410,14 @@ class BubblingBed(Model):
         return {"wall_charge": m.charge.wall_charge() if m.charge.walls else None,
                 "mean_charge": m.mean_charge(), "charge_drift": self.charge_drift,
                 "wall_field_max": self.wall_field_max}
+
+    def warnings(self):
+        """A charged bed whose wall field passed :data:`AIR_BREAKDOWN_FIELD`: the line that says so."""
+        if not self.charged or self.wall_field_max <= AIR_BREAKDOWN_FIELD:
+            return []
+        return [f"the wall field reached {self.wall_field_max / 1e6:.3g} MV/m, beyond air's breakdown field "
+                f"(~{AIR_BREAKDOWN_FIELD / 1e6:g} MV/m): a real bed would discharge, which is not modelled "
+                "(summary key wall_field_max; lower wall.q_eq or initial.Q0)"]
 
     def plot(self, out):
         """alpha snapshots side by side (alpha.png), an animation (alpha.gif), the pressure-drop series

@@ -81,6 +81,11 @@ class Model:
         self.result, self.steady = result, steady
         self.stop_reason = None if result.reason == "t_end" else result.reason
 
+    def warnings(self):
+        """After a solve: one line per result outside what the model holds (summary.json ``warnings``; the command
+        line prints each as ``tribopde: warning: ...``); none by default."""
+        return []
+
     def arrays(self):
         """Arrays written as profiles.npz after a solve (None: no such file)."""
         return None
