@@ -102,6 +102,12 @@ RELAXATION_FLOOR = 1e-3
 """A relaxation lowered below this strength (x 3 beta_ref, a thousandth of the drag's own Theta sink at the mean
 alpha) is switched off."""
 
+CHARGE_FORCE_PATHS = ("after-relaxation", "from-start")
+"""``[time] pseudo_charge_force``: when the pseudo-transient riser's electrostatic force is switched on."""
+
+FORCE_INCREMENT_FLOOR = 1 / 64
+"""The smallest increment of the force factor (of n Q E) a pseudo-transient step may try before the run fails."""
+
 LOWERING_CHANGE = 0.05
 """A pseudo-transient step lowers the relaxation only after a step that changed the scaled unknowns by at most this
 (the state has nearly settled at the current strength)."""
@@ -132,6 +138,14 @@ SCHEMA = {
                                       "relaxation S 3 beta_ref (solver.theta_guess - Theta) at the start, in units of "
                                       "3 beta_ref (0: none), lowered to 0 once the steps reach "
                                       "time.pseudo_dt_max"),
+             "pseudo_charge_force": Key("after-relaxation", str, choices=CHARGE_FORCE_PATHS,
+                                        doc="pseudo-transient, charged: when n Q E acts on the solids: after the "
+                                        "relaxation is off and the state has settled (switched on then, in "
+                                        "increments halved after a failed try: the 1-D riser's charge "
+                                        "continuation), or from the start"),
+             "pseudo_mirrored": Key(True, bool, doc="pseudo-transient: keep the state mirror-symmetric about the "
+                                    "mid-plane (its symmetric part after every step), as the 1-D riser's symmetry "
+                                    "plane does; false: the full width free"),
              "pseudo_relaxation_ratio": Key(3.0, lo=1.5, hi=1e3, doc="pseudo-transient: the first factor by which "
                                             "one step lowers the relaxation (its square root after a failed try)"),
              "steady_tolerance": Key(1e-5, **POS, doc="largest change of the scaled unknowns over one step at "
@@ -210,6 +224,24 @@ class RiserTransient(Model):
         self.relaxation = times["pseudo_relaxation"] if self.pseudo else 0.0
         self.relaxation_ratio, self.relaxed_steps = times["pseudo_relaxation_ratio"], 0
         self._relax(self.relaxation)
+        self.force_scale, self.force_increment = 1.0, 1.0
+        if self.charged and self.pseudo and times["pseudo_charge_force"] == "after-relaxation":
+            self._force(0.0)
+
+    def mirror(self):
+        """Replace the cell fields by their mirror-symmetric part about the mid-plane x = W/2: (f(x) + f(W - x))/2
+        for alpha, Theta, P, the vertical velocities (and Q, phi), (f(x) - f(W - x))/2 for the lateral ones."""
+        m = self.model
+        odd = {id(m.U_g[0]), id(m.U_s[0])}
+        for var in m.fields().values():
+            values = np.asarray(var.value).reshape(self.ny, -1)
+            sign = -1.0 if id(var) in odd else 1.0
+            var.setValue((0.5 * (values + sign * values[:, ::-1])).ravel())
+        m._update_coefficients(np.asarray(m.alpha.value))
+
+    def _unmodified(self):
+        """Whether the model is the case's own: no relaxation, the whole electrostatic force."""
+        return not self.relaxation and self.force_scale == 1
 
     def _relax(self, strength):
         """The model's granular-temperature relaxation strength x 3 beta_ref (solver.theta_guess - Theta)."""
@@ -223,7 +255,7 @@ class RiserTransient(Model):
         """Put the steady riser's profiles (``reference``: :meth:`tribopde.cases.riser.Riser.solve_steady`'s dict,
         half width; mirrored here; Q, phi when charged) and G into the 2-D model as its state, with the face
         velocities and fluxes of those cell values (the steady riser has no lateral flow); the pseudo-transient
-        relaxation, a device of the uniform start, is switched off."""
+        relaxation and the force's homotopy, devices of the uniform start, are switched off."""
         from ..equations.charged2d import number_flux_vector
         from ..equations.twofluid2d import upwind_face_values
         m = self.model
@@ -240,8 +272,9 @@ class RiserTransient(Model):
         m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
         m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
         m.G = reference["pressure_gradient"]
-        self.relaxation = 0.0
+        self.relaxation, self.force_scale = 0.0, 1.0
         self._relax(0.0)
+        self._force(1.0)
         m._update_coefficients(np.asarray(m.alpha.value))
         if self.charged:
             m.Q.setValue(full(reference["Q"]))
@@ -266,49 +299,78 @@ class RiserTransient(Model):
         before, G = self._scaled()
         rejected = self.model.rejected
         times = self.case["time"]
-        failed_lowering = 0
-        if self.relaxation > 0 and dt >= times["pseudo_dt_max"] * (1 - 1e-12) and self.change <= LOWERING_CHANGE:
-            failed_lowering = self._lowering_step(dt)
+        failed_try = 0
+        settled = dt >= times["pseudo_dt_max"] * (1 - 1e-12) and self.change <= LOWERING_CHANGE
+        if self.relaxation > 0 and settled:
+            failed_try = self._lowering_step(dt)
+        elif self.force_scale < 1 and settled:
+            failed_try = self._raising_step(dt)
         else:
             self.model.step(dt)
-        self.relaxed_steps += self.relaxation > 0
+        self.relaxed_steps += int(self.relaxation > 0)
         after, G_new = self._scaled()
         self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
+        if self.pseudo and self.case["time"]["pseudo_mirrored"]:
+            self.mirror()
         self.taken += 1
-        whole = self.model.rejected == rejected + failed_lowering
+        whole = self.model.rejected == rejected + failed_try
         self.largest_dt = max(self.largest_dt, dt if whole else 0.0)  # accepted whole
         self.dt_next = min(times["pseudo_dt_max"], dt * times["pseudo_growth"]) if whole else dt / 2
         self.wall_clock += time.perf_counter() - wall0
 
-    def _lowering_step(self, dt):
-        """One step of dt with the relaxation S lowered to S/r (0 once below RELAXATION_FLOOR), r the current
-        ratio; after a success r -> r^1.5 (at most time.pseudo_relaxation_ratio).  A try that fails is undone,
-        r -> sqrt(r), and the step is taken at the old S instead (:meth:`TwoFluid2D.step`, retried in halves if
-        need be).  Returns the number of failed tries (0 or 1); DivergenceError when r falls below
-        RELAXATION_RATIO_FLOOR."""
-        lowered = self.relaxation / self.relaxation_ratio
-        lowered = 0.0 if lowered < RELAXATION_FLOOR else lowered
-        self._relax(lowered)
+    def _homotopy_step(self, dt, apply, trial, current):
+        """One step of dt with a homotopy parameter set to ``trial`` (``apply(value)`` puts it into the model); a
+        try that fails is undone, the parameter put back to ``current`` and the step taken at it instead
+        (TwoFluid2D.step, retried in halves if need be).  Returns whether the trial value held."""
+        apply(trial)
         try:
             self.model.step(dt, dt_floor=dt)
-        except DivergenceError as exc:
-            self._relax(self.relaxation)
-            self.relaxation_ratio = np.sqrt(self.relaxation_ratio)
-            if self.relaxation_ratio < RELAXATION_RATIO_FLOOR:
-                raise DivergenceError(f"the granular-temperature relaxation could not be lowered below "
-                                      f"{self.relaxation:.3g} x 3 beta_ref at dt = {dt:.3g} s ({exc})") from None
+            return True
+        except DivergenceError:
+            apply(current)
             self.model.step(dt)
-            return 1
-        self.relaxation = lowered
-        self.relaxation_ratio = min(self.case["time"]["pseudo_relaxation_ratio"], self.relaxation_ratio ** 1.5)
-        return 0
+            return False
+
+    def _lowering_step(self, dt):
+        """One step of dt with the relaxation S lowered to S/r (0 once below RELAXATION_FLOOR), r the current
+        ratio: after a success r -> r^1.5 (at most time.pseudo_relaxation_ratio); after a failed try (the step
+        then taken at the old S) r -> sqrt(r), and DivergenceError once r is below RELAXATION_RATIO_FLOOR.
+        Returns the number of failed tries (0 or 1)."""
+        lowered = self.relaxation / self.relaxation_ratio
+        lowered = 0.0 if lowered < RELAXATION_FLOOR else lowered
+        if self._homotopy_step(dt, self._relax, lowered, self.relaxation):
+            self.relaxation = lowered
+            self.relaxation_ratio = min(self.case["time"]["pseudo_relaxation_ratio"], self.relaxation_ratio ** 1.5)
+            return 0
+        self.relaxation_ratio = np.sqrt(self.relaxation_ratio)
+        if self.relaxation_ratio < RELAXATION_RATIO_FLOOR:
+            raise DivergenceError(f"the granular-temperature relaxation could not be lowered below "
+                                  f"{self.relaxation:.3g} x 3 beta_ref at dt = {dt:.3g} s")
+        return 1
+
+    def _raising_step(self, dt):
+        """One step of dt with the force factor f of n Q E raised by the current increment (at most to 1): after a
+        success the increment doubles, after a failed try (the step then taken at the old f) it halves, and
+        DivergenceError once it is below FORCE_INCREMENT_FLOOR.  Returns the number of failed tries."""
+        raised = min(1.0, self.force_scale + self.force_increment)
+        if self._homotopy_step(dt, self._force, raised, self.force_scale):
+            self.force_scale, self.force_increment = raised, min(1.0, 2 * self.force_increment)
+            return 0
+        self.force_increment /= 2
+        if self.force_increment < FORCE_INCREMENT_FLOOR:
+            raise DivergenceError(f"the electrostatic force could not be raised beyond {self.force_scale:.3g} of "
+                                  f"n Q E at dt = {dt:.3g} s")
+        return 1
+
+    def _force(self, scale):
+        self.model.force_scale = scale
 
     def next_dt(self, t=None):
         """The next step [s]; StopIteration("steady") once the last step changed the scaled unknowns by at most
         [time] steady_tolerance (pseudo-transient: StopIteration("max_steps") after [time] max_steps steps).
         Transient: [time] dt_first x dt_growth^steps, at most dt; pseudo-transient: :meth:`step`'s."""
         times = self.case["time"]
-        if self.change <= times["steady_tolerance"] and not self.relaxation:
+        if self.change <= times["steady_tolerance"] and self._unmodified():
             raise StopIteration("steady")
         if not self.pseudo:
             return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
@@ -337,7 +399,7 @@ class RiserTransient(Model):
 
     def check_steady(self):
         times = self.case["time"]
-        if self.change <= times["steady_tolerance"] and not self.relaxation:
+        if self.change <= times["steady_tolerance"] and self._unmodified():
             return
         change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}")
         if self.pseudo:
@@ -404,4 +466,5 @@ class RiserTransient(Model):
 
 MODEL = RiserTransient
 
-__all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR", "RiserTransient", "MODEL"]
+__all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR", "CHARGE_FORCE_PATHS",
+           "FORCE_INCREMENT_FLOOR", "RiserTransient", "MODEL"]

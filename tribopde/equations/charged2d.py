@@ -105,6 +105,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
         if wall_layer == "auto":
             self._inner_faces()
         self.Q.setValue(Q0)
+        self.force_scale = 1.0   # a factor on n Q E in the momentum (a homotopy's; riser_transient's pseudo-transient)
         self.charge.solve_potential()
         self.charge.restart()  # the first old value n Q is the initial one, before alpha moves
         self.wall_exchange = 0.0
@@ -145,7 +146,7 @@ class ChargedTwoFluid2D(TwoFluid2D):
             cells = np.asarray(self.mesh.faceCellIDs[0])[faces]
             nQ[cells] = np.asarray(self.charge.n.value)[cells] * np.asarray(self.charge.bulk.value)[faces]
             extra[self._inner_face[faces]] += self.layer_force(w)[faces] * self._inner_sign[faces]
-        return self._face(nQ) * self.face_field() + extra
+        return self.force_scale * (self._face(nQ) * self.face_field() + extra)
 
     def layer_force(self, w):
         r"""The layer's force on the cell scale [N/m3] along k (into the flow) at the inner face of each wall cell
