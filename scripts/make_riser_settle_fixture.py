@@ -4,6 +4,7 @@ tests/test_riser_settle.py compares with the steady 1-D riser (Newton on its own
 test.
 
     nice -n 10 .venv/bin/python scripts/make_riser_settle_fixture.py [--cells 12] [--jobs 2] [--cases NAME ...]
+        [--progress DIR]   (DIR/<case>.log: a line per step)
 
 Every run is models/riser.toml with ``case.kind = riser_transient``, ``domain.cells`` half-width cells and the
 overrides of :data:`CASES` (the cases of tests/test_riser_transient.py: the shipped riser uncharged and at its
@@ -37,17 +38,20 @@ def overrides(name, cells):
     return BASE + [f"domain.cells={cells}"] + CASES[name]
 
 
-def settle(name, cells):
-    """One run from the uniform start: (name, record)."""
+def settle(name, cells, progress=None):
+    """One run from the uniform start: (name, record); ``progress``: a folder for its per-step log."""
+    import contextlib
     from tribopde.cases import load_case
     from tribopde.cases.riser_transient import RiserTransient
     from tribopde.errors import DivergenceError
     cpu0 = time.process_time()
     rt = RiserTransient(load_case(str(ROOT / "models" / "riser.toml"), overrides(name, cells)))
-    try:
-        results, status = rt.settle(), "steady"
-    except DivergenceError as exc:
-        results, status = rt.results(), str(exc)
+    log = open(Path(progress) / f"{name}.log", "w") if progress else open("/dev/null", "w")
+    with log, contextlib.redirect_stdout(log):
+        try:
+            results, status = rt.settle(progress=bool(progress)), "steady"
+        except DivergenceError as exc:
+            results, status = rt.results(), str(exc)
     record = {k: v for k, v in results.items() if isinstance(v, (int, float))}
     record.update(status=status, cpu_s=time.process_time() - cpu0, overrides=overrides(name, cells))
     return name, record
@@ -60,11 +64,15 @@ def main(argv=None):
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
     parser.add_argument("--allow-dirty", action="store_true")
     parser.add_argument("--out", type=Path, default=FIXTURE)
+    parser.add_argument("--progress", type=Path, help="folder for a per-step log of every case")
     args = parser.parse_args(argv)
     commit, clean = source_stamp(ROOT, args.allow_dirty)
     started = machine()
     with ProcessPoolExecutor(args.jobs) as pool:
-        runs = dict(pool.map(settle, args.cases, [args.cells] * len(args.cases)))
+        if args.progress:
+            args.progress.mkdir(parents=True, exist_ok=True)
+        n = len(args.cases)
+        runs = dict(pool.map(settle, args.cases, [args.cells] * n, [args.progress] * n))
     for name, record in runs.items():
         print(f"{name}: {record['status']}, {record['steps']} steps, {record['cpu_s']:.0f} s CPU, alpha_wall "
               f"{record['alpha_wall']:.6g}, alpha_center {record['alpha_center']:.6g}, G {record['pressure_gradient']:.6g}")

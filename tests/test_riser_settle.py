@@ -2,8 +2,11 @@
 large implicit steps whose outer iterations are converged (tribopde.equations.outer_solve.ConvergedOuter: plain
 iteration, then a chord Newton iteration with a forward-difference Jacobian over the y-uniform states,
 Anderson-mixed), near the steady 1-D riser of the same case (Newton on its own discrete system,
-tribopde.cases.riser.Riser.solve_steady).  Settling from the uniform start is not shown (bench/riser_transient.md
-section 5): no test claims it."""
+tribopde.cases.riser.Riser.solve_steady), the step controller with its granular-temperature relaxation, and
+(the fixture of scripts/make_riser_settle_fixture.py) the runs from the uniform start that settle on it."""
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -173,3 +176,81 @@ def test_relaxation_that_cannot_be_lowered_fails_and_is_never_steady():
     assert rt.next_dt() > 0
     with pytest.raises(DivergenceError, match="not steady"):
         rt.check_steady()
+
+
+FIXTURE = Path(__file__).parent / "fixtures" / "riser_settle.json"
+
+
+def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
+    """Issue 14: the periodic riser stepped pseudo-transiently from its uniform start
+    (scripts/make_riser_settle_fixture.py, minutes of CPU per case: the fixture) ends steady, with the relaxation
+    off, on the steady 1-D riser solved here by Newton's method on its own discrete system from its own start:
+    alpha_wall, alpha_center, theta_wall, the pressure gradient and the wall charge within 1 % (the issue), at q_eq
+    = 0 and 10 fC and for 100 um particles at U_gs = 3 m/s (0 and 5 fC).  Both solve the same discrete equations
+    (tests/test_riser_transient.py: a fixed point to 1e-11), so the agreement is bounded by the steady tolerance
+    1e-5 of the step's change rather than by discretisation; 1e-3 is asserted (measured <= MEASURED below)."""
+    from tribopde.cases.riser import Riser
+    record = json.loads(FIXTURE.read_text())
+    assert set(record["runs"]) == {"shipped", "charged-10fC", "d100um-U3", "charged-d100um-U3-5fC"}
+    for name, run in record["runs"].items():
+        assert run["status"] == "steady", (name, run["status"])
+        assert run["steady_change"] <= 1e-5 and run["relaxed_steps"] < run["steps"], name
+        riser_overrides = [o for o in run["overrides"] if not o.startswith(("case.kind", "time."))]
+        reference = Riser(load_case(RISER, riser_overrides).updated(domain={"symmetric": True})).solve_steady()
+        charged = "q_eq=0" not in " ".join(riser_overrides)
+        assert (abs(reference["wall_charge"]) > 0) == charged, name
+        for key in ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient", "wall_charge"):
+            if not charged and key == "wall_charge":
+                assert run[key] == 0.0
+                continue
+            assert run[key] == pytest.approx(reference[key], rel=1e-3), (name, key, run[key], reference[key])
+
+
+def test_charged_force_is_switched_on_after_the_relaxation_and_backs_off_after_a_failed_try():
+    """Charged, time.pseudo_charge_force = after-relaxation (default): n Q E is off (ChargedTwoFluid2D.force_scale
+    0) while the relaxation is on; a settled step of pseudo_dt_max with the relaxation off raises it: a failed try
+    (forced) leaves 0, takes the step at 0 and halves the increment (1 -> 0.5), the next two successes raise it to
+    0.5 and 1; only then may the run count as steady.  'from-start': the whole force from the first step."""
+    rt = RiserTransient(load_case(RISER, COARSE[:2] + ["time.method=pseudo-transient", "time.pseudo_relaxation=0"]))
+    assert rt.charged and rt.model.force_scale == 0 and rt.force_scale == 0
+    big = rt.case["time"]["pseudo_dt_max"]
+    calls = []
+
+    def step(dt, dt_floor=None):
+        calls.append((dt_floor, rt.model.force_scale))
+        if len(calls) == 1:
+            rt.model.rejected += 1
+            raise DivergenceError("forced")
+
+    rt.model.step = step
+    rt.change = 0.0
+    rt.step(0.0, big)
+    assert calls == [(big, 1.0), (None, 0.0)] and rt.force_scale == 0 and rt.force_increment == 0.5
+    with pytest.raises(DivergenceError, match="not steady"):
+        rt.check_steady()
+    for expected in (0.5, 1.0):
+        rt.change = 0.0
+        rt.step(0.0, big)
+        assert rt.force_scale == expected and rt.model.force_scale == expected
+    rt.change = 0.0
+    rt.check_steady()
+    start = RiserTransient(load_case(RISER, COARSE[:2] + ["time.method=pseudo-transient",
+                                                          "time.pseudo_charge_force=from-start"]))
+    assert start.model.force_scale == 1
+
+
+def test_mirror_keeps_the_symmetric_part():
+    """RiserTransient.mirror: (f(x) + f(W - x))/2 of alpha (and every even field), (f(x) - f(W - x))/2 of the lateral
+    velocities; a mirror-symmetric state is left as it is."""
+    rt = RiserTransient(load_case(RISER, COARSE))
+    m = rt.model
+    x = np.asarray(m.mesh.cellCenters.value)[0]
+    W = rt.case["domain"]["length"]
+    m.alpha.setValue(0.02 + 0.01 * x / W)
+    m.U_s[0].setValue(0.1 + x / W)
+    rt.mirror()
+    np.testing.assert_allclose(np.asarray(m.alpha.value), 0.025, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(m.U_s[0].value), x / W - 0.5, atol=1e-12)
+    before = np.asarray(m.alpha.value).copy()
+    rt.mirror()
+    np.testing.assert_array_equal(np.asarray(m.alpha.value), before)

@@ -221,12 +221,10 @@ class RiserTransient(Model):
         self.change, self.wall_clock = np.inf, 0.0
         self.dt_next, self.largest_dt, self.taken = case["time"]["dt_first"], 0.0, 0
         times = case["time"]
-        self.relaxation = times["pseudo_relaxation"] if self.pseudo else 0.0
-        self.relaxation_ratio, self.relaxed_steps = times["pseudo_relaxation_ratio"], 0
-        self._relax(self.relaxation)
-        self.force_scale, self.force_increment = 1.0, 1.0
-        if self.charged and self.pseudo and times["pseudo_charge_force"] == "after-relaxation":
-            self._force(0.0)
+        self.relaxation_ratio, self.relaxed_steps, self.force_increment = times["pseudo_relaxation_ratio"], 0, 1.0
+        self._relax(times["pseudo_relaxation"] if self.pseudo else 0.0)
+        self._force(0.0 if self.charged and self.pseudo and times["pseudo_charge_force"] == "after-relaxation"
+                    else 1.0)
 
     def mirror(self):
         """Replace the cell fields by their mirror-symmetric part about the mid-plane x = W/2: (f(x) + f(W - x))/2
@@ -244,7 +242,9 @@ class RiserTransient(Model):
         return not self.relaxation and self.force_scale == 1
 
     def _relax(self, strength):
-        """The model's granular-temperature relaxation strength x 3 beta_ref (solver.theta_guess - Theta)."""
+        """The granular-temperature relaxation strength x 3 beta_ref (solver.theta_guess - Theta), here and in the
+        model."""
+        self.relaxation = strength
         self.model.theta_relaxation = (strength * self.riser.relaxation_rate, self.case["solver"]["theta_guess"])
 
     def fields(self):
@@ -272,7 +272,6 @@ class RiserTransient(Model):
         m.solids_flux_n = m.solids_upwind_alpha * m.u_solids_n
         m.gas_flux_n = (1 - m._face(np.asarray(m.alpha.value))) * m.u_gas_n
         m.G = reference["pressure_gradient"]
-        self.relaxation, self.force_scale = 0.0, 1.0
         self._relax(0.0)
         self._force(1.0)
         m._update_coefficients(np.asarray(m.alpha.value))
@@ -339,7 +338,6 @@ class RiserTransient(Model):
         lowered = self.relaxation / self.relaxation_ratio
         lowered = 0.0 if lowered < RELAXATION_FLOOR else lowered
         if self._homotopy_step(dt, self._relax, lowered, self.relaxation):
-            self.relaxation = lowered
             self.relaxation_ratio = min(self.case["time"]["pseudo_relaxation_ratio"], self.relaxation_ratio ** 1.5)
             return 0
         self.relaxation_ratio = np.sqrt(self.relaxation_ratio)
@@ -354,7 +352,7 @@ class RiserTransient(Model):
         DivergenceError once it is below FORCE_INCREMENT_FLOOR.  Returns the number of failed tries."""
         raised = min(1.0, self.force_scale + self.force_increment)
         if self._homotopy_step(dt, self._force, raised, self.force_scale):
-            self.force_scale, self.force_increment = raised, min(1.0, 2 * self.force_increment)
+            self.force_increment = min(1.0, 2 * self.force_increment)
             return 0
         self.force_increment /= 2
         if self.force_increment < FORCE_INCREMENT_FLOOR:
@@ -363,7 +361,8 @@ class RiserTransient(Model):
         return 1
 
     def _force(self, scale):
-        self.model.force_scale = scale
+        """The factor on n Q E, here and in the model."""
+        self.force_scale = self.model.force_scale = scale
 
     def next_dt(self, t=None):
         """The next step [s]; StopIteration("steady") once the last step changed the scaled unknowns by at most
