@@ -239,18 +239,28 @@ def test_charged_force_is_switched_on_after_the_relaxation_and_backs_off_after_a
     assert start.model.force_scale == 1
 
 
-def test_mirror_keeps_the_symmetric_part():
-    """RiserTransient.mirror: (f(x) + f(W - x))/2 of alpha (and every even field), (f(x) - f(W - x))/2 of the lateral
-    velocities; a mirror-symmetric state is left as it is."""
+def test_mirrored_outer_images_keep_the_symmetric_part():
+    """ConvergedOuter(mirrored=True)._symmetric on the packed unknowns: (f(x) + f(W - x))/2 of alpha (every even
+    cell field), (f(x) - f(W - x))/2 of the lateral velocities; at the faces a lateral flux that is odd in x (u_x
+    = x - W/2) is kept and one that is even (u_x = 1) vanishes on the interior lateral faces (the sign -n_x n_x' of
+    a normal component), a vertical one even in x is kept; a symmetric state is left as it is."""
     rt = RiserTransient(load_case(RISER, COARSE))
-    m = rt.model
+    m, outer = rt.model, rt.model.outer_solver
+    assert outer.mirrored
     x = np.asarray(m.mesh.cellCenters.value)[0]
     W = rt.case["domain"]["length"]
     m.alpha.setValue(0.02 + 0.01 * x / W)
     m.U_s[0].setValue(0.1 + x / W)
-    rt.mirror()
+    xf = np.asarray(m.mesh.faceCenters.value)[0]
+    nx, ny = np.asarray(m.mesh.faceNormals)
+    m.solids_flux_n = (xf - W / 2) * nx + (1 + np.cos(2 * np.pi * xf / W)) * ny
+    m.gas_flux_n = 1.0 * nx
+    outer.unpack(m, outer._symmetric(m, outer.pack(m)))
     np.testing.assert_allclose(np.asarray(m.alpha.value), 0.025, rtol=1e-12)
     np.testing.assert_allclose(np.asarray(m.U_s[0].value), x / W - 0.5, atol=1e-12)
-    before = np.asarray(m.alpha.value).copy()
-    rt.mirror()
-    np.testing.assert_array_equal(np.asarray(m.alpha.value), before)
+    np.testing.assert_allclose(m.solids_flux_n, (xf - W / 2) * nx + (1 + np.cos(2 * np.pi * xf / W)) * ny,
+                               atol=1e-12)
+    interior = ~np.asarray(m.mesh.exteriorFaces.value, dtype=bool) & (np.abs(nx) > 0.5)
+    np.testing.assert_allclose(m.gas_flux_n[interior], 0.0, atol=1e-12)
+    before = outer.pack(m)
+    np.testing.assert_allclose(outer._symmetric(m, before), before, rtol=0, atol=1e-15)

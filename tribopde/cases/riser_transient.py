@@ -38,7 +38,16 @@ the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls bel
   Once the steps have reached pseudo_dt_max and a step changed the state by at most LOWERING_CHANGE, every
   step lowers S by the ratio r (``[time] pseudo_relaxation_ratio``, 3), off below RELAXATION_FLOOR; a try that
   fails is undone and taken at the old S with r -> sqrt(r) (DivergenceError below RELAXATION_RATIO_FLOOR).
-  The run is steady only with S = 0: its end state is a fixed point of the unmodified step.  Converged steps of
+  Charged (``[time] pseudo_charge_force = "after-relaxation"``, the default): n Q E is off
+  (ChargedTwoFluid2D.force_scale 0; the charge is transported and charged by the walls all along) until S = 0
+  and the state has settled, then switched on by one step, its increment halved after a failed try
+  (DivergenceError below FORCE_INCREMENT_FLOOR): the 1-D riser's own path (uncharged state, then the charge).
+  With ``"from-start"`` the shipped charged riser settles on another steady state of the same equations, with a
+  dense core (alpha_center 0.073 against 0.034, bench/riser_transient.md section 6): the charged 1-D riser is
+  not unique.  ``[time] pseudo_mirrored`` (true): within every step the unknowns are replaced by their
+  mirror-symmetric part about the mid-plane (ConvergedOuter's ``mirrored``: every outer image is), the 1-D riser's symmetry plane;
+  without it the shipped uncharged riser settles on an asymmetric steady state (asymmetry 0.99).
+  The run is steady only with S = 0 and the whole force: its end state is a fixed point of the unmodified step.  Converged steps of
   seconds damp the physical transient's growing modes (implicit Euler damps a mode lambda for dt > 2 Re
   lambda/|lambda|^2): one 5 s step takes a 1e-3 perturbation of the steady riser to 3.7e-5.  Steps much
   longer than 5 s were measured to fail to converge even at a steady state (the Jacobian cannot see the
@@ -144,7 +153,7 @@ SCHEMA = {
                                         "increments halved after a failed try: the 1-D riser's charge "
                                         "continuation), or from the start"),
              "pseudo_mirrored": Key(True, bool, doc="pseudo-transient: keep the state mirror-symmetric about the "
-                                    "mid-plane (its symmetric part after every step), as the 1-D riser's symmetry "
+                                    "mid-plane (the symmetric part of every outer image), as the 1-D riser's symmetry "
                                     "plane does; false: the full width free"),
              "pseudo_relaxation_ratio": Key(3.0, lo=1.5, hi=1e3, doc="pseudo-transient: the first factor by which "
                                             "one step lowers the relaxation (its square root after a failed try)"),
@@ -204,7 +213,8 @@ class RiserTransient(Model):
         outer_solver = ConvergedOuter(
             {"alpha": self.abar, "velocity": self.U, "pressure": self.G_scale * dom["length"],
              "pressure_gradient": self.G_scale}, tolerance=numerics["outer_tolerance"],
-            max_iterations=numerics["outer_max"], acceleration=numerics["acceleration"]) if self.pseudo else None
+            max_iterations=numerics["outer_max"], acceleration=numerics["acceleration"],
+            mirrored=case["time"]["pseudo_mirrored"]) if self.pseudo else None
         self.charged = bool(case.q_eq)
         model, charge = TwoFluid2D, {}
         if self.charged:      # the riser's start: Q = q_eq/(1 + 3 abar W/(2d)) uniformly
@@ -225,17 +235,6 @@ class RiserTransient(Model):
         self._relax(times["pseudo_relaxation"] if self.pseudo else 0.0)
         self._force(0.0 if self.charged and self.pseudo and times["pseudo_charge_force"] == "after-relaxation"
                     else 1.0)
-
-    def mirror(self):
-        """Replace the cell fields by their mirror-symmetric part about the mid-plane x = W/2: (f(x) + f(W - x))/2
-        for alpha, Theta, P, the vertical velocities (and Q, phi), (f(x) - f(W - x))/2 for the lateral ones."""
-        m = self.model
-        odd = {id(m.U_g[0]), id(m.U_s[0])}
-        for var in m.fields().values():
-            values = np.asarray(var.value).reshape(self.ny, -1)
-            sign = -1.0 if id(var) in odd else 1.0
-            var.setValue((0.5 * (values + sign * values[:, ::-1])).ravel())
-        m._update_coefficients(np.asarray(m.alpha.value))
 
     def _unmodified(self):
         """Whether the model is the case's own: no relaxation, the whole electrostatic force."""
@@ -309,8 +308,6 @@ class RiserTransient(Model):
         self.relaxed_steps += int(self.relaxation > 0)
         after, G_new = self._scaled()
         self.change = max(float(np.abs(after - before).max()), abs(G_new - G))
-        if self.pseudo and self.case["time"]["pseudo_mirrored"]:
-            self.mirror()
         self.taken += 1
         whole = self.model.rejected == rejected + failed_try
         self.largest_dt = max(self.largest_dt, dt if whole else 0.0)  # accepted whole

@@ -23,6 +23,11 @@ fail.  The LU of I - J is kept and reused (a chord iteration) while the residual
 correction, in later steps of the same dt too; otherwise J is formed again at the current x (at most
 ``jacobians`` times per step).
 
+``mirrored``: every image is replaced by its mirror-symmetric part about the mid-plane (the lateral velocities and
+the lateral face fluxes odd, everything else even; :meth:`ConvergedOuter._mirror_map`), so that the iterates stay
+in the symmetric states (the 1-D riser's half width with its symmetry plane): the step's symmetric solution, not a
+nearby asymmetric one that plain iterations, which amplify antisymmetric round-off at large steps, would drift to.
+
 Convergence: max |Phi(x) - x| over all the scaled unknowns (of every cell and face, so a state that leaves the
 y-uniform subspace is not converged) <= ``tolerance``; the model then holds Phi(x).  Not converged within
 ``max_iterations`` Newton corrections (or ``max_iterations`` plain images with ``acceleration="none"``):
@@ -51,7 +56,7 @@ class ConvergedOuter:
     (in this step)."""
 
     def __init__(self, scales, tolerance=1e-8, max_iterations=40, acceleration="newton", plain=30, jacobians=3,
-                 step=1e-6, depth=8, refresh=15):
+                 step=1e-6, depth=8, refresh=15, mirrored=False):
         if acceleration not in ACCELERATIONS:
             raise InputError(f"numerics.acceleration = {acceleration!r} is unknown: allowed are "
                              f"{', '.join(ACCELERATIONS)}")
@@ -59,6 +64,7 @@ class ConvergedOuter:
         self.acceleration, self.plain, self.jacobians, self.h = acceleration, plain, jacobians, step
         self.depth, self.refresh = depth, refresh
         self.images, self.residual, self.jacobians_formed, self.total_images, self.total_jacobians = 0, np.inf, 0, 0, 0
+        self.mirrored, self._mirror = mirrored, None
         self._lu, self._groups, self._last = None, None, None
 
     # -- the unknowns ------------------------------------------------------------------------------------
@@ -107,6 +113,46 @@ class ConvergedOuter:
             offset += n_face
         return np.concatenate(parts), offset
 
+    def _mirror_map(self, m):
+        """(index, sign) with (M x)_i = sign_i x_index_i the packed unknowns mirrored about the mid-plane of the
+        x extent: cells by their mirror cell (the lateral velocities odd), faces by their mirror face, a normal
+        component u.n taking the sign -n_x n_x' + n_y n_y' (u_x odd, u_y even); G itself."""
+        mesh = m.mesh
+
+        def mirrored(centres):
+            x, y = np.asarray(centres)
+            mid, scale = 0.5 * (x.min() + x.max()), np.ptp(x) + np.ptp(y)
+            distance = np.abs((2 * mid - x)[:, None] - x[None, :]) + np.abs(y[:, None] - y[None, :])
+            partner = distance.argmin(axis=1)
+            if distance[np.arange(len(x)), partner].max() > 1e-9 * scale:
+                raise InputError("numerics: the grid is not mirror-symmetric about its mid-plane (pseudo_mirrored)")
+            return partner
+        cells = mirrored(mesh.cellCenters.value)
+        faces = mirrored(mesh.faceCenters.value)
+        n = np.asarray(mesh.faceNormals)
+        face_sign = -n[0] * n[0][faces] + n[1] * n[1][faces]
+        N, F = mesh.numberOfCells, mesh.numberOfFaces
+        index, sign, offset = [], [], 0
+        for odd in (False, False, True, False, True, False, False):   # alpha, ln Theta, U_gx, U_gy, U_sx, U_sy, P
+            index.append(cells + offset)
+            sign.append(np.full(N, -1.0 if odd else 1.0))
+            offset += N
+        index.append([offset])
+        sign.append([1.0])
+        offset += 1
+        for _ in range(2):
+            index.append(faces + offset)
+            sign.append(face_sign)
+            offset += F
+        return np.concatenate(index), np.concatenate(sign)
+
+    def _symmetric(self, m, x):
+        """The mirror-symmetric part (x + M x)/2 of the packed unknowns (:meth:`_mirror_map`)."""
+        if self._mirror is None:
+            self._mirror = self._mirror_map(m)
+        index, sign = self._mirror
+        return 0.5 * (x + sign * x[index])
+
     def _reduce(self, x):
         group, n = self._groups
         used = group >= 0
@@ -124,7 +170,11 @@ class ConvergedOuter:
         m._outer_iteration(dt)
         self.images += 1
         self._last = x
-        return self.pack(m)
+        image = self.pack(m)
+        if self.mirrored:                  # the model holds the symmetric part of its image
+            image = self._symmetric(m, image)
+            self.unpack(m, image)
+        return image
 
     def _admissible(self, m, x):
         alpha = x[:m.mesh.numberOfCells] * self.scales["alpha"]
