@@ -75,7 +75,8 @@ def main(argv=None):
         runs = dict(pool.map(settle, args.cases, [args.cells] * n, [args.progress] * n))
     for name, record in runs.items():
         print(f"{name}: {record['status']}, {record['steps']} steps, {record['cpu_s']:.0f} s CPU, alpha_wall "
-              f"{record['alpha_wall']:.6g}, alpha_center {record['alpha_center']:.6g}, G {record['pressure_gradient']:.6g}")
+              f"{record['alpha_wall']:.6g}, alpha_center {record['alpha_center']:.6g}, "
+              f"G {record['pressure_gradient']:.6g}")
     args.out.write_text(json.dumps({"commit": commit, "sources_clean": clean, "machine": started,
                                     "cells": args.cells, "runs": runs}, indent=1) + "\n")
 

@@ -188,9 +188,13 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
     alpha_wall, alpha_center, theta_wall, the pressure gradient and the wall charge within 1 % (the issue), at q_eq
     = 0 and 10 fC and for 100 um particles at U_gs = 3 m/s (0 and 5 fC).  Both solve the same discrete equations
     (tests/test_riser_transient.py: a fixed point to 1e-11), so the agreement is bounded by the steady tolerance
-    1e-5 of the step's change rather than by discretisation; 1e-3 is asserted (measured <= MEASURED below)."""
+    1e-5 of the step's change rather than by discretisation: 1e-4 is asserted (measured <= 1.2e-6 for the flow,
+    6.7e-6 for the wall charge, which settles last; the other steady states the runs reach along other paths, an
+    asymmetric one and a dense-core charged one, differ in alpha_wall by 580-760 %, bench/riser_transient.md
+    section 6)."""
     from tribopde.cases.riser import Riser
     record = json.loads(FIXTURE.read_text())
+    assert record["sources_clean"] and record["cells"] == 12
     assert set(record["runs"]) == {"shipped", "charged-10fC", "d100um-U3", "charged-d100um-U3-5fC"}
     for name, run in record["runs"].items():
         assert run["status"] == "steady", (name, run["status"])
@@ -203,7 +207,7 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
             if not charged and key == "wall_charge":
                 assert run[key] == 0.0
                 continue
-            assert run[key] == pytest.approx(reference[key], rel=1e-3), (name, key, run[key], reference[key])
+            assert run[key] == pytest.approx(reference[key], rel=1e-4), (name, key, run[key], reference[key])
 
 
 def test_charged_force_is_switched_on_after_the_relaxation_and_backs_off_after_a_failed_try():

@@ -45,11 +45,11 @@ the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls bel
   With ``"from-start"`` the shipped charged riser settles on another steady state of the same equations, with a
   dense core (alpha_center 0.073 against 0.034, bench/riser_transient.md section 6): the charged 1-D riser is
   not unique.  ``[time] pseudo_mirrored`` (true): within every step the unknowns are replaced by their
-  mirror-symmetric part about the mid-plane (ConvergedOuter's ``mirrored``: every outer image is), the 1-D riser's symmetry plane;
-  without it the shipped uncharged riser settles on an asymmetric steady state (asymmetry 0.99).
-  The run is steady only with S = 0 and the whole force: its end state is a fixed point of the unmodified step.  Converged steps of
-  seconds damp the physical transient's growing modes (implicit Euler damps a mode lambda for dt > 2 Re
-  lambda/|lambda|^2): one 5 s step takes a 1e-3 perturbation of the steady riser to 3.7e-5.  Steps much
+  mirror-symmetric part about the mid-plane (ConvergedOuter's ``mirrored``: every outer image is), the 1-D
+  riser's symmetry plane; without it the shipped uncharged riser settles on an asymmetric steady state
+  (asymmetry 0.99).  The run is steady only with S = 0 and the whole force: its end state is a fixed point of
+  the unmodified step.  Converged steps of seconds damp the physical transient's growing modes (implicit
+  Euler damps a mode lambda for dt > 2 Re lambda/|lambda|^2): one 5 s step takes a 1e-3 perturbation of the steady riser to 3.7e-5.  Steps much
   longer than 5 s were measured to fail to converge even at a steady state (the Jacobian cannot see the
   upwind kinks at zero lateral velocity), hence the default.  Not steady within ``[time] max_steps`` (200):
   :class:`DivergenceError`.  The charge step stays one implicit Euler step after the converged flow step
@@ -291,8 +291,9 @@ class RiserTransient(Model):
     def step(self, t, dt):
         """Advance from t by dt [s]; :attr:`change` becomes the step's largest change of the scaled unknowns.
         Pseudo-transient: the next step is dt x [time] pseudo_growth (at most pseudo_dt_max) after a step that
-        converged at once, dt/2 after one that had to be retried in halves; a step of pseudo_dt_max with the
-        relaxation on, after one that changed the state by at most LOWERING_CHANGE, lowers it (:meth:`_lowering_step`)."""
+        converged at once, dt/2 after one that had to be retried in halves; a step of pseudo_dt_max after one that
+        changed the state by at most LOWERING_CHANGE lowers the relaxation (:meth:`_lowering_step`) or, once it is
+        off, raises the electrostatic force (:meth:`_raising_step`)."""
         wall0 = time.perf_counter()
         before, G = self._scaled()
         rejected = self.model.rejected
@@ -397,7 +398,10 @@ class RiserTransient(Model):
         times = self.case["time"]
         if self.change <= times["steady_tolerance"] and self._unmodified():
             return
-        change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}")
+        change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}"
+                  if self.change > times["steady_tolerance"] else
+                  f"the homotopy is still on: relaxation {self.relaxation:.3g} x 3 beta_ref, n Q E x "
+                  f"{self.force_scale:.3g}")
         if self.pseudo:
             raise DivergenceError(f"the periodic riser is not steady within time.max_steps = {times['max_steps']} "
                                   f"pseudo-transient steps ({change})")
