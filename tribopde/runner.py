@@ -133,8 +133,9 @@ def run(case, out=None, overrides=(), trackers=(), progress=True):
             raise
         results = model.results()
         io.finish_summary(summary, results, "ok", wall0, model.flatten_results)
-        if model.warnings():                  # after the case's own (io.base_summary)
-            summary["warnings"] = summary.get("warnings", []) + model.warnings()
+        notes = model.warnings()
+        if notes:                             # after the case's own (io.base_summary)
+            summary["warnings"] = summary.get("warnings", []) + notes
         reason = results.get("stop_reason", model.stop_reason)
         if reason not in (None, "t_end"):
             summary["stop_reason"] = reason

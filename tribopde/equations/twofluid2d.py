@@ -315,6 +315,9 @@ class TwoFluid2D:
     :func:`tribopde.equations.twofluid2d_fipy.resolve_assembly`.
     petsc_solver: (KSP, PC) of the FiPy solves under FiPy's PETSc suite (the granular energy, and the three systems
     on the fipy path): :func:`tribopde.equations.twofluid2d_fipy.model_solver`.
+    After construction, ``theta_relaxation`` = (rate [kg/(m3 s)], target [m2/s2]) adds rate (target - Theta) to the
+    granular energy of every cell, (0, theta0) (none) by default: a homotopy's term (riser_transient's
+    pseudo-transient start), zero in the model proper.
     outer_solver: None (``outer`` outer iterations per step) or an object whose ``solve(model, dt)`` iterates
     :meth:`_outer_iteration` to a tolerance and raises DivergenceError when it misses it (a failed try, retried
     with half the step): :class:`tribopde.equations.outer_solve.ConvergedOuter`.
@@ -405,7 +408,7 @@ class TwoFluid2D:
         self.production = cell(0.0, "production")
         self.compression_sink = cell(0.0, "compression_sink")
         self.compression_source = cell(0.0, "compression_source")
-        self.wall_energy_sink = cell(0.0, "wall_energy_sink")        # (JJ) energy flux, linearised
+        self.wall_energy_sink = cell(0.0, "wall_energy_sink")        # (JJ) energy flux, linearised; theta_relaxation
         self.wall_energy_source = cell(0.0, "wall_energy_source")
         self.heat_flux = fp.FaceVariable(mesh=mesh, rank=1, value=0.0)
         self.kappa = fp.FaceVariable(mesh=mesh, value=0.0)   # the face mean (conductivity_mean) of the cells' kappa_p
