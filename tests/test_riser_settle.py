@@ -268,3 +268,15 @@ def test_mirrored_outer_images_keep_the_symmetric_part():
     np.testing.assert_allclose(m.gas_flux_n[interior], 0.0, atol=1e-12)
     before = outer.pack(m)
     np.testing.assert_allclose(outer._symmetric(m, before), before, rtol=0, atol=1e-15)
+
+
+def test_solids_volume_guard_of_each_method():
+    """The solids-volume guard: 1e-10 of the volume for the physical transient, PSEUDO_VOLUME_RTOL (1e-8: the
+    round-off of 5 s steps, ~1e-10 per step, measured) for the pseudo-transient."""
+    from tribopde.cases.riser_transient import PSEUDO_VOLUME_RTOL
+    for method, rtol in (("pseudo-transient", PSEUDO_VOLUME_RTOL), ("transient", 1e-10)):
+        rt = RiserTransient(load_case(RISER, COARSE + [f"time.method={method}"]))
+        (guard,) = rt.guards()
+        values = {"alpha": np.asarray(rt.model.alpha.value)}
+        volume = float(np.sum(values["alpha"] * np.asarray(rt.mesh.cellVolumes)))
+        assert guard.tolerance(values) == pytest.approx(rtol * volume, rel=1e-12)

@@ -49,7 +49,8 @@ the mixture weight; charged also Q/Q_s, phi/phi_s, the riser's scales) falls bel
   riser's symmetry plane; without it the shipped uncharged riser settles on an asymmetric steady state
   (asymmetry 0.99).  The run is steady only with S = 0 and the whole force: its end state is a fixed point of
   the unmodified step.  Converged steps of seconds damp the physical transient's growing modes (implicit
-  Euler damps a mode lambda for dt > 2 Re lambda/|lambda|^2): one 5 s step takes a 1e-3 perturbation of the steady riser to 3.7e-5.  Steps much
+  Euler damps a mode lambda for dt > 2 Re lambda/|lambda|^2): one 5 s step takes a 1e-3 perturbation of the
+  steady riser to 3.7e-5.  The solids-volume guard is PSEUDO_VOLUME_RTOL (the round-off of such steps).  Steps much
   longer than 5 s were measured to fail to converge even at a steady state (the Jacobian cannot see the
   upwind kinks at zero lateral velocity), hence the default.  Not steady within ``[time] max_steps`` (200):
   :class:`DivergenceError`.  The charge step stays one implicit Euler step after the converged flow step
@@ -116,6 +117,12 @@ CHARGE_FORCE_PATHS = ("after-relaxation", "from-start")
 
 FORCE_INCREMENT_FLOOR = 1 / 64
 """The smallest increment of the force factor (of n Q E) a pseudo-transient step may try before the run fails."""
+
+PSEUDO_VOLUME_RTOL = 1e-8
+"""The pseudo-transient riser's solids-volume guard: steps of seconds make the solids-fraction system ill
+conditioned (its phase-pressure term grows as dt against the mass term's 1/dt), and its round-off loses ~1e-10 of
+the volume per 5 s step (measured: 150 um at 2.5 m/s, 1.0e-9 after 30 steps, mirrored or not), where steps of up
+to 0.1 s keep it below 2e-14 (the same run)."""
 
 LOWERING_CHANGE = 0.05
 """A pseudo-transient step lowers the relaxation only after a step that changed the scaled unknowns by at most this
@@ -385,8 +392,9 @@ class RiserTransient(Model):
         return (times["max_steps"] * times["pseudo_dt_max"] if self.pseudo else times["t_end"]), self.next_dt
 
     def guards(self):
-        """The periodic rows and the walls keep the solids in: the solids volume is conserved (1e-10 of it)."""
-        return [conserved_solids_volume(self.mesh, 1e-10)]
+        """The periodic rows and the walls keep the solids in: the solids volume is conserved, to 1e-10 of it
+        (transient) or PSEUDO_VOLUME_RTOL (pseudo-transient)."""
+        return [conserved_solids_volume(self.mesh, PSEUDO_VOLUME_RTOL if self.pseudo else 1e-10)]
 
     def finish(self, result, steady=None):
         """A solve that ends at t_end before the steady criterion is met is a failure (DivergenceError)."""
@@ -466,5 +474,5 @@ class RiserTransient(Model):
 
 MODEL = RiserTransient
 
-__all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR", "CHARGE_FORCE_PATHS",
-           "FORCE_INCREMENT_FLOOR", "RiserTransient", "MODEL"]
+__all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "PSEUDO_VOLUME_RTOL", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR",
+           "CHARGE_FORCE_PATHS", "FORCE_INCREMENT_FLOOR", "RiserTransient", "MODEL"]
