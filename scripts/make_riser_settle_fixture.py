@@ -41,12 +41,13 @@ def overrides(name, cells):
 def settle(name, cells, progress=None):
     """One run from the uniform start: (name, record); ``progress``: a folder for its per-step log."""
     import contextlib
+    import os
     from tribopde.cases import load_case
     from tribopde.cases.riser_transient import RiserTransient
     from tribopde.errors import DivergenceError
     cpu0 = time.process_time()
     rt = RiserTransient(load_case(str(ROOT / "models" / "riser.toml"), overrides(name, cells)))
-    log = open(Path(progress) / f"{name}.log", "w") if progress else open("/dev/null", "w")
+    log = open(Path(progress) / f"{name}.log", "w") if progress else open(os.devnull, "w")
     with log, contextlib.redirect_stdout(log):
         try:
             results, status = rt.settle(progress=bool(progress)), "steady"
@@ -68,9 +69,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     commit, clean = source_stamp(ROOT, args.allow_dirty)
     started = machine()
+    if args.progress:
+        args.progress.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(args.jobs) as pool:
-        if args.progress:
-            args.progress.mkdir(parents=True, exist_ok=True)
         n = len(args.cases)
         runs = dict(pool.map(settle, args.cases, [args.cells] * n, [args.progress] * n))
     for name, record in runs.items():
