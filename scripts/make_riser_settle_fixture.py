@@ -6,13 +6,16 @@ test.
     nice -n 10 .venv/bin/python scripts/make_riser_settle_fixture.py [--cells 12] [--jobs 2] [--cases NAME ...]
         [--progress DIR]   (DIR/<case>.log: a line per step)
 
-Every run is models/riser.toml with ``case.kind = riser_transient``, ``domain.cells`` half-width cells and the
-overrides of :data:`CASES` (the cases of tests/test_riser_transient.py: the shipped riser uncharged and at its
-q_eq = 10 fC, and 100 um particles at U_gs = 3 m/s uncharged and at 5 fC, well inside their existence limits
-17.5 and ~23 fC).  Per run: the kind's results (alpha_wall, alpha_center, theta_wall, pressure_gradient,
-wall_charge, steps, rejected_steps, relaxed_steps, jacobians, steady_change, ...), the run's CPU time (of its
-worker process) and its status ("steady", or the error's message).  The record carries the git commit and refuses
-uncommitted sources (tribopde/, models/) unless ``--allow-dirty`` (then ``sources_clean`` = false).
+Every run is models/riser.toml with ``case.kind = riser_transient``, ``domain.cells`` half-width cells (``--cells``,
+or the case's own in :data:`CASE_CELLS`) and the overrides of :data:`CASES` (the cases of
+tests/test_riser_transient.py: the shipped riser uncharged and at its q_eq = 10 fC, and 100 um particles at U_gs
+= 3 m/s uncharged and at 5 fC, well inside their existence limits 17.5 and ~23 fC; and 150 um particles at 2.5
+m/s, uncharged and at 5 fC, on 24 cells: on 12 the 1-D riser of these particles has two steady solutions,
+bench/riser_transient.md).  Per run: the kind's results (alpha_wall, alpha_center, theta_wall,
+pressure_gradient, wall_charge, steps, rejected_steps, relaxed_steps, jacobians, steady_change, ...), the run's
+CPU time (of its worker process), its status ("steady", or the error's message), the machine, and the git commit
+of the sources that made it; uncommitted sources (tribopde/, models/) are refused unless ``--allow-dirty`` (then
+the run's ``sources_clean`` = false).  ``--cases`` replaces those runs in an existing fixture and keeps the others.
 """
 import argparse
 import json
@@ -28,14 +31,17 @@ sys.path.insert(0, str(ROOT / "bench"))
 from benchutil import machine, source_stamp  # noqa: E402
 
 OTHER = ["particle.d=100e-6", "flow.gas_superficial_velocity=3.0"]
+COARSE_GRAINED = ["particle.d=150e-6", "flow.gas_superficial_velocity=2.5"]
 CASES = {"shipped": ["wall.q_eq=0"], "charged-10fC": [], "d100um-U3": ["wall.q_eq=0"] + OTHER,
-         "charged-d100um-U3-5fC": OTHER + ["wall.q_eq=5e-15"]}
+         "charged-d100um-U3-5fC": OTHER + ["wall.q_eq=5e-15"], "d150um-U2.5": ["wall.q_eq=0"] + COARSE_GRAINED,
+         "charged-d150um-U2.5-5fC": COARSE_GRAINED + ["wall.q_eq=5e-15"]}
+CASE_CELLS = {"d150um-U2.5": 24, "charged-d150um-U2.5-5fC": 24}
 BASE = ["case.kind=riser_transient", "time.method=pseudo-transient"]
 FIXTURE = ROOT / "tests" / "fixtures" / "riser_settle.json"
 
 
 def overrides(name, cells):
-    return BASE + [f"domain.cells={cells}"] + CASES[name]
+    return BASE + [f"domain.cells={CASE_CELLS.get(name, cells)}"] + CASES[name]
 
 
 def settle(name, cells, progress=None):
@@ -78,8 +84,11 @@ def main(argv=None):
         print(f"{name}: {record['status']}, {record['steps']} steps, {record['cpu_s']:.0f} s CPU, alpha_wall "
               f"{record['alpha_wall']:.6g}, alpha_center {record['alpha_center']:.6g}, "
               f"G {record['pressure_gradient']:.6g}")
-    args.out.write_text(json.dumps({"commit": commit, "sources_clean": clean, "machine": started,
-                                    "cells": args.cells, "runs": runs}, indent=1) + "\n")
+    for record in runs.values():
+        record.update(commit=commit, sources_clean=clean, machine=started)
+    kept = json.loads(args.out.read_text())["runs"] if args.out.exists() else {}
+    kept.update(runs)
+    args.out.write_text(json.dumps({"runs": {name: kept[name] for name in CASES if name in kept}}, indent=1) + "\n")
 
 
 if __name__ == "__main__":

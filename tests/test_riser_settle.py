@@ -186,7 +186,10 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
     (scripts/make_riser_settle_fixture.py, minutes of CPU per case: the fixture) ends steady, with the relaxation
     off, on the steady 1-D riser solved here by Newton's method on its own discrete system from its own start:
     alpha_wall, alpha_center, theta_wall, the pressure gradient and the wall charge within 1 % (the issue), at q_eq
-    = 0 and 10 fC and for 100 um particles at U_gs = 3 m/s (0 and 5 fC).  Both solve the same discrete equations
+    = 0 and 10 fC, for 100 um particles at U_gs = 3 m/s (0 and 5 fC) on 12 half-width cells, and for 150 um
+    particles at 2.5 m/s (0 and 5 fC) on 24 (on 12 their 1-D riser has two steady solutions, 8 % apart in
+    alpha_wall, and the runs end on the other one; the 12-cell states are 1.7-6.5 % / 3.2-21 % off the 120-cell
+    alpha_wall / theta_wall, the 24-cell one 0.8 % / 1.9 %).  Both solve the same discrete equations
     (tests/test_riser_transient.py: a fixed point to 1e-11), so the agreement is bounded by the steady tolerance
     1e-5 of the step's change rather than by discretisation: 1e-4 is asserted (measured <= 1.2e-6 for the flow,
     6.7e-6 for the wall charge, which settles last; the other steady states the runs reach along other paths, an
@@ -194,9 +197,11 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
     section 6)."""
     from tribopde.cases.riser import Riser
     record = json.loads(FIXTURE.read_text())
-    assert record["sources_clean"] and record["cells"] == 12
-    assert set(record["runs"]) == {"shipped", "charged-10fC", "d100um-U3", "charged-d100um-U3-5fC"}
+    assert set(record["runs"]) == {"shipped", "charged-10fC", "d100um-U3", "charged-d100um-U3-5fC", "d150um-U2.5",
+                                   "charged-d150um-U2.5-5fC"}
     for name, run in record["runs"].items():
+        assert run["sources_clean"] and len(run["commit"]) == 40, name
+        assert f"domain.cells={24 if 'd150um' in name else 12}" in run["overrides"], name
         assert run["status"] == "steady", (name, run["status"])
         assert run["steady_change"] <= 1e-5 and run["relaxed_steps"] < run["steps"], name
         riser_overrides = [o for o in run["overrides"] if not o.startswith(("case.kind", "time."))]
@@ -208,6 +213,36 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
                 assert run[key] == 0.0
                 continue
             assert run[key] == pytest.approx(reference[key], rel=1e-4), (name, key, run[key], reference[key])
+
+
+def test_a_settled_state_is_checked_against_the_kind_riser_on_the_same_grid(monkeypatch):
+    """A steady end is compared with the steady riser kind ``riser`` solves on the same grid from its own start
+    (summary key riser_difference, a warning above RISER_AGREEMENT): the Newton riser itself agrees (<= 1e-9: the
+    same discrete equations); the Newton riser of mean alpha 0.021 instead of 0.02 (a steady riser, but not this
+    case's: alpha_wall ~5 % off) is warned about, on the same object (the comparison follows the state); a 1-D
+    riser that fails is said so; not steady: no comparison."""
+    from tribopde.cases import riser
+    from tribopde.cases.riser_transient import RISER_AGREEMENT
+    case = load_case(RISER, COARSE)
+    rt = RiserTransient(case)
+    assert rt.warnings() == [] and "riser_difference" not in rt.results()        # not steady (no step yet)
+    half_width = case.updated(domain={"symmetric": True})
+    rt.start_from_steady(riser.Riser(half_width).solve_steady())
+    rt.change = 0.0
+    assert rt.results()["riser_difference"] < 1e-9 and rt.warnings() == []
+    other = riser.Riser(half_width.updated(flow={"mean_alpha": 0.021})).solve_steady()
+    rt.start_from_steady(other)
+    difference, key = rt.riser_difference()
+    assert RISER_AGREEMENT < difference < 0.5 and rt.results()["riser_difference"] == difference
+    [line] = rt.warnings()
+    assert "another steady solution" in line and key in line and "domain.cells" in line
+
+    def fails(self, monitor=None):
+        raise DivergenceError("no convergence (forced)")
+    monkeypatch.setattr(riser.Riser, "solve_steady", fails)
+    rt.start_from_steady(other | {"pressure_gradient": other["pressure_gradient"] * (1 + 1e-6)})
+    [line] = rt.warnings()
+    assert "found no steady state" in line and "forced" in line and "riser_difference" not in rt.results()
 
 
 def test_charged_force_is_switched_on_after_the_relaxation_and_backs_off_after_a_failed_try():

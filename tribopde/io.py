@@ -61,7 +61,7 @@ RESULT_UNITS = {
     "granular_pressure_wall": "Pa", "granular_pressure_center": "Pa", "maxwell_defect": "-",
     "wall_condition_defect": "-", "grid_growth_ratio": "-", "first_cell": "m", "last_cell": "m", "sweeps": "-",
     "asymmetry": "-", "iterations": "-", "newton_iterations": "-", "steady_change": "-", "largest_dt": "s",
-    "outer_images": "-", "jacobians": "-",
+    "outer_images": "-", "jacobians": "-", "relaxed_steps": "-", "riser_difference": "-",
     # DEM
     "N": "-", "box": "m", "d": "m", "alpha": "-", "t_star": "s", "dt": "s", "run_time": "s", "wall_time": "s",
     "particle_steps_per_second": "1/s", "collisions": "-", "collisions_per_second": "1/s",

@@ -89,7 +89,12 @@ laterally mirrored mean of the rows,
 evaluated by the riser's own definitions on its half-width grid, plus ``steps``, ``t_final``,
 ``steady_change`` (the last step's change), ``asymmetry`` (max |f(x) - f(W - x)| / range f of alpha and
 Theta), ``wall_clock_s``, ``rejected_steps`` (tries undone), ``largest_dt`` (the largest step accepted whole);
-pseudo-transient also ``outer_images`` (outer iterations taken, Jacobian columns included) and ``jacobians``.
+pseudo-transient also ``outer_images`` (outer iterations taken, Jacobian columns included), ``jacobians`` and
+``relaxed_steps``.  A steady end also gives ``riser_difference``: the largest relative difference of
+:data:`COMPARED` from the steady state kind ``riser`` solves on the same half-width grid from its own start (its
+Newton solve, well under a second uncharged), with a warning above :data:`RISER_AGREEMENT`: the discrete 1-D riser
+can have more than one steady solution on a coarse grid (150 um particles at 2.5 m/s on 12 half-width cells: two,
+8 % apart in alpha_wall, the pseudo-transient ending on the other one; on 24 both end on the same).
 """
 import time
 
@@ -130,6 +135,13 @@ LOWERING_CHANGE = 0.05
 
 RELAXATION_RATIO_FLOOR = 1.05
 """The smallest factor by which a pseudo-transient step may lower the relaxation before the run counts as failed."""
+
+COMPARED = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient", "wall_charge")
+"""The results a settled state is compared by with the steady riser of kind ``riser`` (the issue's five)."""
+
+RISER_AGREEMENT = 0.01
+"""A settled state whose :data:`COMPARED` results differ from kind ``riser``'s steady state on the same grid by more
+than this (relative) is another steady solution of the discrete 1-D riser: the run warns."""
 
 SCHEMA = {
     **RISER_SCHEMA,
@@ -236,6 +248,7 @@ class RiserTransient(Model):
             conductivity_mean="arithmetic", shear_work_form="faces",   # the steady 1-D riser's
             assembly=numerics["assembly"], outer_solver=outer_solver, **charge)
         self.change, self.wall_clock = np.inf, 0.0
+        self._riser_difference = (None, None)
         self.dt_next, self.largest_dt, self.taken = case["time"]["dt_first"], 0.0, 0
         times = case["time"]
         self.relaxation_ratio, self.relaxed_steps, self.force_increment = times["pseudo_relaxation_ratio"], 0, 1.0
@@ -402,9 +415,13 @@ class RiserTransient(Model):
         self.check_steady()
         self.stop_reason = None
 
+    def is_steady(self):
+        """Whether the last step changed the scaled unknowns by at most [time] steady_tolerance, unmodified."""
+        return self.change <= self.case["time"]["steady_tolerance"] and self._unmodified()
+
     def check_steady(self):
         times = self.case["time"]
-        if self.change <= times["steady_tolerance"] and self._unmodified():
+        if self.is_steady():
             return
         change = (f"last change {self.change:.3g} > time.steady_tolerance = {times['steady_tolerance']:g}"
                   if self.change > times["steady_tolerance"] else
@@ -457,22 +474,62 @@ class RiserTransient(Model):
             out = max(out, float(np.abs(rows - rows[::-1]).max() / (np.ptp(rows) or 1.0)))
         return out
 
-    def results(self):
-        """The steady riser's scalar results of the current state, plus the run's figures."""
+    def state_results(self):
+        """The steady riser's scalar results (its definitions, on its half-width grid) of the current state."""
         self.riser.set_guess(self.half_profiles())
-        profiles = self.riser.profiles()
-        res = {k: v for k, v in profiles.items()
-               if not isinstance(v, np.ndarray) and k not in ("newton_iterations", "sweeps")}
+        return {k: v for k, v in self.riser.profiles().items()
+                if not isinstance(v, np.ndarray) and k not in ("newton_iterations", "sweeps")}
+
+    def results(self):
+        """:meth:`state_results`, the run's figures, and when steady ``riser_difference``
+        (:meth:`riser_difference`)."""
+        res = self.state_results()
         res.update(steps=self.model.steps, t_final=self.model.t, steady_change=self.change,
                    asymmetry=self.asymmetry(), wall_clock_s=self.wall_clock, rejected_steps=self.model.rejected,
                    largest_dt=self.largest_dt)
         if self.pseudo:
             res.update(outer_images=self.model.outer_solver.total_images,
                        jacobians=self.model.outer_solver.total_jacobians, relaxed_steps=self.relaxed_steps)
+        if self.is_steady() and self.riser_difference()[0] is not None:
+            res["riser_difference"] = self.riser_difference()[0]
         return res
+
+    def riser_difference(self):
+        """(d, key): the largest relative difference d of the :data:`COMPARED` results between the current state and
+        the steady riser that kind ``riser`` solves on the same half-width grid from its own start, and its key;
+        (None, the solve's message) if that solve fails.  Computed once per state."""
+        from .riser import Riser
+        unknowns, gradient = self._scaled()
+        state = (unknowns.tobytes(), gradient)
+        if self._riser_difference[0] != state:
+            here = self.state_results()
+            try:
+                reference = Riser(self.case.updated(domain={"symmetric": True})).solve_steady()
+            except DivergenceError as exc:
+                found = (None, str(exc))
+            else:
+                found = max((abs(here[k] - reference[k]) / abs(reference[k]), k) for k in COMPARED if reference[k])
+            self._riser_difference = (state, found)
+        return self._riser_difference[1]
+
+    def warnings(self):
+        """A settled state that is not kind ``riser``'s steady state on the same grid (:data:`RISER_AGREEMENT`): the
+        line that says so (or that the 1-D riser failed)."""
+        if not self.is_steady():
+            return []
+        difference, key = self.riser_difference()
+        if difference is None:
+            return [f"kind 'riser' found no steady state to compare the settled one with ({key})"]
+        if difference <= RISER_AGREEMENT:
+            return []
+        return [f"the settled state is another steady solution of the discrete 1-D riser: its {key} is "
+                f"{difference:.2g} (relative) off the steady state kind 'riser' solves on the same "
+                f"{self.half_cells} half-width cells (summary key riser_difference); on coarse grids the 1-D riser "
+                "can have several (150 um particles at 2.5 m/s on 12 cells, bench/riser_transient.md): refine "
+                "domain.cells"]
 
 
 MODEL = RiserTransient
 
 __all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "PSEUDO_VOLUME_RTOL", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR",
-           "CHARGE_FORCE_PATHS", "FORCE_INCREMENT_FLOOR", "RiserTransient", "MODEL"]
+           "COMPARED", "RISER_AGREEMENT", "CHARGE_FORCE_PATHS", "FORCE_INCREMENT_FLOOR", "RiserTransient", "MODEL"]
