@@ -3,7 +3,7 @@ its steady state for four particle/flow/charge cases, and write tests/fixtures/r
 tests/test_riser_settle.py compares with the steady 1-D riser (Newton on its own discrete system) solved in the
 test.
 
-    nice -n 10 .venv/bin/python scripts/make_riser_settle_fixture.py [--cells 12] [--jobs 2] [--cases NAME ...]
+    nice -n 10 .venv/bin/python scripts/make_riser_settle_fixture.py [--cells N] [--jobs 2] [--cases NAME ...]
         [--progress DIR]   (DIR/<case>.log: a line per step)
 
 Every run is models/riser.toml with ``case.kind = riser_transient``, ``domain.cells`` half-width cells (``--cells``,
@@ -15,7 +15,8 @@ bench/riser_transient.md).  Per run: the kind's results (alpha_wall, alpha_cente
 pressure_gradient, wall_charge, steps, rejected_steps, relaxed_steps, jacobians, steady_change, ...), the run's
 CPU time (of its worker process), its status ("steady", or the error's message), the machine, and the git commit
 of the sources that made it; uncommitted sources (tribopde/, models/) are refused unless ``--allow-dirty`` (then
-the run's ``sources_clean`` = false).  ``--cases`` replaces those runs in an existing fixture and keeps the others.
+the run's ``sources_clean`` = false; the script itself counts as a source).  ``--cases`` replaces those runs in an
+existing fixture and keeps the others, if they were made with the overrides the script gives them now.
 """
 import argparse
 import json
@@ -40,8 +41,22 @@ BASE = ["case.kind=riser_transient", "time.method=pseudo-transient"]
 FIXTURE = ROOT / "tests" / "fixtures" / "riser_settle.json"
 
 
-def overrides(name, cells):
-    return BASE + [f"domain.cells={CASE_CELLS.get(name, cells)}"] + CASES[name]
+def overrides(name, cells=None):
+    """The case's overrides: ``cells`` half-width cells, or (None) its own of CASE_CELLS, 12 by default."""
+    return BASE + [f"domain.cells={cells or CASE_CELLS.get(name, 12)}"] + CASES[name]
+
+
+def kept_runs(path, replaced):
+    """The runs of the fixture at ``path`` that this call keeps: all but ``replaced``, each checked to have been
+    made with the overrides the script gives its case now (SystemExit otherwise, before any run)."""
+    if not path.exists():
+        return {}
+    kept = {name: run for name, run in json.loads(path.read_text())["runs"].items() if name not in replaced}
+    stale = [name for name, run in kept.items() if name not in CASES or run["overrides"] != overrides(name)]
+    if stale:
+        raise SystemExit(f"{path}: the runs {', '.join(stale)} were made with other overrides than the script's "
+                         "now: make them again (--cases)")
+    return kept
 
 
 def settle(name, cells, progress=None):
@@ -66,14 +81,16 @@ def settle(name, cells, progress=None):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--cells", type=int, default=12, help="half-width cells (domain.cells)")
+    parser.add_argument("--cells", type=int, help="half-width cells (domain.cells) of every case (default: its own, "
+                        "CASE_CELLS, or 12); a fixture is only merged into when every case has its own")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
     parser.add_argument("--allow-dirty", action="store_true")
     parser.add_argument("--out", type=Path, default=FIXTURE)
     parser.add_argument("--progress", type=Path, help="folder for a per-step log of every case")
     args = parser.parse_args(argv)
-    commit, clean = source_stamp(ROOT, args.allow_dirty)
+    commit, clean = source_stamp(ROOT, args.allow_dirty, ("tribopde", "models", "scripts/make_riser_settle_fixture.py"))
+    kept = kept_runs(args.out, args.cases) if args.cells is None else {}
     started = machine()
     if args.progress:
         args.progress.mkdir(parents=True, exist_ok=True)
@@ -86,9 +103,10 @@ def main(argv=None):
               f"G {record['pressure_gradient']:.6g}")
     for record in runs.values():
         record.update(commit=commit, sources_clean=clean, machine=started)
-    kept = json.loads(args.out.read_text())["runs"] if args.out.exists() else {}
     kept.update(runs)
-    args.out.write_text(json.dumps({"runs": {name: kept[name] for name in CASES if name in kept}}, indent=1) + "\n")
+    written = args.out.with_suffix(".partial")
+    written.write_text(json.dumps({"runs": {name: kept[name] for name in CASES if name in kept}}, indent=1) + "\n")
+    written.replace(args.out)
 
 
 if __name__ == "__main__":

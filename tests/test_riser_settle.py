@@ -188,7 +188,7 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
     alpha_wall, alpha_center, theta_wall, the pressure gradient and the wall charge within 1 % (the issue), at q_eq
     = 0 and 10 fC, for 100 um particles at U_gs = 3 m/s (0 and 5 fC) on 12 half-width cells, and for 150 um
     particles at 2.5 m/s (0 and 5 fC) on 24 (on 12 their 1-D riser has two steady solutions, 8 % apart in
-    alpha_wall, and the runs end on the other one; the 12-cell states are 1.7-6.5 % / 3.2-21 % off the 120-cell
+    alpha_wall, and the runs end on the other one; the 12-cell states are 1.7-6.5 % / 3.3-21 % off the 120-cell
     alpha_wall / theta_wall, the 24-cell one 0.8 % / 1.9 %).  Both solve the same discrete equations
     (tests/test_riser_transient.py: a fixed point to 1e-11), so the agreement is bounded by the steady tolerance
     1e-5 of the step's change rather than by discretisation: 1e-4 is asserted (measured <= 1.2e-6 for the flow,
@@ -217,10 +217,11 @@ def test_periodic_riser_settles_on_the_1d_riser_from_the_uniform_start():
 
 def test_a_settled_state_is_checked_against_the_kind_riser_on_the_same_grid(monkeypatch):
     """A steady end is compared with the steady riser kind ``riser`` solves on the same grid from its own start
-    (summary key riser_difference, a warning above RISER_AGREEMENT): the Newton riser itself agrees (<= 1e-9: the
-    same discrete equations); the Newton riser of mean alpha 0.021 instead of 0.02 (a steady riser, but not this
-    case's: alpha_wall ~5 % off) is warned about, on the same object (the comparison follows the state); a 1-D
-    riser that fails is said so; not steady: no comparison."""
+    (summary key riser_difference, a warning above RISER_AGREEMENT), once per state: the Newton riser itself
+    agrees (<= 1e-9: the same discrete equations); the Newton riser of mean alpha 0.021 instead of 0.02 (a steady
+    riser, but not this case's: alpha_wall ~5 % off) is warned about as another steady state, on the same object
+    (the comparison follows the state); made asymmetric, as not a 1-D state; a 1-D riser that fails is said so;
+    not steady: no comparison."""
     from tribopde.cases import riser
     from tribopde.cases.riser_transient import RISER_AGREEMENT
     case = load_case(RISER, COARSE)
@@ -229,13 +230,22 @@ def test_a_settled_state_is_checked_against_the_kind_riser_on_the_same_grid(monk
     half_width = case.updated(domain={"symmetric": True})
     rt.start_from_steady(riser.Riser(half_width).solve_steady())
     rt.change = 0.0
-    assert rt.results()["riser_difference"] < 1e-9 and rt.warnings() == []
+    solves = []
+    solve_steady = riser.Riser.solve_steady
+    monkeypatch.setattr(riser.Riser, "solve_steady", lambda self, monitor=None: solves.append(1) or solve_steady(self))
+    assert rt.results()["riser_difference"] < 1e-9 and rt.warnings() == [] and rt.results()
+    assert len(solves) == 1                                                     # one 1-D solve for the state
+    monkeypatch.undo()
     other = riser.Riser(half_width.updated(flow={"mean_alpha": 0.021})).solve_steady()
     rt.start_from_steady(other)
     difference, key = rt.riser_difference()
     assert RISER_AGREEMENT < difference < 0.5 and rt.results()["riser_difference"] == difference
     [line] = rt.warnings()
-    assert "another steady solution" in line and key in line and "domain.cells" in line
+    assert "another steady state" in line and key in line and "domain.cells" in line
+    alpha = np.asarray(rt.model.alpha.value)
+    rt.model.alpha.setValue(alpha * (1 + 1e-3 * np.sign(np.asarray(rt.mesh.cellCenters.value[0]) - 0.025)))
+    [line] = rt.warnings()
+    assert "not mirror-symmetric" in line, line
 
     def fails(self, monitor=None):
         raise DivergenceError("no convergence (forced)")
@@ -243,6 +253,14 @@ def test_a_settled_state_is_checked_against_the_kind_riser_on_the_same_grid(monk
     rt.start_from_steady(other | {"pressure_gradient": other["pressure_gradient"] * (1 + 1e-6)})
     [line] = rt.warnings()
     assert "found no steady state" in line and "forced" in line and "riser_difference" not in rt.results()
+
+
+def test_relative_difference_of_the_compared_results():
+    from tribopde.cases.riser_transient import relative_difference
+    assert relative_difference(1.01, 1.0) == pytest.approx(0.01)
+    assert relative_difference(-2.0, -1.0) == 1.0
+    assert relative_difference(0.0, 0.0) == 0.0                                 # uncharged wall charges
+    assert relative_difference(1e-16, 0.0) == np.inf and relative_difference(np.nan, 1.0) == np.inf
 
 
 def test_charged_force_is_switched_on_after_the_relaxation_and_backs_off_after_a_failed_try():

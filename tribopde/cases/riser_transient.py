@@ -92,7 +92,7 @@ Theta), ``wall_clock_s``, ``rejected_steps`` (tries undone), ``largest_dt`` (the
 pseudo-transient also ``outer_images`` (outer iterations taken, Jacobian columns included), ``jacobians`` and
 ``relaxed_steps``.  A steady end also gives ``riser_difference``: the largest relative difference of
 :data:`COMPARED` from the steady state kind ``riser`` solves on the same half-width grid from its own start (its
-Newton solve, well under a second uncharged), with a warning above :data:`RISER_AGREEMENT`: the discrete 1-D riser
+Newton solve, 0.3-1.2 s on 12-24 cells), with a warning above :data:`RISER_AGREEMENT`: the discrete 1-D riser
 can have more than one steady solution on a coarse grid (150 um particles at 2.5 m/s on 12 half-width cells: two,
 8 % apart in alpha_wall, the pseudo-transient ending on the other one; on 24 both end on the same).
 """
@@ -138,6 +138,9 @@ RELAXATION_RATIO_FLOOR = 1.05
 
 COMPARED = ("alpha_wall", "alpha_center", "theta_wall", "pressure_gradient", "wall_charge")
 """The results a settled state is compared by with the steady riser of kind ``riser`` (the issue's five)."""
+
+ASYMMETRY_LIMIT = 1e-6
+"""A settled state whose :meth:`RiserTransient.asymmetry` exceeds this is not mirror-symmetric (round-off is ~0)."""
 
 RISER_AGREEMENT = 0.01
 """A settled state whose :data:`COMPARED` results differ from kind ``riser``'s steady state on the same grid by more
@@ -387,7 +390,7 @@ class RiserTransient(Model):
         [time] steady_tolerance (pseudo-transient: StopIteration("max_steps") after [time] max_steps steps).
         Transient: [time] dt_first x dt_growth^steps, at most dt; pseudo-transient: :meth:`step`'s."""
         times = self.case["time"]
-        if self.change <= times["steady_tolerance"] and self._unmodified():
+        if self.is_steady():
             raise StopIteration("steady")
         if not self.pseudo:
             return min(times["dt"], times["dt_first"] * times["dt_growth"] ** self.model.steps)
@@ -505,10 +508,10 @@ class RiserTransient(Model):
             here = self.state_results()
             try:
                 reference = Riser(self.case.updated(domain={"symmetric": True})).solve_steady()
-            except DivergenceError as exc:
+            except (DivergenceError, ArithmeticError, np.linalg.LinAlgError) as exc:
                 found = (None, str(exc))
             else:
-                found = max((abs(here[k] - reference[k]) / abs(reference[k]), k) for k in COMPARED if reference[k])
+                found = max((relative_difference(here[k], reference[k]), k) for k in COMPARED)
             self._riser_difference = (state, found)
         return self._riser_difference[1]
 
@@ -522,14 +525,27 @@ class RiserTransient(Model):
             return [f"kind 'riser' found no steady state to compare the settled one with ({key})"]
         if difference <= RISER_AGREEMENT:
             return []
-        return [f"the settled state is another steady solution of the discrete 1-D riser: its {key} is "
-                f"{difference:.2g} (relative) off the steady state kind 'riser' solves on the same "
-                f"{self.half_cells} half-width cells (summary key riser_difference); on coarse grids the 1-D riser "
-                "can have several (150 um particles at 2.5 m/s on 12 cells, bench/riser_transient.md): refine "
-                "domain.cells"]
+        asymmetry = self.asymmetry()
+        return [f"the settled state is not the steady state kind 'riser' solves on the same {self.half_cells} "
+                f"half-width cells: its {key} is {difference:.2g} (relative) off (summary key riser_difference); "
+                + (f"it is not mirror-symmetric (asymmetry {asymmetry:.2g}), so not a 1-D riser state"
+                   if asymmetry > ASYMMETRY_LIMIT else
+                   "it is another steady state of the same equations, of which the 1-D riser can have several: "
+                   "on coarse grids (150 um particles at 2.5 m/s on 12 cells; refine domain.cells) and, charged, "
+                   "a dense-core one (bench/riser_transient.md)")]
+
+
+def relative_difference(value, reference):
+    """|value - reference| / |reference|; 0 where both are 0, inf where only the reference is, or either is
+    not finite."""
+    if value == reference == 0:
+        return 0.0
+    difference = abs(value - reference) / abs(reference) if reference else np.inf
+    return float(difference) if np.isfinite(difference) else np.inf
 
 
 MODEL = RiserTransient
 
 __all__ = ["SCHEMA", "METHODS", "RELAXATION_FLOOR", "PSEUDO_VOLUME_RTOL", "LOWERING_CHANGE", "RELAXATION_RATIO_FLOOR",
-           "COMPARED", "RISER_AGREEMENT", "CHARGE_FORCE_PATHS", "FORCE_INCREMENT_FLOOR", "RiserTransient", "MODEL"]
+           "COMPARED", "ASYMMETRY_LIMIT", "RISER_AGREEMENT", "CHARGE_FORCE_PATHS", "FORCE_INCREMENT_FLOOR",
+           "RiserTransient", "relative_difference", "MODEL"]
