@@ -5,6 +5,7 @@ budget, solids conservation, the sub-windows against the autocorrelation times) 
 
     nice -n 10 .venv/bin/python scripts/make_charged_bed_fixture.py [--variants wall-charged pre-charged]
         [--nx 20 --ny 100 --t-end 4 --average-from 0.5 --window 0.5 --jobs 3] [--checkpoints DIR]
+        [--set TABLE.KEY=VALUE ...]
     .venv/bin/python scripts/make_charged_bed_fixture.py --assemble DIR [--window 0.25]
 
 Every run is models/bubbling_bed_charged.toml with the grid and times overridden; the runs differ only in the
@@ -244,6 +245,8 @@ def main():
     parser.add_argument("--checkpoints", default=None, help="directory for every run's record after each window")
     parser.add_argument("--assemble", default=None, help="write the fixture from this checkpoint directory")
     parser.add_argument("--out", default=None)
+    parser.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                        help="a further override of every run (repeatable), e.g. initial.perturbation=1e-3")
     parser.add_argument("--allow-dirty", action="store_true")
     args = parser.parse_args()
     out = Path(args.out or ROOT / "tests" / "fixtures" / f"charged_bed_{args.nx}x{args.ny}.json")
@@ -253,7 +256,7 @@ def main():
         report(record)
         return
     commit, clean = source_stamp(ROOT, args.allow_dirty)
-    overrides = bed_overrides(args) + ["output.plots=false", "output.progress=false"]
+    overrides = bed_overrides(args) + args.set + ["output.plots=false", "output.progress=false"]
     names = ["uncharged"] + args.variants
     head = {"case": str(CASE.relative_to(ROOT)), "overrides": overrides, "window_s": args.window,
             "git_commit": commit, "sources_clean": clean, "machine_before": machine()}

@@ -199,3 +199,48 @@ def test_rested_bed_frictional_pressure_carries_the_weight(rested):
     assert integral[0] > 400
     np.testing.assert_allclose(P_s[:surface + 1] - P_s[surface], integral, atol=0.01 * integral[0])
     assert frictional[0] - frictional[surface] > 0.99 * integral[0]
+
+
+PERTURBED = ["domain.nx=6", "domain.ny=16", "domain.height=0.08", "domain.width=0.03", "initial.bed_height=0.04",
+             "time.t_end=0.02", "time.dt=1e-3", "time.average_from=0", "output.plots=false"]
+
+
+def mirror_difference(bed):
+    alpha = bed.rows(bed.model.alpha.value)
+    return float(np.abs(alpha - alpha[:, ::-1]).max())
+
+
+def test_initial_perturbation_keeps_the_bed_volume_and_breaks_the_mirror_symmetry():
+    """initial.perturbation = 1e-3: every bed cell within bed_alpha (1 +- 1e-3)/(1 -+ 1e-3), the freeboard
+    untouched, the bed's solids volume the unperturbed one to round-off, not mirror-symmetric; the same seed
+    gives the same field, another seed another; none (the default): the uniform bed."""
+    plain = build(MODEL, PERTURBED)
+    assert np.all(np.unique(plain.model.alpha.value) == [1e-6, 0.55]) and mirror_difference(plain) == 0
+    beds = [build(MODEL, PERTURBED + ["initial.perturbation=1e-3", f"initial.seed={seed}"]) for seed in (1, 1, 2)]
+    a = np.asarray(beds[0].model.alpha.value)
+    bed = np.asarray(plain.model.alpha.value) > 0.1
+    assert np.all(np.abs(a[bed] / 0.55 - 1) <= 1.001 / 0.999 - 1) and np.abs(a[bed] / 0.55 - 1).max() > 5e-4
+    assert np.array_equal(a[~bed], np.asarray(plain.model.alpha.value)[~bed])
+    assert beds[0].model.solids_volume() == pytest.approx(plain.model.solids_volume(), rel=1e-14)
+    assert mirror_difference(beds[0]) > 1e-4
+    assert np.array_equal(a, beds[1].model.alpha.value) and not np.array_equal(a, beds[2].model.alpha.value)
+
+
+def test_a_symmetric_start_stays_mirror_symmetric_and_a_perturbed_one_does_not():
+    """20 ms of a fluidized bed: from the uniform start the state stays mirror-symmetric to round-off (measured
+    1e-15; the symmetric scheme: every bubble of such a run has its mirror image); perturbed by 1e-3 it does not
+    (1e-4: a fifth of the perturbation's own 1e-3 x 0.55 at the start)."""
+    runs = [build(MODEL, PERTURBED + extra) for extra in ([], ["initial.perturbation=1e-3"])]
+    for bed in runs:
+        tribopde.solve(bed)
+    assert runs[0].results()["t_final"] == pytest.approx(0.02) and mirror_difference(runs[0]) < 1e-12
+    assert mirror_difference(runs[1]) > 1e-4
+
+
+@pytest.mark.parametrize("value, message", [("0.2", "initial.perturbation"), ("0.08", "closures.alpha_max")])
+def test_bad_perturbation_is_refused(value, message):
+    """Above 0.1 (the schema) or so large that the bed's alpha could pass alpha_max (0.55 x 1.08/0.92 = 0.646 >
+    0.62, models/bubbling_bed.toml's alpha_max) is refused before anything is built."""
+    with pytest.raises(InputError, match=r"initial\.perturbation") as info:
+        build(MODEL, PERTURBED + [f"initial.perturbation={value}"])
+    assert message in str(info.value)

@@ -6,7 +6,11 @@ Closures for the solids' condition), or periodic sides with ``[domain] periodic 
 that lets the gas in at the superficial velocity ``[flow] gas_inlet_velocity`` and keeps the solids in.
 Top: a pressure outlet (P = 0) for the gas with a screen for the solids, so **no solids leave** and the
 solids mass is conserved to round-off.  Initially a bed of alpha = ``[initial] bed_alpha`` up to
-``bed_height``, ``freeboard_alpha`` above, gas and solids at rest, Theta = ``[state] theta``.
+``bed_height``, ``freeboard_alpha`` above, gas and solids at rest, Theta = ``[state] theta``.  That start and the
+scheme are mirror-symmetric, and the runs measured stay so to round-off (the 20 x 100 charged-bed fixture's
+snapshots through 6 s equal their mirror images to the stored 4 digits: bubbles in mirrored pairs or on the axis);
+``[initial] perturbation`` (e.g. 1e-3, with ``seed``) perturbs the bed's alpha at random to break the symmetry
+(:func:`initial_alpha`).
 
 Closures: ``[closures] drag``, ``g0``, ``stresses`` (``collisional`` | ``collisional+kinetic``), ``alpha_max``;
 the frictional stress ``[closures] friction = "johnson-jackson" | "schaeffer" | "none"`` (``[friction] model``
@@ -97,7 +101,11 @@ SCHEMA = {
     "initial": {"bed_height": Key(0.5, **POS, unit="m"),
                 "bed_alpha": Key(0.55, **POS, hi=1, hi_open=True, doc="alpha of the initial bed"),
                 "freeboard_alpha": Key(1e-6, **POS, hi=1, hi_open=True, doc="alpha above the bed"),
-                "Q0": Key(0.0, unit="C", doc="initial uniform charge per particle (with charge.enabled)")},
+                "Q0": Key(0.0, unit="C", doc="initial uniform charge per particle (with charge.enabled)"),
+                "perturbation": Key(0.0, lo=0, hi=0.1, doc="relative amplitude of a random perturbation of the "
+                                    "bed's alpha (uniform in [-a, a] per cell, the bed's solids volume kept): breaks "
+                                    "the mirror symmetry that a symmetric start and scheme keep exactly"),
+                "seed": Key(0, int, lo=0, doc="seed of initial.perturbation's random numbers")},
     "charge": {"enabled": Key(False, bool, doc="transport the particle charge (Gauss's law, n Q E on the solids)"),
                "wall_charging": Key(True, bool, doc="the side walls charge the particles toward wall.q_eq (false: "
                                     "no charge exchange at the walls)"),
@@ -151,6 +159,10 @@ def check_inputs(case):
          f"domain.height = {d['height']} [m]"),
         (ini["bed_alpha"] < ch.alpha_max, f"initial.bed_alpha = {ini['bed_alpha']} is out of range: must be < "
          f"closures.alpha_max = {ch.alpha_max}"),
+        (ini["bed_alpha"] * (1 + ini["perturbation"]) / (1 - ini["perturbation"]) < ch.alpha_max,
+         f"initial.perturbation = {ini['perturbation']} is out of range: the perturbed bed's alpha, up to "
+         f"initial.bed_alpha (1 + perturbation)/(1 - perturbation), must stay < closures.alpha_max = "
+         f"{ch.alpha_max}"),
         (ini["freeboard_alpha"] < ch.alpha_max, f"initial.freeboard_alpha = {ini['freeboard_alpha']} is out of "
          f"range: must be < closures.alpha_max = {ch.alpha_max}"),
         (fr["alpha_min"] < ch.alpha_max, f"friction.alpha_min = {fr['alpha_min']} is out of range: must be < "
@@ -166,6 +178,25 @@ def check_inputs(case):
     for ok, message in rules:
         if not ok:
             raise InputError(message)
+
+
+def initial_alpha(mesh, initial, dx, dy, nx, ny):
+    """The start's alpha on the local cells of ``mesh``: ``bed_alpha`` below ``bed_height``, ``freeboard_alpha``
+    above; with ``perturbation`` = a > 0 the bed's cells times (1 + a xi) / mean(1 + a xi), xi uniform in [-1, 1]
+    drawn per cell of the whole nx x ny grid (row by row, ``seed``), so that every rank of a split mesh draws the
+    same field and the bed's solids volume is the unperturbed one (to round-off; the factor is at most
+    (1 + a)/(1 - a))."""
+    x, y = np.asarray(mesh.cellCenters.value)
+    bed = y < initial["bed_height"]
+    alpha = np.where(bed, initial["bed_alpha"], initial["freeboard_alpha"])
+    if not initial["perturbation"]:
+        return alpha
+    xi = np.random.default_rng(initial["seed"]).uniform(-1.0, 1.0, (ny, nx))
+    factor = 1 + initial["perturbation"] * xi
+    bed_rows = (np.arange(ny) + 0.5) * dy < initial["bed_height"]
+    factor /= factor[bed_rows].mean()
+    cell = factor[np.floor(y / dy).astype(int), np.floor(x / dx).astype(int)]
+    return np.where(bed, alpha * cell, alpha)
 
 
 class BubblingBed(Model):
@@ -192,8 +223,7 @@ class BubblingBed(Model):
         self.width, self.height, self.nx, self.ny = d["width"], d["height"], d["nx"], d["ny"]
         grid = fp.PeriodicGrid2DLeftRight if d["periodic"] else fp.Grid2D
         self.mesh = grid(nx=self.nx, ny=self.ny, dx=self.width / self.nx, dy=self.height / self.ny)
-        y = np.asarray(self.mesh.cellCenters.value)[1]
-        alpha0 = np.where(y < ini["bed_height"], ini["bed_alpha"], ini["freeboard_alpha"])
+        alpha0 = initial_alpha(self.mesh, ini, self.width / self.nx, self.height / self.ny, self.nx, self.ny)
         friction = Friction(model=case.closures.friction or fr["model"], phi=fr["phi"], alpha_min=fr["alpha_min"],
                             alpha_max=case.closures.alpha_max, Fr=fr["Fr"], eta=fr["eta"], p=fr["p"],
                             alpha_delta_min=fr["alpha_delta_min"], A=fr["A"], n=fr["n"])
@@ -494,4 +524,4 @@ def _plot(bed, out):
 
 MODEL = BubblingBed
 
-__all__ = ["SCHEMA", "MODEL", "AIR_BREAKDOWN_FIELD", "BubblingBed", "build", "check_inputs"]
+__all__ = ["SCHEMA", "MODEL", "AIR_BREAKDOWN_FIELD", "BubblingBed", "build", "check_inputs", "initial_alpha"]
