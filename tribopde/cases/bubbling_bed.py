@@ -104,7 +104,7 @@ SCHEMA = {
                 "Q0": Key(0.0, unit="C", doc="initial uniform charge per particle (with charge.enabled)"),
                 "perturbation": Key(0.0, lo=0, hi=0.1, doc="relative amplitude of a random perturbation of the "
                                     "bed's alpha (uniform in [-a, a] per cell, the bed's solids volume kept): breaks "
-                                    "the mirror symmetry that a symmetric start and scheme keep exactly"),
+                                    "the mirror symmetry that a symmetric start and scheme keep to round-off"),
                 "seed": Key(0, int, lo=0, doc="seed of initial.perturbation's random numbers")},
     "charge": {"enabled": Key(False, bool, doc="transport the particle charge (Gauss's law, n Q E on the solids)"),
                "wall_charging": Key(True, bool, doc="the side walls charge the particles toward wall.q_eq (false: "
