@@ -226,12 +226,14 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # 4e-15 measured, wall_charge, mean_charge and wall_alpha included; a local sum of the wall current, which counts
 # the ghost rows' wall faces twice, gives charge_drift 8e-8, the ghost rows being freeboard); and the plain one with Johnson-Jackson walls
 # (partial slip and the wall's granular energy flux in the wall cells); and the charged one pre-charged with walls
-# that exchange no charge, whose run guards its total charge (1e-8 of int n|Q| dV) over the gathered fields.
+# that exchange no charge, whose run guards its total charge (1e-8 of int n|Q| dV) over the gathered fields; and the
+# plain one with a random initial perturbation (initial.perturbation: every rank draws the whole grid's field).
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
 BEDS = {"plain": ("models/bubbling_bed.toml", []), "charged": ("models/bubbling_bed_charged.toml", []),
         "johnson-jackson": ("models/bubbling_bed.toml", ["wall.solids=johnson-jackson"]),
-        "charged-insulating": ("models/bubbling_bed_charged.toml", ["charge.wall_charging=false", "initial.Q0=1e-15"])}
+        "charged-insulating": ("models/bubbling_bed_charged.toml", ["charge.wall_charging=false", "initial.Q0=1e-15"]),
+        "perturbed": ("models/bubbling_bed.toml", ["initial.perturbation=1e-3", "initial.seed=7"])}
 # round-off itself (1e-16): compared against a bound instead (charge_drift: |C - C0 - X| over int n|Q| dV)
 BED_ROUND_OFF = ("solids_mass_drift", "charge_drift")
 BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
