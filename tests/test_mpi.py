@@ -227,13 +227,15 @@ def test_two_rank_run_writes_one_summary_and_one_storage(channel_runs):
 # the ghost rows' wall faces twice, gives charge_drift 8e-8, the ghost rows being freeboard); and the plain one with Johnson-Jackson walls
 # (partial slip and the wall's granular energy flux in the wall cells); and the charged one pre-charged with walls
 # that exchange no charge, whose run guards its total charge (1e-8 of int n|Q| dV) over the gathered fields; and the
-# plain one with a random initial perturbation (initial.perturbation: every rank draws the whole grid's field).
+# plain one with a random initial perturbation (initial.perturbation: every rank draws the whole grid's field; a
+# bed 0.8 of the height, so that both ranks hold bed cells).
 BED = ["domain.nx=6", "domain.ny=20", "time.t_end=0.005", "time.dt=1e-3", "time.dt_max=1e-3", "time.average_from=0",
        "output.plots=false", "output.interval=0.001"]
 BEDS = {"plain": ("models/bubbling_bed.toml", []), "charged": ("models/bubbling_bed_charged.toml", []),
         "johnson-jackson": ("models/bubbling_bed.toml", ["wall.solids=johnson-jackson"]),
         "charged-insulating": ("models/bubbling_bed_charged.toml", ["charge.wall_charging=false", "initial.Q0=1e-15"]),
-        "perturbed": ("models/bubbling_bed.toml", ["initial.perturbation=1e-3", "initial.seed=7"])}
+        "perturbed": ("models/bubbling_bed.toml",
+                      ["initial.perturbation=1e-3", "initial.seed=7", "initial.bed_height=0.8"])}
 # round-off itself (1e-16): compared against a bound instead (charge_drift: |C - C0 - X| over int n|Q| dV)
 BED_ROUND_OFF = ("solids_mass_drift", "charge_drift")
 BED_TIMING = ("wall_clock_s", "cell_steps_per_second")
@@ -260,6 +262,24 @@ def test_bubbling_bed_on_two_ranks_matches_serial(bed_runs):
         assert serial[key] < 1e-13 and parallel[key] < 1e-13, key
     if "wall_charge" in serial:   # the walls charged the bed: the compared charges are not zeros
         assert serial["wall_charge"] > 1e-15 and serial["mean_charge"] > 1e-17
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_two_rank_bed_starts_from_the_serial_bed(bed_runs):
+    """The stored start (t = 0) of the 2-rank run is the serial one to round-off, the perturbed bed's random field
+    included (each rank draws the whole grid's: a rank drawing its own would differ by ~1e-3 x 0.55)."""
+    from tribopde.monitor import read_storage
+    first = []
+    for out in bed_runs:
+        storage = read_storage(out / "fields.h5")
+        first.append((storage.times[0], np.asarray(storage[0]["alpha"].data)))
+        storage.close()
+    (t_serial, serial), (t_parallel, parallel) = first
+    assert t_serial == t_parallel == 0.0
+    np.testing.assert_allclose(parallel, serial, rtol=1e-14, atol=0)
+    if "perturbed" in str(bed_runs[0]):
+        assert np.ptp(serial[serial > 0.1]) > 1e-4
 
 
 @needs_mpi
