@@ -12,8 +12,8 @@ the continuity equation's solids flux, conducts and diffuses, and its field push
 Two parts.  **Run here** (so that the page builds in seconds): the three beds on a tiny grid (6 x 12 cells, a
 2 cm x 6 cm box with a 3 cm bed) for 30 ms: alpha snapshots, pressure drop, wall charge.  **Read from the
 fixture** ``tests/fixtures/charged_bed_20x100.json`` (``scripts/make_charged_bed_fixture.py``: the full
-0.15 m x 1 m bed on 20 x 100 cells for 6 s, averages from 0.5 s, 19-31 min of CPU per run, the commit it was
-made at recorded in it; ``tests/test_charged_bed_fixture.py`` checks it): snapshots and time-averaged alpha, the
+0.15 m x 1 m bed on 20 x 100 cells for 6 s from a randomly perturbed start, averages from 0.5 s, 19-31 min of
+CPU per run, the commit it was made at recorded in it; ``tests/test_charged_bed_fixture.py`` checks it): snapshots and time-averaged alpha, the
 pressure drop and the wall charge over 6 s, and the measured changes against their noise.
 
 **The direction, from the physics.**  *Wall cells gain solids.*  The grounded walls carry the image charge of
@@ -24,7 +24,7 @@ W/2)/eps0, 3.3 MV/m at the walls, where n Q E is 9.5 % of the bed's weight densi
 *Bubbles shrink, directly.*  A bubble is a hole in the space charge, i.e. a charge -rho added to the uniform
 one, so its field pulls the surrounding charged solids into it (either sign of Q); at a 1 cm bubble that force is
 only ~rho^2 R/(2 eps0) = 43 N/m3, 0.3 % of the weight density, 30 times weaker than the lateral push at the walls,
-so a small direct change is expected (and the measured one goes the other way, see below).  *How strong.*
+so a small direct change is expected (none is resolved; see below).  *How strong.*
 The electrical inertial number El = Q^2 L^2/(eps0 rho_p V_p^2 U_c^2) (L = W/2, U_c = 0.25 m/s the gas inlet
 speed) is 2.0 at Q = 10 fC: the electric stress is of the order of the solids' inertial stress; the
 wall-charged bed reaches such charges only in its wall cells, and its mean charge is smaller still.
@@ -107,25 +107,27 @@ print("tiny grid, 30 ms: wall_alpha (time-averaged, all wall cells):",
 # 1.1 s windows and (2 tau var/T)^(1/2) from the series' integrated autocorrelation time tau (printed below; every
 # tau is shorter than a window).  A difference inside it is "not resolved at this length".
 #
-# **Measured** (the fixture's commit, printed below).  *Wall cells gain solids in both charged beds*, the
-# physics' direction: wall_alpha +0.0150 +- 0.0077 (wall-charged) and +0.0115 +- 0.0038 (pre-charged) against
-# the uncharged 0.283.  *The pooled bubbles grow*: the area-weighted bubble_area_diameter, +9.0 / +5.6 mm +- 6.9 /
-# 5.3 mm against the uncharged 17.4 mm, resolved in both beds but marginally (2.6 and 2.1 standard errors), and
-# against the direct pull into a bubble.  Why: the lateral n Q E at the walls (rho E_w = 3.9e-4 C/m3 x 3.3 MV/m =
-# 1.3 kN/m3) moves solids into the wall columns and out of the core (the pre-charged bed's four central columns
-# lose 0.003-0.006 of time-averaged alpha, figure below), and the gas and its bubbles gather in the looser core,
-# where they coalesce (fewer, larger bubbles: bubble_count -0.36 / -0.07, not resolved).  The per-sample mean size
-# bubble_diameter (+2.8 / +2.6 mm +- 10.2 / 5.0 mm against 8.5 mm), the bubbles' area share bubble_fraction and the
-# dilute share are not resolved.  The pre-charged bed's pressure drop is lower (-73 Pa +- 39 Pa: the walls carry
-# part of its weight).  *Caveat*: every run is exactly mirror-symmetric (a symmetric start and scheme: each snapshot
-# equals its mirror image), so bubbles rise in mirrored pairs or on the axis, which constrains their coalescence;
-# the bubble-size change is to be measured again with the symmetry broken.  Bubbles with alpha < 0.2 are rare on
-# 7.5 mm x 10 mm cells (about one per step on average), which is why the statistics are noisy.
+# **Measured** (the fixture's commit, printed below; the three runs start from the same bed perturbed at random by
+# 1e-3, ``initial.perturbation``, which breaks the mirror symmetry a uniform start keeps to round-off).  *Wall cells
+# gain solids in both charged beds*, the physics' direction: wall_alpha +0.0150 +- 0.0077 (wall-charged) and
+# +0.0115 +- 0.0031 (pre-charged) against the uncharged 0.283.  *Bubbles*: in the pre-charged bed, the physical one
+# (at air's breakdown field), no bubble statistic changes beyond its noise -- the per-sample mean size
+# bubble_diameter -1.6 +- 4.0 mm against 8.5 mm, the pooled area-weighted bubble_area_diameter -0.1 +- 3.1 mm
+# against 17.3 mm, the area share bubble_fraction and the dilute share: **not resolved**, any change below ~3 mm
+# (18 %) of the pooled size.  The direct pull into a bubble is ~0.3 % of the weight density, and the charge cannot
+# be raised (below).  The wall-charged bed, beyond breakdown after 1.2 s and still charging, grows its pooled
+# bubbles, +6.1 +- 6.0 mm (at the edge of resolution, against the direct pull): its lateral push at the walls,
+# 30 times the pull into a bubble already at 10 fC and growing as Q^2, moves solids into the wall columns and
+# loosens the core, where the gas and its bubbles gather.  The same runs from the unperturbed, mirror-symmetric start
+# had the pre-charged bubbles grow too (+5.6 +- 5.3 mm): that growth went with the symmetry.  Both charged beds'
+# pressure drops are lower (-99 +- 98 Pa, -54 +- 45 Pa: the walls carry part of the weight).  Bubbles with
+# alpha < 0.2 are rare on 7.5 mm x 10 mm cells (about one per step on average), which is why the statistics are
+# noisy.
 #
 # *The charge level is at its physical limit.*  The pre-charged bed's wall field starts at n Q0 W/(2 eps0) =
-# 3.30 MV/m (measured at the first step), air's breakdown field, and stays below 3.81 MV/m: a larger Q0 would
+# 3.30 MV/m (measured at the first step), air's breakdown field, and stays below 3.82 MV/m: a larger Q0 would
 # arc, so a stronger effect cannot be bought with charge.  The wall-charged bed's mean charge grows to 20 fC by
-# 6 s; its largest wall-face field passes 3 MV/m at 1.16 s and reaches 9.1 MV/m (no discharge is modelled: the
+# 6 s; its largest wall-face field passes 3 MV/m at 1.16 s and reaches 9.4 MV/m (no discharge is modelled: the
 # later part of that run is beyond what air holds).  The screening length (0.17-0.18 mm at alpha = 0.55,
 # Theta = 1e-4 .. 1e-2 m2/s2, ``tribopde closures``) is 1/21 of the wall cell's half width (3.75 mm) whatever
 # q_eq is: the wall layer stays unresolved (the ``auto`` closure).

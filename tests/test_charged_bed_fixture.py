@@ -35,26 +35,25 @@ START = 0.5
 BUBBLE_KEYS = ("bubble_diameter", "bubble_area_diameter", "bubble_fraction", "dilute_fraction")
 EXPECTED = {(variant, key): (+1 if key == "wall_alpha" else -1)
             for variant in ("wall-charged", "pre-charged") for key in ("wall_alpha",) + BUBBLE_KEYS}
-# Measured (the fixture: 6.0 s, averages over 5.5 s in five 1.1 s windows, longer than every compared statistic's
-# autocorrelation time, the longest 0.78 s; the runs repeat the 3 s fixture's steps and extend them): both wall_alpha
-# changes are resolved with the physics' sign (wall-charged +0.0150 +- 0.0077, pre-charged +0.0115 +- 0.0038 against
-# the uncharged 0.283).  Of the bubble statistics only the pooled, area-weighted bubble_area_diameter is resolved,
-# in both beds and against the expectation (OPPOSITE_SIGN); bubble_diameter +2.8 / +2.6 mm +- 10.2 / 5.0 mm,
-# bubble_fraction +0.0007 / +0.0006 +- 0.0039 / 0.0024, dilute_fraction -0.016 / -0.009 +- 0.023 / 0.021
-# (wall-charged / pre-charged) are not.
-NOT_RESOLVED = {(variant, key) for variant in ("wall-charged", "pre-charged")
-                for key in ("bubble_diameter", "bubble_fraction", "dilute_fraction")}
-# Resolved against the expectation: the pooled bubble size grows, wall-charged +9.0 mm +- 6.9 mm, pre-charged +5.6
-# mm +- 5.3 mm against 17.4 mm (2.6 and 2.1 standard errors: marginal; at 3 s +4.1 +- 7.4 and +3.1 +- 4.0, and an
-# earlier fixture with free-slip walls and the Taylor closure had the pre-charged bubbles grow by 6.0 +- 4.9 mm).
-# Why: the pull into a bubble (~rho^2 R/(2 eps0) = 43 N/m3 at R = 5 mm) is 30 times weaker than the lateral n Q E
-# at the walls (rho E_w = 3.9e-4 C/m3 x 3.3 MV/m = 1.3 kN/m3), which moves solids into the wall columns
-# (wall_alpha up) and out of the core (the pre-charged bed's four central columns -0.003 .. -0.006 in time-averaged
-# alpha): the gas and its bubbles gather in the looser core, where they coalesce (bubble_count -0.36 / -0.07, not
-# resolved).  Caveat: every run is exactly mirror-symmetric (a symmetric start and scheme: the snapshots equal
-# their mirror images), so bubbles rise in mirrored pairs or on the axis, which constrains their coalescence;
-# the change is to be measured again with the symmetry broken.
-OPPOSITE_SIGN = {("wall-charged", "bubble_area_diameter"), ("pre-charged", "bubble_area_diameter")}
+# Measured (the fixture: 6.0 s from a start perturbed at random by 1e-3 (initial.perturbation, the same in the three
+# runs), averages over 5.5 s in five 1.1 s windows, longer than every compared statistic's autocorrelation time, the
+# longest 0.79 s): both wall_alpha changes are resolved with the physics' sign (wall-charged +0.0150 +- 0.0077,
+# pre-charged +0.0115 +- 0.0031 against the uncharged 0.283).  No bubble statistic of the pre-charged bed (the
+# physical one, at air's breakdown field) is resolved: bubble_diameter -1.6 +- 4.0 mm, bubble_area_diameter -0.1 +-
+# 3.1 mm (against 8.5 and 17.3 mm), bubble_fraction -0.0012 +- 0.0017, dilute_fraction -0.019 +- 0.023; nor are the
+# wall-charged bed's but one (bubble_diameter +1.0 +- 7.3 mm, bubble_fraction -0.0006 +- 0.0026, dilute_fraction
+# -0.018 +- 0.022).
+NOT_RESOLVED = ({("pre-charged", key) for key in BUBBLE_KEYS}
+                | {("wall-charged", key) for key in ("bubble_diameter", "bubble_fraction", "dilute_fraction")})
+# Resolved against the expectation: the wall-charged bed's pooled bubble size grows, +6.1 mm +- 6.0 mm against 17.3
+# mm (2.0 standard errors: at the edge).  That run passes air's breakdown field at 1.16 s (9.4 MV/m and a mean 20 fC
+# by 6 s) and its charge keeps growing (its bubble statistics' tau 0.23 s against 0.05-0.08 s of the others'): its
+# lateral n Q E at the walls, 30 times the pull into a bubble at the pre-charged bed's charge and growing as Q^2,
+# moves solids into the wall columns and loosens the core, where the gas and its bubbles gather.  The same
+# fixture without the perturbation, whose every run stays mirror-symmetric to round-off (bubbles in mirrored pairs
+# or on the axis), had both charged beds' pooled bubbles grow (+9.0 +- 6.9 and +5.6 +- 5.3 mm): the pre-charged
+# growth went with the symmetry (bench/charged_bed_results.md).
+OPPOSITE_SIGN = {("wall-charged", "bubble_area_diameter")}
 
 
 
@@ -115,8 +114,8 @@ def test_pre_charged_wall_field_is_the_uniform_slabs_and_at_breakdown():
     breakdown field (~3 MV/m), so no larger pre-charge is physical.  2 %: the bed's finite height and top.  Later
     the field grows a little and no more: by the maximum principle E_w <= max(n Q) W/(2 eps0), and n Q rises only
     as far as the bottom rows compact (alpha up to alpha_max = 0.62: x 1.13) and conduction along E gathers charge
-    toward the walls (Q_w > Q_P); measured 1.156 x the first field by 6 s, 1.10 by 3 s.  1.2 bounds it against a
-    runaway of the charge."""
+    toward the walls (Q_w > Q_P); measured 1.157 x the first field by 6 s.  1.2 bounds it against a runaway of the
+    charge."""
     E = load()["runs"]["pre-charged"]["series"]["wall_field"]
     rho = 0.55 / (np.pi / 6 * 300e-6 ** 3) * 1e-14
     assert E[0] == pytest.approx(rho * 0.15 / 2 / 8.8541878128e-12, rel=0.02)
