@@ -56,7 +56,6 @@ NOT_RESOLVED = ({("pre-charged", key) for key in BUBBLE_KEYS}
 OPPOSITE_SIGN = {("wall-charged", "bubble_area_diameter")}
 
 
-
 def load():
     return json.loads(FIXTURE.read_text())
 
